@@ -1,0 +1,108 @@
+"""Run outputs of the contract: ``scenario.toml``, ``tip.csv``, ``metrics.csv``, ``rod.pvd``.
+
+Rows are flushed and VTK files written atomically as the run goes, so that a run that is
+killed keeps every output time it finished.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from rod import Metrics, RodShape
+
+from ._scenario import Scenario, scenario_to_toml
+from ._vtk import atomic_write_text, write_pvd, write_vtp_polyline
+
+__all__ = ["RunWriter", "Progress"]
+
+
+class RunWriter:
+    """Writes one run folder incrementally."""
+
+    def __init__(self, outdir: str | Path, scenario: Scenario):
+        self.outdir = Path(outdir)
+        self.outdir.mkdir(parents=True, exist_ok=True)
+        self.vtk = scenario.output.vtk
+        atomic_write_text(self.outdir / "scenario.toml", scenario_to_toml(scenario))
+        self._tip = open(self.outdir / "tip.csv", "w", buffering=1)
+        self._tip.write("t,x,y,z,d3x,d3y,d3z\n")
+        self._met = open(self.outdir / "metrics.csv", "w", buffering=1)
+        self._met.write("t,length,alignment,curvature,torsion\n")
+        self._pvd: list[tuple[float, str]] = []
+        self.radius = scenario.rod.radius
+        if self.vtk:
+            (self.outdir / "rod").mkdir(exist_ok=True)
+
+    def write(self, t: float, shape: RodShape, u: np.ndarray, uhat: np.ndarray,
+              gamma: np.ndarray, kappa: np.ndarray, tau: np.ndarray, m: Metrics) -> None:
+        r, d3 = shape.r[-1], shape.R[-1][:, 2]
+        self._tip.write(",".join(f"{v:.12g}" for v in (t, *r, *d3)) + "\n")
+        self._met.write(",".join(f"{v:.12g}" for v in
+                                 (t, m.length, m.alignment, m.curvature, m.torsion)) + "\n")
+        if self.vtk:
+            k = len(self._pvd)
+            name = f"rod/rod_{k:05d}.vtp"
+            write_vtp_polyline(
+                self.outdir / name,
+                shape.r,
+                {
+                    "S": shape.S,
+                    "s": shape.s,
+                    "u": u,
+                    "uhat": uhat,
+                    "gamma": gamma,
+                    "kappa": kappa,
+                    "tau": tau,
+                    "d1": shape.R[:, :, 0],
+                    "d2": shape.R[:, :, 1],
+                    "d3": shape.R[:, :, 2],
+                    "radius": np.full(shape.S.size, self.radius),
+                },
+                field_data={"TimeValue": t},
+            )
+            self._pvd.append((t, name))
+            write_pvd(self.outdir / "rod.pvd", self._pvd)
+
+    def close(self) -> None:
+        self._tip.close()
+        self._met.close()
+
+
+class Progress:
+    """A one-line progress bar on a terminal; silent when not a terminal or the run is
+    shorter than ``after`` seconds."""
+
+    def __init__(self, total: float, enabled: bool | None = None, after: float = 2.0,
+                 label: str = ""):
+        self.total = total
+        self.enabled = sys.stderr.isatty() if enabled is None else enabled
+        self.after = after
+        self.label = label
+        self.t0 = time.perf_counter()
+        self._last = 0.0
+        self._shown = False
+
+    def update(self, t: float) -> None:
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        el = now - self.t0
+        if el < self.after or now - self._last < 0.2:
+            return
+        self._last = now
+        frac = min(max(t / self.total, 0.0), 1.0)
+        eta = el * (1 - frac) / frac if frac > 0 else float("nan")
+        bar = "#" * int(30 * frac)
+        sys.stderr.write(f"\r{self.label} [{bar:<30}] {100 * frac:5.1f}%  t = {t:.4g}/"
+                         f"{self.total:.4g}  {el:.0f}s elapsed, ~{eta:.0f}s left ")
+        sys.stderr.flush()
+        self._shown = True
+
+    def close(self) -> None:
+        if self._shown:
+            sys.stderr.write("\n")
+            sys.stderr.flush()

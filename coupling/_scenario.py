@@ -1,0 +1,588 @@
+"""Scenarios: TOML files or presets -> validated, typed, frozen specs (the contract's keys).
+
+``load_scenario`` accepts a path, a preset name or a table, applies ``--set`` overrides
+(dotted keys, list indices as numbers: ``stimulus.0.C=2.5``) and returns a
+:class:`Scenario` with every default filled in. ``scenario_to_toml`` writes it back so
+that the resolved file reproduces the run.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import json
+import math
+import os
+import sys
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from ._errors import ScenarioError
+from ._schema import at_least, build, nonnegative, one_of, positive, spec_field, to_table
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+__all__ = [
+    "Base",
+    "BaseRotation",
+    "Rod",
+    "Time",
+    "Growth",
+    "Mechanics",
+    "Transport",
+    "Light",
+    "Gravitropism",
+    "Phototropism",
+    "Nutation",
+    "Thigmotropism",
+    "Obstacle",
+    "Output",
+    "Scenario",
+    "load_scenario",
+    "scenario_from_table",
+    "scenario_table",
+    "scenario_to_toml",
+    "apply_overrides",
+    "preset_names",
+    "preset_text",
+    "preset_description",
+]
+
+Vec3 = tuple[float, ...]
+
+# Two unit vectors count as orthogonal when |a . b| is below this (input typed by hand
+# to ~8 digits, e.g. cos(pi/3), must pass).
+_ORTHO_TOL = 1e-6
+
+
+def _nonzero3(v) -> str | None:
+    return None if math.hypot(*v) > 0 else "must be a nonzero vector"
+
+
+@dataclass(frozen=True)
+class Base:
+    """Clamped base (SI Eq. 12): position and frame at ``S = 0``; ``d2 = d3 x d1``."""
+
+    position: Vec3 = spec_field((0.0, 0.0, 0.0), length=3)
+    d3: Vec3 = spec_field((0.0, 0.0, 1.0), length=3, check=_nonzero3)
+    d1: Vec3 = spec_field((1.0, 0.0, 0.0), length=3, check=_nonzero3)
+
+    def __post_init__(self):
+        a = np.asarray(self.d3) / np.linalg.norm(self.d3)
+        b = np.asarray(self.d1) / np.linalg.norm(self.d1)
+        if abs(a @ b) > _ORTHO_TOL:
+            raise ScenarioError("d1", f"must be orthogonal to d3 (d1.d3 = {a @ b:.3g})")
+
+    def frame(self) -> np.ndarray:
+        """``(3, 3)`` rotation with columns ``d1, d2, d3`` (d1 re-orthogonalised to d3)."""
+        d3 = np.asarray(self.d3, float)
+        d3 = d3 / np.linalg.norm(d3)
+        d1 = np.asarray(self.d1, float)
+        d1 = d1 - (d1 @ d3) * d3
+        d1 = d1 / np.linalg.norm(d1)
+        return np.column_stack([d1, np.cross(d3, d1), d3])
+
+
+@dataclass(frozen=True)
+class BaseRotation:
+    """Rotating base of SI Sec. 8B (Eqs. 53-55).
+
+    The base frame is first tilted by ``tilt`` about the global ``y`` axis (so the
+    default vertical base gets ``d3 = (sin tilt, 0, cos tilt)``, ``d1 = e_phi``), then spun
+    about its own ``d3`` by the angle ``2 pi rate t``.
+    """
+
+    tilt: float = spec_field(0.0)
+    rate: float = spec_field(0.0)
+
+
+@dataclass(frozen=True)
+class Rod:
+    length: float = spec_field(1.0, check=positive, doc="L, initial length")
+    radius: float = spec_field(0.02, check=positive, doc="a, disk radius")
+    nodes: int = spec_field(201, check=at_least(3), doc="material points, uniform in S")
+    initial_curvature: tuple[float, ...] = spec_field((0.0, 0.0), length=2)
+    base: Base = spec_field(Base())
+    base_rotation: BaseRotation = spec_field(BaseRotation())
+    magnus_order: int = spec_field(4, check=one_of(2, 4), doc="order of the frame integrator")
+
+    def base_frame(self, t: float, at_zero: np.ndarray | None = None) -> np.ndarray:
+        """Base frame at time ``t`` (SI Eqs. 53-55), ``(3, 3)`` columns ``d1, d2, d3``.
+
+        ``at_zero``: the frame at ``t = 0`` if already known (saves recomputing it).
+        """
+        R = at_zero
+        if R is None:
+            from rod import rotation_about
+
+            R = self.base.frame()
+            if self.base_rotation.tilt:
+                R = rotation_about((0.0, 1.0, 0.0), self.base_rotation.tilt) @ R
+        rate = self.base_rotation.rate
+        if rate and t:
+            c, s = math.cos(2.0 * math.pi * rate * t), math.sin(2.0 * math.pi * rate * t)
+            R = R.copy()
+            d1, d2 = R[:, 0].copy(), R[:, 1].copy()
+            R[:, 0] = c * d1 + s * d2  # SI Eq. 54
+            R[:, 1] = -s * d1 + c * d2  # SI Eq. 55
+        return R
+
+    @property
+    def base_moves(self) -> bool:
+        return self.base_rotation.rate != 0.0
+
+
+@dataclass(frozen=True)
+class Time:
+    end: float = spec_field(check=positive, doc="final time")
+    dt: float = spec_field(1e-3, check=positive, doc="time step")
+    output_every: float | None = spec_field(None, check=positive,
+                                            doc="output interval (default end/100)")
+    scheme: str = spec_field("heun", check=one_of("heun", "euler"),
+                             doc="'heun' (2nd order) or 'euler' (forward Euler, as the SI)")
+
+    def __post_init__(self):
+        if self.dt > self.end:
+            raise ScenarioError("dt", f"must not exceed time.end = {self.end}, got {self.dt}")
+
+    @property
+    def output_interval(self) -> float:
+        return self.output_every if self.output_every is not None else self.end / 100.0
+
+
+@dataclass(frozen=True)
+class Growth:
+    """Axial growth (SI Eqs. 20, 35, 42) and autotropism (SI Eqs. 21-22).
+
+    ``model = "uniform"``: ``gamma = 1 + rate t``. ``model = "tip"``: the tip-focused law
+    SI Eq. 42, ``d gamma/dt = beta [exp(-Q (l - s)/U) (delta_C/Q - 1) - A_star]``.
+    """
+
+    model: str = spec_field("uniform", check=one_of("uniform", "tip"))
+    rate: float = spec_field(0.0, doc="uniform d gamma/dt")
+    autotropism: float = spec_field(0.0, check=nonnegative, doc="xi of SI Eq. 22")
+    beta: float = spec_field(1.0, check=nonnegative, doc="tip law: growth sensitivity")
+    delta_C: float = spec_field(0.0, doc="tip law: net source C_in - C_out")
+    Q: float = spec_field(1.0, check=positive, doc="tip law: turnover")
+    U: float = spec_field(1.0, check=positive, doc="tip law: transport speed")
+    A_star: float = spec_field(0.0, doc="tip law: growth threshold")
+
+    def __post_init__(self):
+        if self.model == "tip" and self.rate:
+            raise ScenarioError("rate", "is the uniform law's; set model = 'uniform' or drop it")
+
+
+@dataclass(frozen=True)
+class Mechanics:
+    gravity: Vec3 = spec_field((0.0, 0.0, -1.0), length=3, check=_nonzero3,
+                               doc="unit direction of gravity")
+    self_weight: float = spec_field(0.0, check=nonnegative, doc="G of SI Eq. 56")
+
+    @property
+    def g(self) -> np.ndarray:
+        g = np.asarray(self.gravity, float)
+        return g / np.linalg.norm(g)
+
+
+@dataclass(frozen=True)
+class Transport:
+    model: str = spec_field("closed-form", check=one_of("closed-form", "fem"))
+    D: float = spec_field(0.0, check=nonnegative, doc="auxin diffusivity (fem only)")
+
+    def __post_init__(self):
+        if self.model == "closed-form" and self.D > 0:
+            raise ScenarioError("D", "diffusion needs transport.model = 'fem' (the closed-form "
+                                     "laws are the D = 0 limit)")
+
+
+@dataclass(frozen=True)
+class Light:
+    """A light: a point ``position``, a plane wave from ``direction`` (unit vector towards
+    the light), or ``path = "arc"``: ``p(t) = (R cos wt, Y, R sin wt)`` (SI Sec. 8C)."""
+
+    position: Vec3 | None = spec_field(None, length=3)
+    direction: Vec3 | None = spec_field(None, length=3, check=_nonzero3)
+    path: str | None = spec_field(None, check=one_of("arc"))
+    R: float | None = spec_field(None, check=positive)
+    Y: float | None = spec_field(None)
+    omega: float | None = spec_field(None, doc="angular speed of the path / day-night cycle")
+
+    def __post_init__(self):
+        given = [k for k in ("position", "direction", "path") if getattr(self, k) is not None]
+        if len(given) != 1:
+            raise ScenarioError("", "light: give exactly one of 'position', 'direction', 'path'"
+                                f" (got {given or 'none'})")
+        if self.path == "arc":
+            for k in ("R", "Y", "omega"):
+                if getattr(self, k) is None:
+                    raise ScenarioError(k, "missing required key for path = 'arc'")
+        else:
+            for k in ("R", "Y"):
+                if getattr(self, k) is not None:
+                    raise ScenarioError(k, "only used with path = 'arc'")
+
+    def position_at(self, t: float) -> np.ndarray | None:
+        if self.position is not None:
+            return np.asarray(self.position, float)
+        if self.path == "arc":
+            w = self.omega * t
+            return np.array([self.R * math.cos(w), self.Y, self.R * math.sin(w)])
+        return None
+
+
+@dataclass(frozen=True)
+class Gravitropism:
+    """SI Eqs. 33-34: ``d uhat1/dt = C f2``, ``d uhat2/dt = -C f1``."""
+
+    C: float = spec_field(doc="C_grav")
+    type: str = spec_field("gravitropism")
+
+
+@dataclass(frozen=True)
+class Phototropism:
+    """SI Eq. 39 with the transport delay ``(l - s)/U``; intensity ``I(t)`` (SI Sec. 8C)."""
+
+    C: float = spec_field(doc="C_photo")
+    U: float = spec_field(check=positive, doc="axial auxin speed")
+    light: Light = spec_field()
+    Q: float = spec_field(0.0, check=nonnegative, doc="turnover")
+    intensity: str = spec_field("constant", check=one_of("constant", "day-night"))
+    type: str = spec_field("phototropism")
+
+    def __post_init__(self):
+        if self.intensity == "day-night" and self.light.omega is None:
+            raise ScenarioError("light.omega", "needed by intensity = 'day-night' "
+                                               "(I = max(0, sin omega t))")
+
+
+@dataclass(frozen=True)
+class Nutation:
+    """SI Eqs. 43-44, ``theta(t) = theta0 + omega t + alpha sin(omega_hat t)``."""
+
+    C: float = spec_field(doc="C_circ")
+    U: float = spec_field(check=positive)
+    Q: float = spec_field(0.0, check=nonnegative)
+    source: float | None = spec_field(None, check=nonnegative,
+                                      doc="S_c, material position of the oscillator (default tip)")
+    theta0: float = spec_field(0.0)
+    omega: float = spec_field(1.0)
+    alpha: float = spec_field(0.0)
+    omega_hat: float = spec_field(0.0)
+    type: str = spec_field("nutation")
+
+
+@dataclass(frozen=True)
+class Thigmotropism:
+    """SI Eqs. 57-58 about the contact ``S_c`` at angle ``psi_c``, signal ``exp(-decay t)``
+    (SI Eq. 61); curvature frozen at the pole-limited ``khat`` when ``pole_radius`` is
+    given (SI Sec. 8F)."""
+
+    C: float = spec_field(doc="C_thig")
+    U: float = spec_field(check=positive)
+    Q: float = spec_field(0.0, check=nonnegative)
+    omega: float = spec_field(0.0, doc="rotational auxin speed in the section")
+    contact: float = spec_field(0.0, check=nonnegative, doc="S_c")
+    angle: float = spec_field(math.pi / 2, doc="psi_c")
+    pole_radius: float | None = spec_field(None, check=positive, doc="c")
+    decay: float = spec_field(0.0, check=nonnegative, doc="beta of SI Eq. 61")
+    type: str = spec_field("thigmotropism")
+
+
+Stimulus = Gravitropism | Phototropism | Nutation | Thigmotropism
+_STIMULI = {
+    "gravitropism": Gravitropism,
+    "phototropism": Phototropism,
+    "nutation": Nutation,
+    "thigmotropism": Thigmotropism,
+}
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """A rigid obstacle: ``corner`` (the region ``x <= px, y >= py`` of SI Sec. 6) or a
+    vertical ``pole`` through ``point`` of radius ``radius``."""
+
+    type: str = spec_field(check=one_of("corner", "pole"))
+    point: Vec3 = spec_field(length=3)
+    radius: float | None = spec_field(None, check=positive)
+
+    def __post_init__(self):
+        if self.type == "pole" and self.radius is None:
+            raise ScenarioError("radius", "missing required key for a pole")
+
+
+@dataclass(frozen=True)
+class Output:
+    vtk: bool = spec_field(True, doc="write rod.pvd and its .vtp series")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A whole run: the contract's scenario file as typed, validated data."""
+
+    time: Time = spec_field()
+    name: str = spec_field("scenario")
+    description: str = spec_field("")
+    rod: Rod = spec_field(Rod())
+    growth: Growth = spec_field(Growth())
+    mechanics: Mechanics = spec_field(Mechanics())
+    transport: Transport = spec_field(Transport())
+    stimulus: tuple = spec_field(())
+    obstacle: tuple = spec_field(())
+    output: Output = spec_field(Output())
+
+    @property
+    def stimuli(self) -> tuple[Stimulus, ...]:
+        return self.stimulus
+
+    def replace(self, **changes) -> Scenario:
+        return dataclasses.replace(self, **changes)
+
+
+def _build_list(items, key: str, factory) -> tuple:
+    if not isinstance(items, list):
+        raise ScenarioError(key, f"must be an array of tables ([[{key}]])")
+    return tuple(factory(item, f"{key}.{i}") for i, item in enumerate(items))
+
+
+def _build_stimulus(item, where: str):
+    if not isinstance(item, dict):
+        raise ScenarioError(where, "must be a table")
+    kind = item.get("type")
+    if kind not in _STIMULI:
+        raise ScenarioError(f"{where}.type", f"must be one of {', '.join(map(repr, _STIMULI))}; "
+                                             f"got {kind!r}")
+    return build(_STIMULI[kind], item, where)
+
+
+def scenario_from_table(table: dict) -> Scenario:
+    """Validate a whole scenario table (as read from TOML) and build the :class:`Scenario`."""
+    table = dict(table)
+    stimuli = _build_list(table.pop("stimulus", []), "stimulus", _build_stimulus)
+    obstacles = _build_list(table.pop("obstacle", []), "obstacle",
+                            lambda item, where: build(Obstacle, item, where))
+    sc = build(Scenario, table)
+    sc = dataclasses.replace(sc, stimulus=stimuli, obstacle=obstacles)
+    _check_cross(sc)
+    return sc
+
+
+def _check_cross(sc: Scenario) -> None:
+    """Checks that involve several tables."""
+    L = sc.rod.length
+    g_end = 1.0 + sc.growth.rate * sc.time.end
+    if sc.growth.model == "uniform" and g_end <= 0:
+        raise ScenarioError("growth.rate", f"gives gamma = {g_end:.3g} <= 0 by time.end")
+    if sc.mechanics.self_weight > 0:
+        raise ScenarioError("mechanics.self_weight", "self-weight needs the equilibrium solver, "
+                                                     "which this version does not have yet")
+    if sc.transport.model == "fem":
+        raise ScenarioError("transport.model", "'fem' is not available in this version yet")
+    S = np.linspace(0.0, L, sc.rod.nodes)
+    R0 = sc.rod.base_frame(0.0)
+    r0 = np.asarray(sc.rod.base.position, float)
+    centre = r0[None, :] + S[:, None] * R0[:, 2][None, :]  # initial centreline (straight part)
+    for i, st in enumerate(sc.stimulus):
+        key = f"stimulus.{i}"
+        if isinstance(st, Phototropism):
+            p = st.light.position_at(0.0)
+            if st.light.path == "arc":
+                ts = np.linspace(0.0, sc.time.end, 200)
+                pts = np.array([st.light.position_at(t) for t in ts])
+            elif p is not None:
+                pts = p[None, :]
+            else:
+                pts = None
+            if pts is not None:
+                dist = np.min(np.linalg.norm(pts[:, None, :] - centre[None, :, :], axis=-1))
+                if dist <= sc.rod.radius:
+                    raise ScenarioError(f"{key}.light", f"is inside the stem (distance {dist:.3g} "
+                                                        f"<= radius {sc.rod.radius})")
+        if isinstance(st, Nutation) and st.source is not None and st.source > L:
+            raise ScenarioError(f"{key}.source", f"must lie in [0, rod.length = {L}]")
+        if isinstance(st, Thigmotropism):
+            if st.contact > L:
+                raise ScenarioError(f"{key}.contact", f"must lie in [0, rod.length = {L}]")
+            if st.pole_radius is not None:
+                ratio = st.omega * (sc.rod.radius + st.pole_radius) / st.U
+                if abs(ratio) > 1:
+                    raise ScenarioError(f"{key}.omega", "no helix fits the pole: "
+                                        f"omega (a + c)/U = {ratio:.3g} > 1 (SI Sec. 8F)")
+
+
+# ---------------------------------------------------------------------------------------
+# files, presets and overrides
+
+
+def preset_names() -> list[str]:
+    """Names of the presets shipped with the package, sorted."""
+    root = resources.files("coupling") / "presets"
+    return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".toml"))
+
+
+def preset_text(name: str) -> str:
+    root = resources.files("coupling") / "presets"
+    f = root / f"{name}.toml"
+    if not f.is_file():
+        near = difflib_close(name, preset_names())
+        raise ScenarioError("", f"no scenario file or preset named {name!r}{near}")
+    return f.read_text()
+
+
+def preset_description(name: str) -> str:
+    return tomllib.loads(preset_text(name)).get("description", "")
+
+
+def difflib_close(name: str, names: list[str]) -> str:
+    import difflib
+
+    near = difflib.get_close_matches(name, names, n=1)
+    return f" (did you mean {near[0]!r}?)" if near else "; 'tropism presets' lists them"
+
+
+def _parse_value(text: str):
+    """A ``--set`` value as TOML (numbers, lists, booleans, quoted strings), else a string."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def apply_overrides(table: dict, overrides: list[str] | dict | None) -> dict:
+    """Return a copy of ``table`` with ``KEY=VALUE`` overrides applied (dotted keys)."""
+    table = copy.deepcopy(table)
+    if not overrides:
+        return table
+    items = overrides.items() if isinstance(overrides, dict) else None
+    if items is None:
+        items = []
+        for ov in overrides:
+            if "=" not in ov:
+                raise ScenarioError(ov, "an override is KEY=VALUE (e.g. stimulus.0.C=2.5)")
+            k, v = ov.split("=", 1)
+            items.append((k.strip(), _parse_value(v.strip())))
+    for key, value in items:
+        parts = key.split(".")
+        node = table
+        for j, part in enumerate(parts[:-1]):
+            where = ".".join(parts[: j + 1])
+            if isinstance(node, list):
+                if not part.isdigit() or int(part) >= len(node):
+                    raise ScenarioError(where, f"no entry {part!r} (the list has {len(node)})")
+                node = node[int(part)]
+            else:
+                nxt = node.get(part)
+                if nxt is None:
+                    nxt = node[part] = {}
+                if not isinstance(nxt, (dict, list)):
+                    raise ScenarioError(where, "is a value, not a table")
+                node = nxt
+        last = parts[-1]
+        if isinstance(node, list):
+            raise ScenarioError(key, "cannot replace a whole list entry; set its keys")
+        node[last] = value
+    return table
+
+
+def load_scenario(source: str | os.PathLike | dict | Scenario,
+                  overrides: list[str] | dict | None = None) -> Scenario:
+    """Load a scenario from a TOML path, a preset name, a table or a :class:`Scenario`.
+
+    Parameters
+    ----------
+    source
+        Path to a ``.toml`` file, the name of a preset (``tropism presets``), a table as
+        read from TOML, or a scenario (overrides then apply to its resolved table).
+    overrides
+        ``["stimulus.0.C=2.5", ...]`` or ``{"stimulus.0.C": 2.5}``.
+    """
+    if isinstance(source, Scenario):
+        table = scenario_table(source)
+    elif isinstance(source, dict):
+        table = source
+    else:
+        path = Path(source)
+        if path.is_file():
+            text = path.read_text()
+            origin = str(path)
+        elif path.suffix == ".toml" or os.sep in str(source):
+            raise ScenarioError("", f"no scenario file {str(source)!r}")
+        else:
+            text = preset_text(str(source))
+            origin = f"preset {source}"
+        try:
+            table = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as err:
+            raise ScenarioError("", f"{origin}: not valid TOML ({err})") from None
+    return scenario_from_table(apply_overrides(table, overrides))
+
+
+def scenario_table(sc: Scenario) -> dict:
+    """The resolved table of a scenario: every key with its value, defaults included."""
+    table = to_table(sc)
+    # the discriminating "type" first, for the reader
+    table["stimulus"] = [{"type": st.type, **to_table(st)} for st in sc.stimulus]
+    table["obstacle"] = [to_table(ob) for ob in sc.obstacle]
+    if table["time"].get("output_every") is None:
+        table["time"]["output_every"] = sc.time.output_interval
+    for i, st in enumerate(sc.stimulus):
+        if isinstance(st, Nutation) and st.source is None:
+            table["stimulus"][i]["source"] = sc.rod.length
+    if not table["obstacle"]:
+        del table["obstacle"]
+    if not table["stimulus"]:
+        del table["stimulus"]
+    return table
+
+
+def scenario_to_toml(sc: Scenario) -> str:
+    """TOML text of the resolved scenario (loading it gives an equal :class:`Scenario`)."""
+    return dumps_toml(scenario_table(sc))
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return json.dumps(v)  # JSON string escapes are valid TOML basic strings
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
+    raise TypeError(f"cannot write {v!r} as TOML")
+
+
+def dumps_toml(table: dict) -> str:
+    """Compact TOML: scalars and lists inline, tables as ``[a.b]``, ``[[stimulus]]`` arrays."""
+    lines: list[str] = []
+
+    def is_table_array(v):
+        return isinstance(v, list) and bool(v) and all(isinstance(x, dict) for x in v)
+
+    def body(tab: dict, path: str):
+        for k, v in tab.items():
+            if not isinstance(v, dict) and not is_table_array(v):
+                lines.append(f"{k} = {_toml_value(v)}")
+        for k, v in tab.items():
+            if isinstance(v, dict):
+                sub = f"{path}.{k}" if path else k
+                lines.extend(["", f"[{sub}]"])
+                body(v, sub)
+        for k, v in tab.items():
+            if is_table_array(v):
+                if path:
+                    raise TypeError("nested arrays of tables are not written")
+                for item in v:
+                    lines.extend(["", f"[[{k}]]"])
+                    body(item, k)
+
+    body(table, "")
+    return "\n".join(lines) + "\n"

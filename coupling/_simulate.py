@@ -1,0 +1,272 @@
+"""The time loop: quasi-static rod, intrinsic curvature and stretch advanced in time.
+
+At every time the rod is in equilibrium (SI Sec. 1: the elastic time scale is far shorter
+than growth), so the state is just ``uhat(S, t)`` (and ``gamma(S, t)`` under the tip
+growth law). Without loads ``u = uhat`` and the shape follows by integrating SI Eqs. 3-4
+from the clamped base. The curvature laws (SI Eq. 50: stimuli add; SI Eq. 22:
+autotropism ``- xi u``) are advanced by forward Euler (as in the SI) or by Heun's
+second-order scheme (the default).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from rod import FrameIntegrator, RodShape, frenet, metrics
+
+from ._errors import SimulationError
+from ._laws import Context, ThigmotropismLaw, make_law, tip_growth_rate
+from ._outputs import Progress, RunWriter
+from ._scenario import Scenario, load_scenario
+
+__all__ = ["Result", "Simulation", "simulate", "run", "output_times"]
+
+
+@dataclass
+class Result:
+    """A finished (or interrupted) run, at the output times.
+
+    Attributes
+    ----------
+    t
+        Output times, ``(m,)``.
+    S
+        Material arc length of the nodes, ``(n,)``.
+    s
+        Current arc length, ``(m, n)``.
+    r
+        Centreline, ``(m, n, 3)``.
+    R
+        Frames, ``(m, n, 3, 3)``, columns ``d1, d2, d3``.
+    u, uhat
+        Curvature and intrinsic curvature in the local frame, ``(m, n, 3)``.
+    gamma
+        Growth stretch, ``(m, n)``.
+    kappa, tau
+        Frenet curvature and torsion (SI Eqs. 6-7), ``(m, n)``.
+    metrics
+        SI Sec. 5 metrics: ``length, alignment, curvature, torsion``, each ``(m,)``.
+    """
+
+    scenario: Scenario
+    t: np.ndarray
+    S: np.ndarray
+    s: np.ndarray
+    r: np.ndarray
+    R: np.ndarray
+    u: np.ndarray
+    uhat: np.ndarray
+    gamma: np.ndarray
+    kappa: np.ndarray
+    tau: np.ndarray
+    metrics: dict[str, np.ndarray]
+    outdir: Path | None = None
+
+    @property
+    def tip(self) -> np.ndarray:
+        """Tip positions, ``(m, 3)``."""
+        return self.r[:, -1]
+
+    def shape(self, i: int) -> RodShape:
+        return RodShape(S=self.S, s=self.s[i], r=self.r[i], R=self.R[i])
+
+
+@dataclass
+class _Frames:
+    """Accumulates output frames in memory."""
+
+    t: list = field(default_factory=list)
+    rows: list = field(default_factory=list)
+
+
+class Simulation:
+    """One run of a scenario, step by step (the object behind :func:`simulate`)."""
+
+    def __init__(self, scenario: Scenario):
+        sc = scenario
+        self.sc = sc
+        n = sc.rod.nodes
+        self.S = np.linspace(0.0, sc.rod.length, n)
+        self.frames = FrameIntegrator(self.S, order=sc.rod.magnus_order)
+        self.base_r = np.asarray(sc.rod.base.position, float)
+        self._base_R0 = sc.rod.base_frame(0.0)
+        self.laws = [make_law(st, sc) for st in sc.stimulus]
+        self.xi = sc.growth.autotropism
+        self.g = sc.mechanics.g
+        self.vertical = -self.g
+        self.tip_growth = sc.growth.model == "tip"
+        self.poles = [law for law in self.laws
+                      if isinstance(law, ThigmotropismLaw) and law.khat is not None]
+        self.frozen = np.zeros(n, dtype=bool)
+        self.khat = min((law.khat for law in self.poles), default=None)
+        # state
+        self.t = 0.0
+        self.uhat = np.zeros((n, 3))
+        self.uhat[:, :2] = sc.rod.initial_curvature
+        self.gamma = np.ones(n)
+
+    # -- configuration ------------------------------------------------------------------
+
+    def gamma_at(self, t: float, gamma_state: np.ndarray) -> np.ndarray:
+        if self.tip_growth:
+            return gamma_state
+        return np.full(self.S.size, 1.0 + self.sc.growth.rate * t)
+
+    def configuration(self, t: float, uhat: np.ndarray, gamma: np.ndarray):
+        """Equilibrium curvature and shape at time ``t``: without loads ``u = uhat``."""
+        u = uhat
+        R0 = self.sc.rod.base_frame(t, self._base_R0) if self.sc.rod.base_moves else self._base_R0
+        shape = self.frames(u, gamma, base_R=R0, base_r=self.base_r)
+        return u, shape
+
+    # -- dynamics -----------------------------------------------------------------------
+
+    def rates(self, t: float, uhat: np.ndarray, gamma_state: np.ndarray,
+              accepted: bool = False):
+        """``(d uhat/dt, d gamma/dt)`` at time ``t`` (SI Eqs. 22, 42, 50).
+
+        ``accepted``: the state is the accepted one at ``t`` (the first stage of a step),
+        so delayed signals record it in their history.
+        """
+        gamma = self.gamma_at(t, gamma_state)
+        u, shape = self.configuration(t, uhat, gamma)
+        ctx = Context(t=t, shape=shape, u=u, uhat=uhat, gamma=gamma, accepted=accepted)
+        du = np.zeros_like(uhat)
+        for law in self.laws:
+            du += law.rate(ctx)
+        if self.xi:
+            du[:, :2] -= self.xi * u[:, :2]
+        if self.khat is not None:
+            du[self.frozen] = 0.0
+        dg = tip_growth_rate(self.sc.growth, shape) if self.tip_growth else None
+        return du, dg
+
+    def _project(self) -> None:
+        """Pole-limited curvature (SI Sec. 8F): freeze each node that reaches ``khat``."""
+        if self.khat is None:
+            return
+        k = np.hypot(self.uhat[:, 0], self.uhat[:, 1])
+        hit = (k >= self.khat) & ~self.frozen
+        if hit.any():
+            self.uhat[hit, :2] *= (self.khat / k[hit])[:, None]
+            self.frozen |= hit
+
+    def step(self, dt: float) -> None:
+        t, y, g = self.t, self.uhat, self.gamma
+        k1, l1 = self.rates(t, y, g, accepted=True)
+        if self.sc.time.scheme == "euler":
+            y_new = y + dt * k1
+            g_new = g + dt * l1 if self.tip_growth else g
+        else:
+            y1 = y + dt * k1
+            g1 = g + dt * l1 if self.tip_growth else g
+            k2, l2 = self.rates(t + dt, y1, g1)
+            y_new = y + 0.5 * dt * (k1 + k2)
+            g_new = g + 0.5 * dt * (l1 + l2) if self.tip_growth else g
+        if not np.all(np.isfinite(y_new)):
+            raise SimulationError(f"the curvature became non-finite at t = {t + dt:.6g}; "
+                                  "reduce time.dt")
+        if self.tip_growth and np.any(g_new <= 0):
+            raise SimulationError(f"the growth stretch reached zero at t = {t + dt:.6g} "
+                                  "(SI Eq. 42 gives negative growth here)")
+        self.t, self.uhat, self.gamma = t + dt, y_new, g_new
+        self._project()
+
+    # -- observation --------------------------------------------------------------------
+
+    def observe(self):
+        gamma = self.gamma_at(self.t, self.gamma)
+        u, shape = self.configuration(self.t, self.uhat, gamma)
+        kappa, tau = frenet(self.S, u, gamma)
+        m = metrics(shape, u, gamma, vertical=self.vertical)
+        return shape, u, gamma, kappa, tau, m
+
+    def run(self, outdir: str | Path | None = None, progress: bool | None = None) -> Result:
+        sc = self.sc
+        times = output_times(sc.time.end, sc.time.output_interval)
+        writer = RunWriter(outdir, sc) if outdir is not None else None
+        bar = Progress(sc.time.end, enabled=progress, label=sc.name)
+        frames = _Frames()
+
+        def emit():
+            shape, u, gamma, kappa, tau, m = self.observe()
+            frames.t.append(self.t)
+            frames.rows.append((shape, u.copy(), self.uhat.copy(), gamma.copy(), kappa, tau, m))
+            if writer is not None:
+                writer.write(self.t, shape, u, self.uhat, gamma, kappa, tau, m)
+
+        self._project()
+        try:
+            emit()
+            for t_next in times[1:]:
+                # equal sub-steps no longer than time.dt that land on the output time
+                n_sub = max(1, math.ceil((t_next - self.t) / sc.time.dt - 1e-9))
+                h = (t_next - self.t) / n_sub
+                for _ in range(n_sub):
+                    self.step(h)
+                    bar.update(self.t)
+                self.t = float(t_next)
+                emit()
+        finally:
+            bar.close()
+            if writer is not None:
+                writer.close()
+        return _collect(sc, self.S, frames, Path(outdir) if outdir is not None else None)
+
+
+def output_times(end: float, every: float) -> np.ndarray:
+    """``0, every, 2 every, ...`` up to ``end``, with ``end`` itself always included."""
+    k = int(math.floor(end / every * (1 + 1e-12)))
+    t = every * np.arange(k + 1)
+    if end - t[-1] > 1e-9 * every:
+        t = np.append(t, end)
+    else:
+        t[-1] = end
+    return t
+
+
+def _collect(sc: Scenario, S: np.ndarray, frames: _Frames, outdir: Path | None) -> Result:
+    rows = frames.rows
+    ms = [row[6] for row in rows]
+    return Result(
+        scenario=sc,
+        t=np.array(frames.t),
+        S=S,
+        s=np.array([row[0].s for row in rows]),
+        r=np.array([row[0].r for row in rows]),
+        R=np.array([row[0].R for row in rows]),
+        u=np.array([row[1] for row in rows]),
+        uhat=np.array([row[2] for row in rows]),
+        gamma=np.array([row[3] for row in rows]),
+        kappa=np.array([row[4] for row in rows]),
+        tau=np.array([row[5] for row in rows]),
+        metrics={k: np.array([getattr(m, k) for m in ms])
+                 for k in ("length", "alignment", "curvature", "torsion")},
+        outdir=outdir,
+    )
+
+
+def simulate(scenario: Scenario, outdir: str | Path | None = None,
+             progress: bool | None = None) -> Result:
+    """Run a scenario to ``time.end``; write the contract's outputs to ``outdir`` if given.
+
+    Parameters
+    ----------
+    scenario
+        A validated :class:`~coupling.Scenario` (see :func:`~coupling.load_scenario`).
+    outdir
+        Run folder for ``scenario.toml``, ``tip.csv``, ``metrics.csv`` and ``rod.pvd``.
+    progress
+        Show a progress bar (default: only on a terminal, for runs longer than 2 s).
+    """
+    return Simulation(scenario).run(outdir, progress=progress)
+
+
+def run(source, overrides=None, outdir: str | Path | None = None,
+        progress: bool | None = None) -> Result:
+    """Load (file, preset name or table, with overrides) and run: ``run("fig5-Q1-C2.5")``."""
+    return simulate(load_scenario(source, overrides), outdir, progress)

@@ -1,0 +1,118 @@
+"""Minimal VTK XML writers (PolyData ``.vtp``, UnstructuredGrid ``.vtu``, collection ``.pvd``).
+
+Binary inline data (base64, UInt64 headers): compact, read by ParaView, VTK and pyvista,
+and needs no VTK installation to write. Every file is written atomically (temporary file
+then rename), so a killed run never leaves a half-written file behind.
+"""
+
+from __future__ import annotations
+
+import base64
+import os
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["write_vtp_polyline", "write_vtu", "write_pvd", "atomic_write_text",
+           "atomic_write_bytes"]
+
+_VTK_TYPES = {
+    np.dtype(np.float64): "Float64",
+    np.dtype(np.float32): "Float32",
+    np.dtype(np.int64): "Int64",
+    np.dtype(np.int32): "Int32",
+    np.dtype(np.uint8): "UInt8",
+}
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    with open(tmp, "wb") as fh:
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def atomic_write_text(path: str | os.PathLike, text: str) -> None:
+    atomic_write_bytes(path, text.encode())
+
+
+def _array(name: str | None, values: np.ndarray, indent: str = "        ") -> str:
+    a = np.ascontiguousarray(values)
+    if a.dtype not in _VTK_TYPES:
+        a = a.astype(np.float64)
+    ncomp = 1 if a.ndim == 1 else int(np.prod(a.shape[1:]))
+    raw = a.tobytes()
+    payload = base64.b64encode(np.uint64(len(raw)).tobytes() + raw).decode()
+    nm = f' Name="{name}"' if name else ""
+    return (f'{indent}<DataArray type="{_VTK_TYPES[a.dtype]}"{nm} '
+            f'NumberOfComponents="{ncomp}" format="binary">{payload}</DataArray>\n')
+
+
+def _point_data(point_data: Mapping[str, np.ndarray]) -> str:
+    out = "      <PointData>\n"
+    for name, v in point_data.items():
+        out += _array(name, np.asarray(v))
+    return out + "      </PointData>\n"
+
+
+def _header(kind: str) -> str:
+    return ('<?xml version="1.0"?>\n'
+            f'<VTKFile type="{kind}" version="1.0" byte_order="LittleEndian" '
+            'header_type="UInt64">\n')
+
+
+def write_vtp_polyline(path, points: np.ndarray, point_data: Mapping[str, np.ndarray],
+                       field_data: Mapping[str, float] | None = None) -> None:
+    """One polyline through ``points`` ``(n, 3)`` with named point data ``(n,)``/``(n, k)``."""
+    points = np.asarray(points, dtype=np.float64)
+    n = points.shape[0]
+    text = _header("PolyData") + "  <PolyData>\n"
+    if field_data:
+        text += "    <FieldData>\n"
+        for k, v in field_data.items():
+            text += _array(k, np.atleast_1d(np.asarray(v, dtype=np.float64)), "      ")
+        text += "    </FieldData>\n"
+    text += f'    <Piece NumberOfPoints="{n}" NumberOfLines="1">\n'
+    text += _point_data(point_data)
+    text += "      <Points>\n" + _array(None, points) + "      </Points>\n"
+    text += "      <Lines>\n"
+    text += _array("connectivity", np.arange(n, dtype=np.int64))
+    text += _array("offsets", np.array([n], dtype=np.int64))
+    text += "      </Lines>\n    </Piece>\n  </PolyData>\n</VTKFile>\n"
+    atomic_write_text(path, text)
+
+
+# VTK cell type ids
+VTK_CELL = {"triangle": 5, "quad": 9, "tetra": 10, "wedge": 13, "hexahedron": 12}
+
+
+def write_vtu(path, points: np.ndarray, cells: np.ndarray, cell_type: str,
+              point_data: Mapping[str, np.ndarray]) -> None:
+    """An unstructured grid of one cell type, ``cells`` ``(m, k)`` point indices."""
+    points = np.asarray(points, dtype=np.float64)
+    cells = np.asarray(cells, dtype=np.int64)
+    m, k = cells.shape
+    text = _header("UnstructuredGrid") + "  <UnstructuredGrid>\n"
+    text += f'    <Piece NumberOfPoints="{points.shape[0]}" NumberOfCells="{m}">\n'
+    text += _point_data(point_data)
+    text += "      <Points>\n" + _array(None, points) + "      </Points>\n"
+    text += "      <Cells>\n"
+    text += _array("connectivity", cells.ravel())
+    text += _array("offsets", (np.arange(1, m + 1) * k).astype(np.int64))
+    text += _array("types", np.full(m, VTK_CELL[cell_type], dtype=np.uint8))
+    text += "      </Cells>\n    </Piece>\n  </UnstructuredGrid>\n</VTKFile>\n"
+    atomic_write_text(path, text)
+
+
+def write_pvd(path, entries: list[tuple[float, str]]) -> None:
+    """A ``.pvd`` collection: ``(time, relative file name)`` per entry."""
+    text = ('<?xml version="1.0"?>\n<VTKFile type="Collection" version="1.0" '
+            'byte_order="LittleEndian">\n  <Collection>\n')
+    for t, name in entries:
+        text += f'    <DataSet timestep="{t:.12g}" group="" part="0" file="{name}"/>\n'
+    text += "  </Collection>\n</VTKFile>\n"
+    atomic_write_text(path, text)

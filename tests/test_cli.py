@@ -1,0 +1,94 @@
+"""The ``tropism`` command: exit status, one-line errors, outputs as the run goes."""
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+
+from coupling.cli import main
+
+TROPISM = [sys.executable, "-m", "coupling.cli"]
+
+
+def run_cli(*args, cwd=None):
+    return subprocess.run([*TROPISM, *args], capture_output=True, text=True, cwd=cwd)
+
+
+@pytest.mark.parametrize("args,key", [
+    (["run", "fig5-Q1-C2.5", "--set", "time.dt=-1"], "time.dt"),
+    (["run", "fig5-Q1-C2.5", "--set", "rod.nodes=2"], "rod.nodes"),
+    (["run", "fig5-Q1-C2.5", "--set", "stimulus.0.light.position=[0, 0.5, 0]"],
+     "stimulus.0.light"),
+    (["run", "fig5-Q1-C2.5", "--set", "stimulus.0.U=0"], "stimulus.0.U"),
+    (["run", "fig5-Q1-C2.5", "--set", "rod.colour=1"], "rod.colour"),
+    (["run", "fig5-Q1-C2.5", "--set", "transport.D=-1"], "transport.D"),
+    (["run", "fig5-Q1-C2.5", "--set", "time.end=nan"], "time.end"),
+    (["run", "no-such-preset"], "no-such-preset"),
+    (["show", "no-such-preset"], "no-such-preset"),
+    (["run"], "scenario"),
+    (["frobnicate"], "frobnicate"),
+])
+def test_bad_input_is_one_line_and_status_2(args, key, tmp_path):
+    p = run_cli(*args, cwd=tmp_path)
+    assert p.returncode == 2, p.stderr
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in p.stderr, p.stderr
+    assert key in lines[0]
+
+
+def test_run_writes_the_contract_outputs(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["run", "fig8a-nutation", "-o", str(out), "--set", "time.end=0.5"]) == 0
+    for f in ("scenario.toml", "tip.csv", "metrics.csv", "rod.pvd"):
+        assert (out / f).is_file()
+    with open(out / "tip.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert list(rows[0]) == ["t", "x", "y", "z", "d3x", "d3y", "d3z"]
+    with open(out / "metrics.csv") as fh:
+        mrows = list(csv.DictReader(fh))
+    assert list(mrows[0]) == ["t", "length", "alignment", "curvature", "torsion"]
+    assert len(rows) == len(mrows) == 17  # 0.5 / (2 pi / 200), plus t = 0 and the end
+    entries = ET.parse(out / "rod.pvd").getroot().findall(".//DataSet")
+    assert len(entries) == len(rows)
+    assert np.allclose([float(e.get("timestep")) for e in entries],
+                       [float(r["t"]) for r in rows])
+    for e in entries:
+        assert (out / e.get("file")).is_file()
+    assert "fig8a-nutation" in capsys.readouterr().out
+
+
+def test_presets_and_show(capsys):
+    assert main(["presets"]) == 0
+    listing = capsys.readouterr().out.splitlines()
+    assert len(listing) >= 40
+    assert all(len(line.split(None, 1)) == 2 for line in listing)  # name and description
+    assert main(["show", "fig4-s2-C1"]) == 0
+    assert 'type = "gravitropism"' in capsys.readouterr().out
+
+
+def test_a_killed_run_keeps_its_finished_outputs(tmp_path):
+    """SIGKILL mid-run: every output time written so far is whole and listed."""
+    out = tmp_path / "killed"
+    p = subprocess.Popen([*TROPISM, "run", "fig6-s5-day-night", "-o", str(out), "-q",
+                          "--set", "time.dt=0.002"], stdout=subprocess.DEVNULL,
+                         stderr=subprocess.DEVNULL)
+    deadline = time.time() + 60
+    while time.time() < deadline:
+        if (out / "rod.pvd").exists() and len(list((out / "rod").glob("*.vtp"))) >= 5:
+            break
+        time.sleep(0.05)
+    os.kill(p.pid, signal.SIGKILL)
+    p.wait()
+    entries = ET.parse(out / "rod.pvd").getroot().findall(".//DataSet")
+    assert len(entries) >= 5
+    for e in entries:
+        ET.parse(out / e.get("file"))  # every listed file parses
+    rows = (out / "tip.csv").read_text().splitlines()
+    assert len(rows) - 1 >= len(entries) - 1
+    assert all(len(r.split(",")) == 7 for r in rows[: len(entries)])

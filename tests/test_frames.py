@@ -1,0 +1,96 @@
+"""Kinematics of the rod (SI Eqs. 3-4): exact helix, orthonormal frames, fitted orders."""
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from rod import FrameIntegrator, frenet, rotation_about
+
+from .analytical import clothoid, helix
+
+# A constant twist is integrated by its exact SE(3) exponential: only round-off remains,
+# ~1e-15 per segment, accumulated over ~log2(n) levels of the prefix product.
+ROUND_OFF = 1e-10
+
+
+@pytest.mark.parametrize("order", [2, 4])
+@pytest.mark.parametrize("u", [(3.0, -1.0, 0.5), (0.0, 7.0, 0.0), (1e-9, 0.0, 0.0), (0, 0, 2.0)])
+def test_constant_curvature_gives_the_exact_helix(order, u):
+    S = np.linspace(0.0, 1.3, 57)
+    gamma = 1.25
+    shape = FrameIntegrator(S, order)(np.tile(u, (S.size, 1)), gamma)
+    r, R = helix(S, u, gamma)
+    assert np.abs(shape.r - r).max() < ROUND_OFF
+    assert np.abs(shape.R - R).max() < ROUND_OFF
+    assert np.allclose(shape.s, gamma * S, atol=ROUND_OFF)
+
+
+def test_base_frame_and_position_are_applied(rng):
+    S = np.linspace(0.0, 1.0, 31)
+    u = np.tile([0.4, 2.0, -0.3], (S.size, 1))
+    R0 = rotation_about(rng.normal(size=3), 1.1)
+    r0 = rng.normal(size=3)
+    shape = FrameIntegrator(S)(u, 1.0, base_R=R0, base_r=r0)
+    r, R = helix(S, u[0])
+    assert np.abs(shape.r - (r0 + r @ R0.T)).max() < ROUND_OFF
+    assert np.abs(shape.R - R0 @ R).max() < ROUND_OFF
+
+
+def test_frames_stay_orthonormal(rng):
+    S = np.linspace(0.0, 1.0, 401)
+    u = 20 * rng.normal(size=(S.size, 3))
+    shape = FrameIntegrator(S)(u, 1.0 + rng.random(S.size))
+    err = np.einsum("nki,nkj->nij", shape.R, shape.R) - np.eye(3)
+    assert np.abs(err).max() < ROUND_OFF
+    assert np.allclose(np.linalg.det(shape.R), 1.0, atol=ROUND_OFF)
+
+
+def _fit_order(errors, ns):
+    return -np.polyfit(np.log(ns), np.log(errors), 1)[0]
+
+
+@pytest.mark.parametrize("order", [2, 4])
+def test_clothoid_convergence_rate(order):
+    """u = (0, b S, 0): tip error against the Fresnel closed form, order fitted."""
+    b = 6.0
+    ns = np.array([11, 21, 41, 81])
+    errs = []
+    for n in ns:
+        S = np.linspace(0, 1.0, n)
+        u = np.zeros((n, 3))
+        u[:, 1] = b * S
+        errs.append(np.linalg.norm(FrameIntegrator(S, order)(u).r[-1] - clothoid(S, b)[-1]))
+    assert abs(_fit_order(errs, ns - 1) - order) < 0.2
+
+
+@pytest.mark.parametrize("order", [2, 4])
+def test_3d_convergence_rate_against_an_independent_integrator(order):
+    """Variable u(S) and gamma(S) in 3D, against scipy's DOP853 at rtol 1e-12."""
+    uf = lambda S: np.array([np.sin(3 * S), 2 * np.cos(2 * S), S**2])  # noqa: E731
+    gf = lambda S: 1 + 0.5 * S  # noqa: E731
+
+    def rhs(S, y):
+        R = y[3:].reshape(3, 3)
+        w = gf(S) * uf(S)
+        W = np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
+        return np.concatenate([gf(S) * R[:, 2], (R @ W).ravel()])
+
+    ref = solve_ivp(rhs, (0, 1), np.concatenate([np.zeros(3), np.eye(3).ravel()]),
+                    method="DOP853", rtol=1e-12, atol=1e-13).y[:3, -1]
+    ns = np.array([11, 21, 41, 81])
+    errs = []
+    for n in ns:
+        S = np.linspace(0, 1.0, n)
+        shape = FrameIntegrator(S, order)(uf(S).T, gf(S))
+        errs.append(np.linalg.norm(shape.r[-1] - ref))
+    assert abs(_fit_order(errs, ns - 1) - order) < 0.2
+
+
+def test_frenet_of_a_helix():
+    """u = k (cos(w s), sin(w s), 0): kappa = k, tau = w (SI Eqs. 6-7); FD error O(h^2)."""
+    S = np.linspace(0, 1, 2001)
+    k, w = 2.0, 5.0
+    u = np.stack([k * np.cos(w * S), k * np.sin(w * S), np.zeros_like(S)], 1)
+    kappa, tau = frenet(S, u)
+    assert np.allclose(kappa, k, atol=1e-12)
+    assert np.abs(tau - w).max() < 1e-4  # second-order differences, h = 5e-4

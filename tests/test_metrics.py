@@ -1,0 +1,47 @@
+"""SI Sec. 5 metrics on shapes whose values are known."""
+
+import numpy as np
+
+from rod import FrameIntegrator, metrics
+
+from .analytical import arc_alignment
+
+# Trapezoidal rule on 2001 nodes for smooth integrands: error ~ L h^2 f''/12 ~ 1e-7.
+QUADRATURE = 1e-6
+
+
+def test_circular_arc():
+    S = np.linspace(0, 1, 2001)
+    k = 1.7
+    u = np.zeros((S.size, 3))
+    u[:, 1] = k
+    shape = FrameIntegrator(S)(u)
+    m = metrics(shape, u)
+    assert abs(m.curvature - k) < 1e-12
+    assert abs(m.torsion) < 1e-12
+    assert abs(m.alignment - arc_alignment(k, 1.0)) < QUADRATURE
+    assert abs(m.length - 1.0) < 1e-12
+
+
+def test_helix_torsion_and_growth_length():
+    """u = k (cos(w s), sin(w s), 0) on a rod stretched by gamma: torsion metric = w^2."""
+    S = np.linspace(0, 2, 4001)
+    gamma = 1.3
+    k, w = 3.0, 4.0
+    s = gamma * S
+    u = np.stack([k * np.cos(w * s), k * np.sin(w * s), np.zeros_like(S)], 1)
+    shape = FrameIntegrator(S)(u, gamma)
+    m = metrics(shape, u, gamma)
+    assert abs(m.length - 2 * gamma) < 1e-12
+    assert abs(m.curvature - k) < 1e-12
+    assert abs(m.torsion - w**2) < 1e-3  # FD derivative error O(h^2) at h = 5e-4, squared
+
+
+def test_straight_vertical_and_horizontal():
+    S = np.linspace(0, 1, 11)
+    u = np.zeros((11, 3))
+    up = FrameIntegrator(S)(u)
+    assert abs(metrics(up, u).alignment - 1.0) < 1e-14
+    R = np.array([[0.0, 0, 1], [0, 1, 0], [-1, 0, 0]])  # d3 along x
+    flat = FrameIntegrator(S)(u, base_R=R)
+    assert abs(metrics(flat, u).alignment) < 1e-14

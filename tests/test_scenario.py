@@ -1,0 +1,150 @@
+"""Scenario files: every bad-input class is refused with the key named; overrides;
+the resolved scenario reproduces the run."""
+
+import math
+import sys
+
+import numpy as np
+import pytest
+
+from coupling import (
+    ScenarioError,
+    apply_overrides,
+    load_scenario,
+    preset_names,
+    scenario_to_toml,
+    simulate,
+)
+from coupling._scenario import tomllib
+
+
+def base_table():
+    return {
+        "name": "t",
+        "time": {"end": 1.0, "dt": 0.01},
+        "stimulus": [{"type": "phototropism", "C": 1.0, "U": 1.0,
+                      "light": {"position": [1.0, 1.0, 0.0]}}],
+    }
+
+
+BAD = [
+    # (override, key named in the message, words in the message)
+    ({"rod.lenght": 1.0}, "rod.lenght", "did you mean 'rod.length'"),
+    ({"colour": "green"}, "colour", "unknown key"),
+    ({"time.dt": -1e-3}, "time.dt", "> 0"),
+    ({"time.dt": 0.0}, "time.dt", "> 0"),
+    ({"time.dt": 2.0}, "time.dt", "must not exceed"),
+    ({"time.end": "long"}, "time.end", "a number"),
+    ({"time.end": math.nan}, "time.end", "finite"),
+    ({"time.end": math.inf}, "time.end", "finite"),
+    ({"rod.nodes": 2}, "rod.nodes", ">= 3"),
+    ({"rod.nodes": 10.5}, "rod.nodes", "integer"),
+    ({"rod.nodes": True}, "rod.nodes", "integer"),
+    ({"rod.radius": -0.1}, "rod.radius", "> 0"),
+    ({"rod.initial_curvature": [1.0]}, "rod.initial_curvature", "2 entries"),
+    ({"rod.base.d1": [0.0, 0.0, 1.0]}, "rod.base.d1", "orthogonal"),
+    ({"rod.base.d3": [0.0, 0.0, 0.0]}, "rod.base.d3", "nonzero"),
+    ({"stimulus.0.U": 0.0}, "stimulus.0.U", "> 0"),
+    ({"stimulus.0.Q": -1.0}, "stimulus.0.Q", ">= 0"),
+    ({"stimulus.0.light.position": [0.0, 0.0, 0.0]}, "stimulus.0.light", "inside the stem"),
+    ({"stimulus.0.light.position": [0.01, 0.0, 0.5]}, "stimulus.0.light", "inside the stem"),
+    ({"stimulus.0.type": "magnetotropism"}, "stimulus.0.type", "must be one of"),
+    ({"stimulus.0.intensity": "day-night"}, "stimulus.0.light.omega", "day-night"),
+    ({"transport.D": -0.01}, "transport.D", ">= 0"),
+    ({"transport.D": 0.01}, "transport.D", "fem"),
+    ({"transport.model": "magic"}, "transport.model", "must be one of"),
+    ({"growth.rate": -2.0}, "growth.rate", "gamma"),
+    ({"growth.autotropism": -1.0}, "growth.autotropism", ">= 0"),
+    ({"time.scheme": "rk45"}, "time.scheme", "must be one of"),
+    ({"mechanics.gravity": [0, 0]}, "mechanics.gravity", "3 entries"),
+]
+
+
+@pytest.mark.parametrize("override,key,words", BAD)
+def test_bad_input_names_the_key(override, key, words):
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(base_table(), override)
+    msg = str(info.value)
+    assert msg.startswith(key), msg
+    assert words in msg, msg
+    assert "\n" not in msg
+
+
+def test_missing_required_values():
+    t = base_table()
+    del t["time"]["end"]
+    with pytest.raises(ScenarioError, match=r"^time\.end: missing required key"):
+        load_scenario(t)
+    t = base_table()
+    del t["stimulus"][0]["U"]
+    with pytest.raises(ScenarioError, match=r"^stimulus\.0\.U: missing required key"):
+        load_scenario(t)
+    t = base_table()
+    del t["time"]
+    with pytest.raises(ScenarioError, match=r"^time: missing required key"):
+        load_scenario(t)
+
+
+def test_light_needs_exactly_one_kind():
+    with pytest.raises(ScenarioError, match="exactly one"):
+        load_scenario(base_table(), {"stimulus.0.light.direction": [1.0, 0.0, 0.0]})
+
+
+def test_nutation_source_outside_the_stem():
+    t = base_table()
+    t["stimulus"] = [{"type": "nutation", "C": 1.0, "U": 1.0, "source": 1.5}]
+    with pytest.raises(ScenarioError, match=r"^stimulus\.0\.source"):
+        load_scenario(t)
+
+
+def test_helix_cannot_fit_the_pole():
+    t = base_table()
+    t["stimulus"] = [{"type": "thigmotropism", "C": 1.0, "U": 0.1, "omega": 6.0,
+                      "pole_radius": 0.05}]
+    with pytest.raises(ScenarioError, match=r"^stimulus\.0\.omega: no helix"):
+        load_scenario(t)
+
+
+def test_overrides_parse_toml_values():
+    t = apply_overrides(base_table(), ["stimulus.0.C=2.5", "rod.base.d3=[0, 1, 0]",
+                                       'transport.model="closed-form"', "output.vtk=false"])
+    assert t["stimulus"][0]["C"] == 2.5
+    assert t["rod"]["base"]["d3"] == [0, 1, 0]
+    assert t["output"]["vtk"] is False
+    with pytest.raises(ScenarioError, match="stimulus.5"):
+        apply_overrides(base_table(), ["stimulus.5.C=1"])
+    with pytest.raises(ScenarioError, match="KEY=VALUE"):
+        apply_overrides(base_table(), ["stimulus.0.C"])
+
+
+@pytest.mark.parametrize("name", preset_names())
+def test_every_preset_loads_and_round_trips(name):
+    sc = load_scenario(name)
+    again = load_scenario(tomllib.loads(scenario_to_toml(sc)))
+    assert scenario_to_toml(again) == scenario_to_toml(sc)
+
+
+def test_resolved_scenario_reproduces_the_run(tmp_path):
+    sc = load_scenario("fig8a-nutation", {"time.end": 0.5})
+    first = simulate(sc, tmp_path / "a")
+    second = simulate(load_scenario(tmp_path / "a" / "scenario.toml"), tmp_path / "b")
+    assert np.array_equal(first.r, second.r)
+    assert (tmp_path / "a" / "tip.csv").read_text() == (tmp_path / "b" / "tip.csv").read_text()
+
+
+def test_unknown_preset_or_missing_file():
+    with pytest.raises(ScenarioError, match="no scenario file or preset"):
+        load_scenario("fig99")
+    with pytest.raises(ScenarioError, match="no scenario file"):
+        load_scenario("nothing/here.toml")
+
+
+def test_invalid_toml(tmp_path):
+    f = tmp_path / "bad.toml"
+    f.write_text("name = \n")
+    with pytest.raises(ScenarioError, match="not valid TOML"):
+        load_scenario(f)
+
+
+def test_python_version_has_toml():
+    assert sys.version_info >= (3, 10)
