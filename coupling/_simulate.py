@@ -84,9 +84,27 @@ class _Frames:
 
 
 class Simulation:
-    """One run of a scenario, step by step (the object behind :func:`simulate`)."""
+    """One run of a scenario, step by step (the object behind :func:`simulate`).
 
-    def __init__(self, scenario: Scenario):
+    The state is a dict of arrays advanced together by the time scheme:
+
+    - ``"uhat"`` ``(n, 3)``: intrinsic curvature carried by the closed-form laws;
+    - ``"B"`` ``(n, K)``: coefficients of the growth fields ``g`` (FEM auxin sources,
+      :class:`~coupling._growth.GrowthField`), whose moments add to ``uhat`` and ``gamma``;
+    - ``"gamma"`` ``(n,)``: the stretch under the tip growth law (SI Eq. 42).
+
+    Parameters
+    ----------
+    scenario
+        The scenario to run.
+    sources
+        Auxin sources solved by finite elements (see :mod:`coupling._fem`); each has
+        ``fields`` ``(K_i, n_dofs)``, ``beta``, ``A_star``, ``coefficients(ctx)`` and the
+        hooks ``advance(t, dt)`` / ``accept()`` for sources with a transport state.
+        Built from the scenario when ``transport.model = "fem"``.
+    """
+
+    def __init__(self, scenario: Scenario, sources=None, growth_field=None):
         sc = scenario
         self.sc = sc
         n = sc.rod.nodes
@@ -94,7 +112,14 @@ class Simulation:
         self.frames = FrameIntegrator(self.S, order=sc.rod.magnus_order)
         self.base_r = np.asarray(sc.rod.base.position, float)
         self._base_R0 = sc.rod.base_frame(0.0)
-        self.laws = [make_law(st, sc) for st in sc.stimulus]
+        if sources is None and sc.transport.model == "fem":
+            from ._fem import build_sources
+
+            sources, growth_field = build_sources(sc, self.S)
+        self.sources = list(sources or [])
+        fem_types = {src.stimulus_type for src in self.sources}
+        self.laws = [make_law(st, sc) for st in sc.stimulus if st.type not in fem_types]
+        self.growth_field = growth_field
         self.xi = sc.growth.autotropism
         self.g = sc.mechanics.g
         self.vertical = -self.g
@@ -103,18 +128,42 @@ class Simulation:
                       if isinstance(law, ThigmotropismLaw) and law.khat is not None]
         self.frozen = np.zeros(n, dtype=bool)
         self.khat = min((law.khat for law in self.poles), default=None)
-        # state
         self.t = 0.0
-        self.uhat = np.zeros((n, 3))
-        self.uhat[:, :2] = sc.rod.initial_curvature
-        self.gamma = np.ones(n)
+        self.state = self.initial_state()
+
+    def initial_state(self) -> dict[str, np.ndarray]:
+        n = self.S.size
+        uhat0 = np.zeros((n, 3))
+        y = {"uhat": uhat0}
+        if self.growth_field is not None:
+            # the initial curvature is carried by g = uhat1 x2 - uhat2 x1 (SI Eq. 16)
+            y["B"] = self.growth_field.initial(n, self.sc.rod.initial_curvature)
+        else:
+            uhat0[:, :2] = self.sc.rod.initial_curvature
+        if self.tip_growth:
+            y["gamma"] = np.ones(n)
+        return y
 
     # -- configuration ------------------------------------------------------------------
 
-    def gamma_at(self, t: float, gamma_state: np.ndarray) -> np.ndarray:
-        if self.tip_growth:
-            return gamma_state
-        return np.full(self.S.size, 1.0 + self.sc.growth.rate * t)
+    def curvature_and_stretch(self, t: float, y: dict) -> tuple[np.ndarray, np.ndarray]:
+        """Total ``uhat`` ``(n, 3)`` and ``gamma`` ``(n,)`` of a state at time ``t``."""
+        uhat = y["uhat"]
+        gamma = y["gamma"] if self.tip_growth else np.full(self.S.size,
+                                                            1.0 + self.sc.growth.rate * t)
+        if "B" in y:
+            uh, gbar = self.growth_field.curvature(y["B"])
+            uhat = uhat + uh
+            gamma = gamma + gbar
+        return uhat, gamma
+
+    @property
+    def uhat(self) -> np.ndarray:
+        return self.curvature_and_stretch(self.t, self.state)[0]
+
+    @property
+    def gamma(self) -> np.ndarray:
+        return self.curvature_and_stretch(self.t, self.state)[1]
 
     def configuration(self, t: float, uhat: np.ndarray, gamma: np.ndarray):
         """Equilibrium curvature and shape at time ``t``: without loads ``u = uhat``."""
@@ -125,65 +174,77 @@ class Simulation:
 
     # -- dynamics -----------------------------------------------------------------------
 
-    def rates(self, t: float, uhat: np.ndarray, gamma_state: np.ndarray,
-              accepted: bool = False):
-        """``(d uhat/dt, d gamma/dt)`` at time ``t`` (SI Eqs. 22, 42, 50).
+    def rates(self, t: float, y: dict, accepted: bool = False) -> dict[str, np.ndarray]:
+        """Time derivative of the state at time ``t`` (SI Eqs. 18, 21-22, 42, 50).
 
-        ``accepted``: the state is the accepted one at ``t`` (the first stage of a step),
-        so delayed signals record it in their history.
+        ``accepted``: ``y`` is the accepted state at ``t`` (the first stage of a step), so
+        delayed signals record it in their history.
         """
-        gamma = self.gamma_at(t, gamma_state)
+        uhat, gamma = self.curvature_and_stretch(t, y)
         u, shape = self.configuration(t, uhat, gamma)
         ctx = Context(t=t, shape=shape, u=u, uhat=uhat, gamma=gamma, accepted=accepted)
         du = np.zeros_like(uhat)
         for law in self.laws:
             du += law.rate(ctx)
-        if self.xi:
+        d = {"uhat": du}
+        if "B" in y:
+            sources = [(src.beta, src.coefficients(ctx), src.A_star) for src in self.sources]
+            d["B"] = self.growth_field.rate(y["B"], sources, self.xi)
+            if self.xi:
+                # SI Eq. 22: the growth fields relax their own curvature (SI Eq. 21); the
+                # closed-form part takes the rest of - xi u
+                du[:, :2] -= self.xi * (u[:, :2] - (uhat[:, :2] - y["uhat"][:, :2]))
+        elif self.xi:
             du[:, :2] -= self.xi * u[:, :2]
         if self.khat is not None:
-            du[self.frozen] = 0.0
-        dg = tip_growth_rate(self.sc.growth, shape) if self.tip_growth else None
-        return du, dg
+            for v in d.values():
+                v[self.frozen] = 0.0
+        if self.tip_growth:
+            d["gamma"] = tip_growth_rate(self.sc.growth, shape)
+        return d
 
     def _project(self) -> None:
         """Pole-limited curvature (SI Sec. 8F): freeze each node that reaches ``khat``."""
         if self.khat is None:
             return
-        k = np.hypot(self.uhat[:, 0], self.uhat[:, 1])
+        uh = self.state["uhat"]
+        k = np.hypot(uh[:, 0], uh[:, 1])
         hit = (k >= self.khat) & ~self.frozen
         if hit.any():
-            self.uhat[hit, :2] *= (self.khat / k[hit])[:, None]
+            uh[hit, :2] *= (self.khat / k[hit])[:, None]
             self.frozen |= hit
 
     def step(self, dt: float) -> None:
-        t, y, g = self.t, self.uhat, self.gamma
-        k1, l1 = self.rates(t, y, g, accepted=True)
+        t, y = self.t, self.state
+        for src in self.sources:
+            src.advance(t, dt)
+        k1 = self.rates(t, y, accepted=True)
         if self.sc.time.scheme == "euler":
-            y_new = y + dt * k1
-            g_new = g + dt * l1 if self.tip_growth else g
+            new = {key: y[key] + dt * k1[key] for key in y}
         else:
-            y1 = y + dt * k1
-            g1 = g + dt * l1 if self.tip_growth else g
-            k2, l2 = self.rates(t + dt, y1, g1)
-            y_new = y + 0.5 * dt * (k1 + k2)
-            g_new = g + 0.5 * dt * (l1 + l2) if self.tip_growth else g
-        if not np.all(np.isfinite(y_new)):
-            raise SimulationError(f"the curvature became non-finite at t = {t + dt:.6g}; "
-                                  "reduce time.dt")
-        if self.tip_growth and np.any(g_new <= 0):
+            y1 = {key: y[key] + dt * k1[key] for key in y}
+            k2 = self.rates(t + dt, y1)
+            new = {key: y[key] + 0.5 * dt * (k1[key] + k2[key]) for key in y}
+        for key, v in new.items():
+            if not np.all(np.isfinite(v)):
+                raise SimulationError(f"the state ({key}) became non-finite at "
+                                      f"t = {t + dt:.6g}; reduce time.dt")
+        if self.tip_growth and np.any(new["gamma"] <= 0):
             raise SimulationError(f"the growth stretch reached zero at t = {t + dt:.6g} "
                                   "(SI Eq. 42 gives negative growth here)")
-        self.t, self.uhat, self.gamma = t + dt, y_new, g_new
+        for src in self.sources:
+            src.accept()
+        self.t, self.state = t + dt, new
         self._project()
 
     # -- observation --------------------------------------------------------------------
 
     def observe(self):
-        gamma = self.gamma_at(self.t, self.gamma)
-        u, shape = self.configuration(self.t, self.uhat, gamma)
+        uhat, gamma = self.curvature_and_stretch(self.t, self.state)
+        u, shape = self.configuration(self.t, uhat, gamma)
         kappa, tau = frenet(self.S, u, gamma)
         m = metrics(shape, u, gamma, vertical=self.vertical)
-        return shape, u, gamma, kappa, tau, m
+        return shape, u, uhat, gamma, kappa, tau, m
 
     def run(self, outdir: str | Path | None = None, progress: bool | None = None) -> Result:
         sc = self.sc
@@ -193,11 +254,11 @@ class Simulation:
         frames = _Frames()
 
         def emit():
-            shape, u, gamma, kappa, tau, m = self.observe()
+            shape, u, uhat, gamma, kappa, tau, m = self.observe()
             frames.t.append(self.t)
-            frames.rows.append((shape, u.copy(), self.uhat.copy(), gamma.copy(), kappa, tau, m))
+            frames.rows.append((shape, u.copy(), uhat.copy(), gamma.copy(), kappa, tau, m))
             if writer is not None:
-                writer.write(self.t, shape, u, self.uhat, gamma, kappa, tau, m)
+                writer.write(self.t, shape, u, uhat, gamma, kappa, tau, m)
 
         self._project()
         try:

@@ -145,7 +145,7 @@ def test_gravitropism_sign_convention():
     sc = scenario([{"type": "gravitropism", "C": 2.0}],
                   rod={"base": {"d3": [1.0, 0, 0], "d1": [0, 0, 1.0]}})
     sim = Simulation(sc)
-    du, _ = sim.rates(0.0, sim.uhat, sim.gamma)
+    du = sim.rates(0.0, sim.state)["uhat"]
     assert np.allclose(du, [0.0, 2.0, 0.0])
     assert simulate(sc).tip[-1][2] > 0.1
 
@@ -159,7 +159,7 @@ def test_stimuli_add():
     rates = []
     for stim in ([grav, photo], [grav], [photo]):
         sim = Simulation(scenario(stim, rod=rod))
-        rates.append(sim.rates(0.0, sim.uhat, sim.gamma, accepted=True)[0])
+        rates.append(sim.rates(0.0, sim.state, accepted=True)["uhat"])
     assert np.abs(rates[0] - rates[1] - rates[2]).max() < 1e-14
 
 
