@@ -17,7 +17,7 @@ from rod import Metrics, RodShape
 from ._scenario import Scenario, scenario_to_toml
 from ._vtk import atomic_write_text, write_pvd, write_vtp_polyline
 
-__all__ = ["RunWriter", "Progress"]
+__all__ = ["RunWriter", "Progress", "load_run"]
 
 
 class RunWriter:
@@ -106,3 +106,34 @@ class Progress:
         if self._shown:
             sys.stderr.write("\n")
             sys.stderr.flush()
+
+
+def load_run(outdir: str | Path):
+    """Read a run folder back into a :class:`~coupling.Result` (from ``scenario.toml``,
+    ``metrics.csv`` and the ``rod.pvd`` series; needs ``output.vtk = true``)."""
+    from ._errors import ScenarioError
+    from ._scenario import load_scenario
+    from ._simulate import Result
+    from ._vtk import read_pvd, read_vtk_arrays
+
+    outdir = Path(outdir)
+    if not (outdir / "scenario.toml").is_file():
+        raise ScenarioError("", f"{str(outdir)!r} is not a run folder (no scenario.toml)")
+    if not (outdir / "rod.pvd").is_file():
+        raise ScenarioError("", f"{str(outdir)!r} has no rod.pvd (run with output.vtk = true)")
+    sc = load_scenario(outdir / "scenario.toml")
+    entries = read_pvd(outdir / "rod.pvd")
+    frames = [read_vtk_arrays(outdir / f) for _, f in entries]
+    t = np.array([e[0] for e in entries])
+    data = {k: np.array([d[k] for _, d in frames]) for k in frames[0][1]}
+    R = np.stack([data["d1"], data["d2"], data["d3"]], axis=-1)
+    met = np.genfromtxt(outdir / "metrics.csv", delimiter=",", names=True, ndmin=1)
+    m = len(t)
+    return Result(
+        scenario=sc, t=t, S=data["S"][0], s=data["s"], r=np.array([p for p, _ in frames]),
+        R=R, u=data["u"], uhat=data["uhat"], gamma=data["gamma"], kappa=data["kappa"],
+        tau=data["tau"],
+        metrics={k: np.asarray(met[k])[:m] for k in ("length", "alignment", "curvature",
+                                                      "torsion")},
+        outdir=outdir,
+    )

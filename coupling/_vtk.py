@@ -14,7 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["write_vtp_polyline", "write_vtu", "write_pvd", "atomic_write_text",
+__all__ = ["write_vtp_polyline", "write_vtu", "write_pvd", "read_vtk_arrays", "read_pvd",
+           "atomic_write_text",
            "atomic_write_bytes"]
 
 _VTK_TYPES = {
@@ -116,3 +117,33 @@ def write_pvd(path, entries: list[tuple[float, str]]) -> None:
         text += f'    <DataSet timestep="{t:.12g}" group="" part="0" file="{name}"/>\n'
     text += "  </Collection>\n</VTKFile>\n"
     atomic_write_text(path, text)
+
+
+_NP_TYPES = {v: k for k, v in _VTK_TYPES.items()}
+
+
+def _decode(node) -> np.ndarray:
+    raw = base64.b64decode(node.text.strip())
+    nbytes = int(np.frombuffer(raw[:8], dtype=np.uint64)[0])
+    a = np.frombuffer(raw[8 : 8 + nbytes], dtype=_NP_TYPES[node.get("type")])
+    ncomp = int(node.get("NumberOfComponents", "1"))
+    return a.reshape(-1, ncomp) if ncomp > 1 else a
+
+
+def read_vtk_arrays(path) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Points ``(n, 3)`` and point data of a ``.vtp``/``.vtu`` written by this module."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.parse(path).getroot()
+    piece = root.find(".//Piece")
+    points = _decode(piece.find("./Points/DataArray"))
+    data = {a.get("Name"): _decode(a) for a in piece.findall("./PointData/DataArray")}
+    return points, data
+
+
+def read_pvd(path) -> list[tuple[float, str]]:
+    """``(time, file)`` entries of a ``.pvd`` collection."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.parse(path).getroot()
+    return [(float(d.get("timestep")), d.get("file")) for d in root.iter("DataSet")]
