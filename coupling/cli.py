@@ -1,4 +1,4 @@
-"""The ``tropism`` command (see the contract): run, presets, show.
+"""The ``tropism`` command (see the contract): run, presets, show, plot, render.
 
 User errors print one line ``tropism: error: ...`` and exit with status 2; a run that
 cannot be completed exits with status 1 after keeping what it wrote. Never a traceback
@@ -56,6 +56,34 @@ def _cmd_show(args) -> int:
     return 0
 
 
+def _cmd_plot(args) -> int:
+    from ._outputs import load_run
+    from ._plot import plot_run
+
+    res = load_run(args.run)
+    out = Path(args.output) if args.output else Path(args.run) / "plots"
+    files = plot_run(res, out, times=args.times, formats=tuple(args.format))
+    print(f"{len(files)} files -> {out}")
+    return 0
+
+
+def _cmd_render(args) -> int:
+    from ._outputs import load_run
+    from ._render import render_movie, render_still
+
+    res = load_run(args.run)
+    out = Path(args.output) if args.output else Path(args.run) / "render"
+    out.mkdir(parents=True, exist_ok=True)
+    size = tuple(args.size)
+    still = render_still(res, out / "still.png", scalars=args.color, size=size)
+    print(f"still -> {still}")
+    if not args.no_movie:
+        movie = render_movie(res, out / f"movie.{args.movie_format}", scalars=args.color,
+                             size=size, fps=args.fps)
+        print(f"movie -> {movie}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="tropism", description="Plant tropism: a growing Kirchhoff rod driven "
                                             "by auxin transport.")
@@ -80,6 +108,23 @@ def build_parser() -> argparse.ArgumentParser:
     sh.add_argument("--resolved", action="store_true",
                     help="with every default filled in")
     sh.set_defaults(func=_cmd_show)
+    pl = sub.add_parser("plot", help="figures of a finished run (PNG and PDF)")
+    pl.add_argument("run", help="a run folder (written by tropism run)")
+    pl.add_argument("-o", "--output", help="folder for the figures (default RUN/plots)")
+    pl.add_argument("--times", type=float, nargs="+", help="output times of the shapes")
+    pl.add_argument("--format", nargs="+", default=["png", "pdf"], choices=["png", "pdf", "svg"])
+    pl.set_defaults(func=_cmd_plot)
+
+    rd = sub.add_parser("render", help="3D still and movie of a run (pyvista, off screen)")
+    rd.add_argument("run", help="a run folder (written by tropism run)")
+    rd.add_argument("-o", "--output", help="folder (default RUN/render)")
+    rd.add_argument("--color", default="kappa", help="point array on the tube (kappa, tau, "
+                                                     "gamma, S)")
+    rd.add_argument("--size", type=int, nargs=2, default=[800, 600], metavar=("W", "H"))
+    rd.add_argument("--fps", type=int, default=15)
+    rd.add_argument("--movie-format", default="gif", choices=["gif", "mp4"])
+    rd.add_argument("--no-movie", action="store_true", help="the still only")
+    rd.set_defaults(func=_cmd_render)
     return p
 
 

@@ -92,3 +92,18 @@ def test_a_killed_run_keeps_its_finished_outputs(tmp_path):
     rows = (out / "tip.csv").read_text().splitlines()
     assert len(rows) - 1 >= len(entries) - 1
     assert all(len(r.split(",")) == 7 for r in rows[: len(entries)])
+
+
+def test_plot_and_render_commands(tmp_path):
+    out = tmp_path / "run"
+    assert main(["run", "fig8a-nutation", "-o", str(out), "-q", "--set", "time.end=0.5"]) == 0
+    assert main(["plot", str(out), "--format", "png"]) == 0
+    assert (out / "plots" / "tip_pattern.png").is_file()
+    pytest.importorskip("pyvista")
+    assert main(["render", str(out), "--no-movie", "--size", "200", "150"]) == 0
+    assert (out / "render" / "still.png").is_file()
+
+
+def test_plot_of_a_folder_that_is_not_a_run(tmp_path):
+    p = run_cli("plot", str(tmp_path))
+    assert p.returncode == 2 and "not a run folder" in p.stderr

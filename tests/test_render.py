@@ -1,0 +1,38 @@
+"""Off-screen 3D render: the stem is in the picture."""
+
+import numpy as np
+import pytest
+
+from coupling import load_scenario, simulate
+
+pv = pytest.importorskip("pyvista")
+
+
+@pytest.fixture(scope="module")
+def light_run():
+    return simulate(load_scenario("fig5-Q1-C2.5", {"time.end": 2.0, "rod.nodes": 41}))
+
+
+def test_still_shows_the_stem(light_run, tmp_path):
+    from coupling._render import render_still
+
+    path = render_still(light_run, tmp_path / "still.png", size=(320, 240))
+    import matplotlib.image as mpimg
+
+    img = mpimg.imread(path)[..., :3]
+    assert img.shape[:2] == (240, 320)
+    # coloured pixels (the tube and the gold light): saturated, not grey text or white
+    sat = img.max(axis=-1) - img.min(axis=-1)
+    coloured = sat > 0.25
+    assert coloured.mean() > 0.003, "nothing coloured in the picture"
+    rows, cols = np.nonzero(coloured[:200])  # above the colour bar
+    assert rows.size > 50
+    # the stem is a connected, elongated object: it spans a good part of the height
+    assert np.ptp(rows) > 0.2 * 240
+
+
+def test_movie_is_written(light_run, tmp_path):
+    from coupling._render import render_movie
+
+    path = render_movie(light_run, tmp_path / "m.gif", size=(160, 120), max_frames=4)
+    assert path.stat().st_size > 2000
