@@ -3,4 +3,18 @@
 Knows meshes and PDEs; never the rod.
 """
 
-__all__: list[str] = []
+from ._errors import TissueError as TissueError
+from ._section import Section as Section
+from ._section import disk as disk
+from ._section import ellipse as ellipse
+from ._section import from_mesh as from_mesh
+from ._section import from_triangles as from_triangles
+
+__all__ = [
+    "Section",
+    "TissueError",
+    "disk",
+    "ellipse",
+    "from_mesh",
+    "from_triangles",
+]

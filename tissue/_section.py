@@ -1,0 +1,538 @@
+"""Cross-sections of the stem as P1 triangle meshes, centred and on principal axes.
+
+A section is the polygon of a triangle mesh, moved so that its centroid is the origin and
+turned so that its axes are principal (SI Eq. 14)::
+
+    int x1 = int x2 = int x1 x2 = 0.
+
+Everything the moment integrals need is computed once, exactly for the polygon (P1
+integrands of degree <= 2 on triangles, closed-form vertex formulas): the area
+``A = int 1``, the second moments ``I1 = int x2^2`` and ``I2 = int x1^2`` (SI Eq. 16),
+and the moment vectors ``w0, w1, w2`` of the P1 space, with which ``int A = w0 @ A``,
+``int x1 A = w1 @ A``, ``int x2 A = w2 @ A`` for any nodal field ``A`` (SI Eqs. 16-17,
+24). Since ``x1, x2`` are themselves P1 fields, ``I1 = w2 @ x2`` and ``I2 = w1 @ x1``.
+
+The only geometric error is the polygonal boundary: nodes lie on the exact curve, so the
+area and second moments of a disk or ellipse have a relative error ``O(h^2)``
+(``pi a^2 - (n/2) a^2 sin(2 pi/n) ~ pi a^2 (2 pi/n)^2/6`` for the inscribed ``n``-gon).
+
+Meshes of disks and ellipses are layered: closed curves around the centre joined by
+strips of triangles, optionally with
+
+- ``ring=r0``: a layer exactly on the circle ``r = r0``, so that a ring source sits on mesh
+  facets (its kink in the solution is then resolved and P1 converges at ``O(h^2)``, instead
+  of ``O(h^1.5)`` when the ring cuts through elements);
+- ``wall_layer=t``: layers graded geometrically from thickness ``t`` at the wall up to ``h``
+  (thin quads split in two, largest angle about 90 degrees), for wall layers of width
+  ``D/k`` in advection-dominated transport.
+
+Any other shape comes from a triangle mesh file read by meshio (:func:`from_mesh`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+from skfem import Basis, ElementTriP1, MeshTri
+
+from ._errors import TissueError
+
+__all__ = ["Section", "disk", "ellipse", "from_mesh", "from_triangles"]
+
+# Gauss-Legendre rule on [0, 1] for arcs of a circle (smooth integrand on each arc).
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(4)
+_GL_X, _GL_W = 0.5 * (_GL_X + 1.0), 0.5 * _GL_W
+
+
+@dataclass(frozen=True, eq=False)
+class Section:
+    """A cross-section: a P1 triangle mesh with its centroid at 0, on principal axes.
+
+    Build with :func:`disk`, :func:`ellipse`, :func:`from_mesh` or :func:`from_triangles`.
+
+    Attributes
+    ----------
+    mesh
+        The scikit-fem ``MeshTri``; node ``i`` is degree of freedom ``i`` of the P1 space.
+    kind
+        ``"disk"``, ``"ellipse"`` or ``"mesh"``.
+    x1, x2
+        Nodal coordinates, ``(n_dofs,)`` each, in the principal frame.
+    w0, w1, w2
+        Moment vectors, ``(n_dofs,)``: ``w0_i = int phi_i``, ``w1_i = int x1 phi_i``,
+        ``w2_i = int x2 phi_i`` (SI Eqs. 16-17, 24).
+    wall_n1, wall_n2
+        Wall vectors, ``(n_dofs,)``: ``oint phi_i n1 ds``, ``oint phi_i n2 ds`` over the
+        boundary with outward normal ``n``.
+    area, I1, I2
+        ``int 1``, ``int x2^2``, ``int x1^2`` of the polygon (SI Eq. 16).
+    ring
+        Radius of the mesh-aligned ring of facets, or ``None``.
+    ring_edges
+        ``(n_ring, 2)`` node pairs of that ring polygon (empty without a ring).
+    offset, rotation
+        The input's centroid ``(2,)`` and the rotation ``(2, 2)`` applied to it:
+        ``x = rotation @ (x_input - offset)``.
+    h
+        Longest edge of the mesh.
+    """
+
+    mesh: MeshTri
+    kind: str
+    x1: np.ndarray
+    x2: np.ndarray
+    w0: np.ndarray
+    w1: np.ndarray
+    w2: np.ndarray
+    wall_n1: np.ndarray
+    wall_n2: np.ndarray
+    area: float
+    I1: float
+    I2: float
+    ring: float | None
+    ring_edges: np.ndarray
+    offset: np.ndarray
+    rotation: np.ndarray
+    h: float
+
+    @property
+    def n_dofs(self) -> int:
+        return int(self.x1.size)
+
+    @cached_property
+    def basis(self) -> Basis:
+        """The P1 basis on :attr:`mesh` (built on first use)."""
+        return Basis(self.mesh, ElementTriP1())
+
+    @cached_property
+    def inradius(self) -> float:
+        """Distance from the centroid to the nearest point of the wall."""
+        p = self.mesh.p
+        e = self.mesh.facets[:, self.mesh.boundary_facets()]
+        a, b = p[:, e[0]], p[:, e[1]]
+        d = b - a
+        s = np.clip(-np.einsum("ij,ij->j", a, d) / np.einsum("ij,ij->j", d, d), 0.0, 1.0)
+        return float(np.linalg.norm(a + s * d, axis=0).min())
+
+    @cached_property
+    def wall_length(self) -> float:
+        """Length of the boundary polygon."""
+        p = self.mesh.p
+        e = self.mesh.facets[:, self.mesh.boundary_facets()]
+        return float(np.linalg.norm(p[:, e[1]] - p[:, e[0]], axis=0).sum())
+
+    def interpolate(self, fun) -> np.ndarray:
+        """Nodal values ``(n_dofs,)`` of ``fun(x1, x2)``."""
+        return np.asarray(fun(self.x1, self.x2), dtype=float) * np.ones(self.n_dofs)
+
+    def point_load(self, x: np.ndarray | tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+        """``phi_i(x)``, ``(n_dofs,)``: the load vector of a unit point source at ``x``.
+
+        Raises
+        ------
+        TissueError
+            If ``x`` is outside the section.
+        """
+        x = np.asarray(x, dtype=float).reshape(2, 1)
+        elem, lam = self._barycentric(x)
+        if elem is None:
+            raise TissueError("point", f"the point {x.ravel().tolist()} is outside the section")
+        out = np.zeros(self.n_dofs)
+        np.add.at(out, self.mesh.t[:, elem[0]], lam[:, 0])
+        return out
+
+    def ring_load(self, r0: float) -> np.ndarray:
+        """Load vector ``(n_dofs,)`` of the unit ring measure on the circle ``r = r0``.
+
+        ``b_i = (1/|ring|) oint_ring phi_i ds``, so ``sum(b) = 1`` and ``C * b`` is the load
+        of a total ``C`` spread uniformly over the ring. On a mesh built with ``ring=r0``
+        the ring is the polygon of mesh facets (exact for P1); otherwise the exact circle,
+        cut at every mesh edge it crosses and integrated arc by arc (4-point Gauss in the
+        angle on each arc, where the P1 field is smooth).
+
+        Raises
+        ------
+        TissueError
+            (key ``"r0"``) if ``r0 <= 0`` or the circle leaves the section.
+        """
+        r0 = float(r0)
+        if not math.isfinite(r0) or r0 <= 0.0:
+            raise TissueError("r0", f"must be positive, got {r0}")
+        out = np.zeros(self.n_dofs)
+        if self.ring is not None and math.isclose(r0, self.ring, rel_tol=1e-12):
+            p = self.mesh.p
+            i, j = self.ring_edges.T
+            ell = np.linalg.norm(p[:, j] - p[:, i], axis=0)
+            np.add.at(out, i, 0.5 * ell)
+            np.add.at(out, j, 0.5 * ell)
+            return out / ell.sum()
+        if r0 >= self.inradius:
+            raise TissueError("r0", f"the ring r0 = {r0} is not inside the section "
+                                    f"(distance from the centroid to the wall {self.inradius:.6g})")
+        theta = np.sort(np.concatenate([[0.0, 2 * np.pi], self._circle_cuts(r0)]))
+        ta, tb = theta[:-1], theta[1:]
+        keep = tb - ta > 1e-13
+        ta, dt = ta[keep], (tb - ta)[keep]
+        th = ta[:, None] + dt[:, None] * _GL_X[None, :]  # (n_arcs, 4)
+        mid = r0 * np.stack([np.cos(ta + 0.5 * dt), np.sin(ta + 0.5 * dt)])
+        elem, _ = self._barycentric(mid)
+        if elem is None:
+            raise TissueError("r0", f"the ring r0 = {r0} leaves the section")
+        pts = r0 * np.stack([np.cos(th.ravel()), np.sin(th.ravel())])
+        e_rep = np.repeat(elem, _GL_X.size)
+        lam = self._barycentric_in(pts, e_rep)
+        wq = (r0 * dt[:, None] * _GL_W[None, :]).ravel()
+        np.add.at(out, self.mesh.t[:, e_rep], lam * wq)
+        return out / (2 * np.pi * r0)
+
+    def _circle_cuts(self, r0: float) -> np.ndarray:
+        """Angles at which the circle ``r = r0`` crosses mesh edges."""
+        p = self.mesh.p
+        f = self.mesh.facets
+        a, d = p[:, f[0]], p[:, f[1]] - p[:, f[0]]
+        A = np.einsum("ij,ij->j", d, d)
+        B = 2 * np.einsum("ij,ij->j", a, d)
+        C = np.einsum("ij,ij->j", a, a) - r0**2
+        disc = B**2 - 4 * A * C
+        ok = disc >= 0
+        sq = np.sqrt(np.where(ok, disc, 0.0))
+        ts = np.concatenate([(-B - sq) / (2 * A), (-B + sq) / (2 * A)])
+        ok2 = np.concatenate([ok, ok]) & (ts >= 0.0) & (ts <= 1.0)
+        pts = (np.concatenate([a, a], axis=1)[:, ok2]
+               + np.concatenate([d, d], axis=1)[:, ok2] * ts[ok2])
+        return np.mod(np.arctan2(pts[1], pts[0]), 2 * np.pi)
+
+    @cached_property
+    def _finder(self):
+        return self.mesh.element_finder()
+
+    def _barycentric(self, x: np.ndarray):
+        """Element ``(m,)`` containing each point of ``x`` ``(2, m)`` and the barycentric
+        coordinates ``(3, m)``; ``(None, None)`` if a point is outside."""
+        try:
+            elem = np.asarray(self._finder(x[0], x[1]), dtype=int)
+        except ValueError:
+            return None, None
+        if elem.size != x.shape[1] or np.any(elem < 0):
+            return None, None
+        lam = self._barycentric_in(x, elem)
+        if np.any(lam < -1e-9):
+            return None, None
+        return elem, lam
+
+    def _barycentric_in(self, x: np.ndarray, elem: np.ndarray) -> np.ndarray:
+        p, t = self.mesh.p, self.mesh.t[:, elem]
+        p0, p1, p2 = p[:, t[0]], p[:, t[1]], p[:, t[2]]
+        u, v, r = p1 - p0, p2 - p0, x - p0
+        det = u[0] * v[1] - u[1] * v[0]
+        l1 = (r[0] * v[1] - r[1] * v[0]) / det
+        l2 = (u[0] * r[1] - u[1] * r[0]) / det
+        return np.stack([1.0 - l1 - l2, l1, l2])
+
+
+# --------------------------------------------------------------------------- geometry
+
+
+def _polygon_moments(p: np.ndarray, t: np.ndarray):
+    """Exact ``int 1, int x, int x x^T`` of the union of the triangles (vertex formulas)."""
+    x = p[:, t]  # (2, 3, m)
+    area_t = 0.5 * ((x[0, 1] - x[0, 0]) * (x[1, 2] - x[1, 0])
+                    - (x[0, 2] - x[0, 0]) * (x[1, 1] - x[1, 0]))
+    s = x.sum(axis=1)  # (2, m)
+    first = (area_t * s).sum(axis=1) / 3.0
+    # int_T x_i x_j = |T|/12 (sum_a x_i^a x_j^a + (sum_a x_i^a)(sum_a x_j^a))
+    second = (np.einsum("iam,jam,m->ij", x, x, area_t)
+              + np.einsum("im,jm,m->ij", s, s, area_t)) / 12.0
+    return area_t, first, second
+
+
+def _moment_vectors(p: np.ndarray, t: np.ndarray, area_t: np.ndarray):
+    """``w0, w1, w2`` (``int phi_i``, ``int x_k phi_i``), exact for P1 on triangles."""
+    n = p.shape[1]
+    w0, w1, w2 = np.zeros(n), np.zeros(n), np.zeros(n)
+    s = p[:, t].sum(axis=1)  # (2, m)
+    for a in range(3):
+        i = t[a]
+        np.add.at(w0, i, area_t / 3.0)
+        # int_T x phi_a = |T|/12 (x_a + sum_b x_b)
+        np.add.at(w1, i, area_t / 12.0 * (p[0, i] + s[0]))
+        np.add.at(w2, i, area_t / 12.0 * (p[1, i] + s[1]))
+    return w0, w1, w2
+
+
+def _wall_vectors(p: np.ndarray, t: np.ndarray):
+    """``oint phi_i n ds`` for the boundary of counter-clockwise triangles ``t``."""
+    e = np.concatenate([t[[0, 1]], t[[1, 2]], t[[2, 0]]], axis=1)  # directed edges
+    key = np.sort(e, axis=0)
+    _, inv, cnt = np.unique(key, axis=1, return_inverse=True, return_counts=True)
+    bd = e[:, cnt[inv.ravel()] == 1]  # boundary edges, interior on their left
+    d = p[:, bd[1]] - p[:, bd[0]]
+    nds = np.stack([d[1], -d[0]])  # outward normal times length
+    n1, n2 = np.zeros(p.shape[1]), np.zeros(p.shape[1])
+    for k in range(2):
+        np.add.at(n1, bd[k], 0.5 * nds[0])
+        np.add.at(n2, bd[k], 0.5 * nds[1])
+    return n1, n2
+
+
+def _principal_rotation(J: np.ndarray) -> np.ndarray:
+    """Rotation ``R`` with ``R J R^T`` diagonal, the one closest to the identity."""
+    tr = J[0, 0] + J[1, 1]
+    if abs(J[0, 1]) <= 1e-14 * tr:
+        return np.eye(2)
+    phi = 0.5 * math.atan2(2 * J[0, 1], J[0, 0] - J[1, 1])
+    if phi > math.pi / 4:
+        phi -= math.pi / 2
+    elif phi < -math.pi / 4:
+        phi += math.pi / 2
+    c, s = math.cos(phi), math.sin(phi)
+    return np.array([[c, s], [-s, c]])
+
+
+def from_triangles(points: np.ndarray, triangles: np.ndarray, *, kind: str = "mesh",
+                   ring: float | None = None, ring_nodes: np.ndarray | None = None) -> Section:
+    """A section from nodes ``(n, 2)`` and triangles ``(m, 3)`` (any orientation).
+
+    The nodes are moved to the centroid and rotated to principal axes (SI Eq. 14); nodes
+    used by no triangle are dropped.
+
+    Raises
+    ------
+    TissueError
+        (key ``"mesh"``) for non-finite nodes, bad indices or degenerate triangles.
+    """
+    p = np.asarray(points, dtype=float)
+    t = np.asarray(triangles)
+    if p.ndim != 2 or p.shape[1] != 2 or t.ndim != 2 or t.shape[1] != 3 or t.shape[0] == 0:
+        raise TissueError("mesh", f"need nodes (n, 2) and triangles (m, 3), got {p.shape}, "
+                                  f"{t.shape}")
+    if not np.all(np.isfinite(p)):
+        raise TissueError("mesh", "non-finite node coordinates")
+    if not np.issubdtype(t.dtype, np.integer) or t.min() < 0 or t.max() >= p.shape[0]:
+        raise TissueError("mesh", "triangle node indices out of range")
+    used = np.unique(t)
+    renum = np.full(p.shape[0], -1)
+    renum[used] = np.arange(used.size)
+    p, t = p[used].T.copy(), renum[t].T.copy()
+    if ring_nodes is not None:
+        ring_nodes = renum[np.asarray(ring_nodes)]
+    area_t, _, _ = _polygon_moments(p, t)
+    scale = float(np.ptp(p, axis=1).max())
+    if np.any(np.abs(area_t) <= 1e-14 * scale**2):
+        raise TissueError("mesh", f"{int(np.sum(np.abs(area_t) <= 1e-14 * scale**2))} "
+                                  "degenerate triangle(s)")
+    flip = area_t < 0
+    t[1:, flip] = t[2:0:-1, flip]  # counter-clockwise
+    area_t, first, _ = _polygon_moments(p, t)
+    offset = first / area_t.sum()
+    p = p - offset[:, None]
+    _, _, J = _polygon_moments(p, t)
+    R = _principal_rotation(J)
+    p = R @ p
+    area_t, first, J = _polygon_moments(p, t)
+    w0, w1, w2 = _moment_vectors(p, t, area_t)
+    n1, n2 = _wall_vectors(p, t)
+    edges = np.concatenate([t[[0, 1]], t[[1, 2]], t[[2, 0]]], axis=1)
+    h = float(np.linalg.norm(p[:, edges[1]] - p[:, edges[0]], axis=0).max())
+    ring_edges = (np.stack([ring_nodes, np.roll(ring_nodes, -1)], axis=1)
+                  if ring_nodes is not None else np.zeros((0, 2), dtype=int))
+    return Section(mesh=MeshTri(p, t), kind=kind, x1=p[0].copy(), x2=p[1].copy(),
+                   w0=w0, w1=w1, w2=w2, wall_n1=n1, wall_n2=n2, area=float(area_t.sum()),
+                   I1=float(J[1, 1]), I2=float(J[0, 0]), ring=ring, ring_edges=ring_edges,
+                   offset=offset, rotation=R, h=h)
+
+
+def from_mesh(path: str | Path) -> Section:
+    """A section from any triangle mesh meshio reads (``.msh``, ``.vtu``, ``.xdmf``, ...).
+
+    Only ``triangle`` cells are used; a third coordinate must be constant (a planar
+    mesh). The ring source of a drift problem then cuts through elements (no aligned ring).
+
+    Raises
+    ------
+    TissueError
+        (key ``"mesh"``) if the file cannot be read or holds no planar triangles.
+    """
+    import meshio
+
+    try:
+        m = meshio.read(path)
+    except Exception as err:  # meshio raises many types (ReadError, KeyError, OSError)
+        raise TissueError("mesh", f"cannot read {path}: {err}") from err
+    tri = [c.data for c in m.cells if c.type == "triangle"]
+    if not tri:
+        raise TissueError("mesh", f"{path} has no triangle cells")
+    p = np.asarray(m.points, dtype=float)
+    if p.shape[1] == 3:
+        if np.ptp(p[:, 2]) > 1e-12 * max(np.ptp(p[:, :2]), 1e-300):
+            raise TissueError("mesh", f"{path} is not planar (z varies)")
+        p = p[:, :2]
+    return from_triangles(p, np.vstack(tri).astype(np.int64), kind="mesh")
+
+
+# --------------------------------------------------------------------------- layered meshes
+
+
+def _check_positive(key: str, value: float) -> float:
+    value = float(value)
+    if not math.isfinite(value) or value <= 0.0:
+        raise TissueError(key, f"must be a positive number, got {value}")
+    return value
+
+
+def _even4(x: float, minimum: int = 8) -> int:
+    """The multiple of 4 at least ``x`` (and ``minimum``): layers symmetric in both axes."""
+    return max(minimum, 4 * math.ceil(x / 4 - 1e-9))
+
+
+def _curve_points(radius, n: int) -> np.ndarray:
+    """``n`` points (a multiple of 4) equally spaced in arc length on the star-shaped curve
+    ``r = radius(theta)``, from ``theta = 0``, mirror-symmetric in both axes: ``(2, n)``."""
+    q = n // 4
+    th = np.linspace(0.0, np.pi / 2, 2049)
+    xy = radius(th) * np.stack([np.cos(th), np.sin(th)])
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(xy, axis=1), axis=0))])
+    tq = np.interp(np.linspace(0.0, s[-1], q + 1)[:-1], s, th)  # 0 = tq[0] < ... < pi/2
+    back = tq[1:][::-1]
+    t_all = np.concatenate([tq, [np.pi / 2], np.pi - back, np.pi + tq, [1.5 * np.pi],
+                            2 * np.pi - back])
+    return radius(t_all) * np.stack([np.cos(t_all), np.sin(t_all)])
+
+
+def _zipper(ia: np.ndarray, ta: np.ndarray, ib: np.ndarray, tb: np.ndarray) -> list:
+    """Triangles joining two closed layers ``ia`` (inner) and ``ib`` (outer), each ordered
+    by increasing angle ``ta``, ``tb`` from the same start."""
+    na, nb = ia.size, ib.size
+    ta = np.append(ta, ta[0] + 2 * np.pi)
+    tb = np.append(tb, tb[0] + 2 * np.pi)
+    tris, i, j = [], 0, 0
+    while i < na or j < nb:
+        if j == nb or (i < na and ta[i + 1] <= tb[j + 1] + 1e-12):
+            tris.append((ia[i], ia[(i + 1) % na], ib[j % nb]))
+            i += 1
+        else:
+            tris.append((ia[i % na], ib[(j + 1) % nb], ib[j]))
+            j += 1
+    return tris
+
+
+def _layered(radius, r_wall_min: float, r_wall_max: float, perimeter: float, h: float,
+             ring: float | None, wall_layer: float | None, wall_ratio: float, kind: str):
+    """Layered mesh of the star-shaped region ``r < radius(theta)``."""
+    h = _check_positive("h", h)
+    if ring is not None:
+        ring = _check_positive("ring", ring)
+        if ring >= r_wall_min:
+            raise TissueError("ring", f"the ring r0 = {ring} must lie inside the section "
+                                      f"(nearest wall at {r_wall_min:.6g})")
+    if wall_layer is not None:
+        wall_layer = _check_positive("wall_layer", wall_layer)
+        if not wall_ratio > 1.0:
+            raise TissueError("wall_ratio", f"must be > 1, got {wall_ratio}")
+    if h > r_wall_min:
+        raise TissueError("h", f"mesh size {h} larger than the section ({r_wall_min:.6g})")
+    r_in = 0.0 if ring is None else ring
+    span = r_wall_max - r_in  # longest radial segment of the outer zone
+    # distances from the wall of the outer-zone layers, wall first
+    dist = [0.0]
+    if wall_layer is not None:
+        step = min(wall_layer, h)
+        while step < h and dist[-1] + step < 0.5 * span:
+            dist.append(dist[-1] + step)
+            step *= wall_ratio
+    n_graded = len(dist)
+    rest = span - dist[-1]
+    n_u = max(1, math.ceil(rest / h - 1e-9))
+    dist += list(dist[-1] + rest * np.arange(1, n_u + 1) / n_u)
+    t_out = 1.0 - np.array(dist[::-1]) / span  # levels from the ring (0) to the wall (1)
+    layers = []  # (2, n_j) point arrays, from the centre outwards
+    if ring is not None:
+        n_in = max(1, math.ceil(ring / h - 1e-9))
+        for rho in ring * np.arange(1, n_in + 1) / n_in:
+            n = _even4(2 * np.pi * rho / h)
+            th = 2 * np.pi * np.arange(n) / n
+            layers.append(rho * np.stack([np.cos(th), np.sin(th)]))
+    ring_layer = len(layers) - 1 if ring is not None else None
+    n_wall = _even4(perimeter / h)
+    wall_pts = _curve_points(radius, n_wall)
+    th_wall = np.arctan2(wall_pts[1], wall_pts[0])
+    for lvl, tl in enumerate(t_out[1:], start=1):
+        graded = lvl >= t_out.size - n_graded
+        if graded:
+            th = th_wall
+        else:
+            rr = lambda x, tl=tl: (1 - tl) * r_in + tl * radius(x)  # noqa: E731
+            per = perimeter * tl + 2 * np.pi * r_in * (1 - tl)
+            pts = _curve_points(rr, _even4(per / h))
+            layers.append(pts)
+            continue
+        rr_th = (1 - tl) * r_in + tl * radius(th)
+        layers.append(rr_th * np.stack([np.cos(th), np.sin(th)]))
+    pts = [np.zeros((2, 1))]
+    index = [np.array([0])]
+    start = 1
+    for L in layers:
+        pts.append(L)
+        index.append(np.arange(start, start + L.shape[1]))
+        start += L.shape[1]
+    p = np.concatenate(pts, axis=1)
+    angles = [np.mod(np.arctan2(L[1], L[0]), 2 * np.pi) for L in layers]
+    tris = [(0, index[1][k], index[1][(k + 1) % index[1].size]) for k in range(index[1].size)]
+    for a in range(1, len(layers)):
+        tris += _zipper(index[a], angles[a - 1], index[a + 1], angles[a])
+    ring_nodes = index[ring_layer + 1] if ring_layer is not None else None
+    return from_triangles(p.T, np.array(tris), kind=kind, ring=ring, ring_nodes=ring_nodes)
+
+
+def disk(radius: float, h: float, *, ring: float | None = None,
+         wall_layer: float | None = None, wall_ratio: float = 1.5) -> Section:
+    """The disk ``r < radius`` with mesh size ``h``.
+
+    Parameters
+    ----------
+    radius
+        Radius ``a``.
+    h
+        Target edge length (nodes per layer ``~ 2 pi r / h``, layers ``h`` apart).
+    ring
+        Radius ``r0`` of a layer of nodes on the circle ``r = r0`` (mesh-aligned ring source).
+    wall_layer
+        Thickness of the first layer at the wall; layers grow by ``wall_ratio`` up to ``h``.
+    wall_ratio
+        Growth factor of the graded layers, ``> 1``.
+
+    Notes
+    -----
+    Exact values: ``area = pi a^2``, ``I1 = I2 = pi a^4/4``.
+    """
+    a = _check_positive("radius", radius)
+    return _layered(lambda th: a * np.ones_like(th), a, a, 2 * np.pi * a, h, ring, wall_layer,
+                    wall_ratio, "disk")
+
+
+def ellipse(a: float, b: float, h: float, *, ring: float | None = None,
+            wall_layer: float | None = None, wall_ratio: float = 1.5) -> Section:
+    """The ellipse ``(x1/a)^2 + (x2/b)^2 < 1`` with mesh size ``h``.
+
+    Semi-axis ``a`` lies along ``x1`` (``d1``), ``b`` along ``x2``; other parameters as for
+    :func:`disk`.
+
+    Notes
+    -----
+    Exact values: ``area = pi a b``, ``I1 = int x2^2 = pi a b^3/4``, ``I2 = pi a^3 b/4``.
+    """
+    a = _check_positive("a", a)
+    b = _check_positive("b", b)
+
+    def radius(th):
+        return a * b / np.sqrt((b * np.cos(th)) ** 2 + (a * np.sin(th)) ** 2)
+
+    th = np.linspace(0, 2 * np.pi, 8193)
+    xy = radius(th) * np.stack([np.cos(th), np.sin(th)])
+    per = float(np.linalg.norm(np.diff(xy, axis=1), axis=0).sum())
+    return _layered(radius, min(a, b), max(a, b), per, h, ring, wall_layer, wall_ratio,
+                    "ellipse")
