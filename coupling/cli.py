@@ -1,4 +1,5 @@
-"""The ``tropism`` command (see the contract): run, presets, show, plot, render.
+"""The ``tropism`` command (see the contract): run, presets, show, plot, render,
+sweep.
 
 User errors print one line ``tropism: error: ...`` and exit with status 2; a run that
 cannot be completed exits with status 1 after keeping what it wrote. Never a traceback
@@ -84,6 +85,16 @@ def _cmd_render(args) -> int:
     return 0
 
 
+def _cmd_sweep(args) -> int:
+    from ._sweep import load_sweep, run_sweep
+
+    sweep = load_sweep(args.sweep, args.output)
+    table = run_sweep(sweep, scheduler=args.scheduler, workers=args.workers,
+                      progress=not args.quiet)
+    print(f"table -> {table}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="tropism", description="Plant tropism: a growing Kirchhoff rod driven "
                                             "by auxin transport.")
@@ -125,6 +136,14 @@ def build_parser() -> argparse.ArgumentParser:
     rd.add_argument("--movie-format", default="gif", choices=["gif", "mp4"])
     rd.add_argument("--no-movie", action="store_true", help="the still only")
     rd.set_defaults(func=_cmd_render)
+
+    sw = sub.add_parser("sweep", help="run a scenario over a grid of overrides on Dask")
+    sw.add_argument("sweep", help="a sweep file (TOML: scenario, [set], [grid] or [[points]])")
+    sw.add_argument("-o", "--output", help="sweep folder (default: the file's 'output')")
+    sw.add_argument("--scheduler", help="address of an existing Dask scheduler")
+    sw.add_argument("--workers", type=int, default=2, help="local workers (default 2)")
+    sw.add_argument("-q", "--quiet", action="store_true")
+    sw.set_defaults(func=_cmd_sweep)
     return p
 
 

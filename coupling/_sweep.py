@@ -1,0 +1,214 @@
+"""Parameter sweeps on Dask: one scenario run over a grid or a list of overrides.
+
+A sweep file (TOML)::
+
+    scenario = "fig5-Q1-C2.5"          # a preset name or a path (relative to this file)
+    output = "runs/light-sweep"        # default: runs/<sweep file stem>
+    [set]                              # overrides applied to every point
+    "time.end" = 5.0
+    [grid]                             # Cartesian product of these values ...
+    "stimulus.0.C" = [0.5, 1.0, 2.5]
+    "stimulus.0.Q" = [1.0, 5.0]
+    # ... or an explicit list of points:
+    # [[points]]
+    # "stimulus.0.C" = 0.5
+
+Each point runs in its own folder ``OUT/points/pNNNN`` (the usual run outputs plus
+``status.json``); a failed point is recorded there, not fatal. Running the sweep again
+skips every point whose folder says ``done`` with the same overrides (resume). The tidy
+table ``OUT/table.csv`` has one row per point and output time: the point id, its status,
+the overrides as columns, then ``t``, the tip (``x, y, z, d3x, d3y, d3z``) and the SI
+Sec. 5 metrics; a failed point has one row with its error.
+"""
+
+from __future__ import annotations
+
+import csv
+import itertools
+import json
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ._errors import ScenarioError
+from ._scenario import load_scenario, tomllib
+from ._vtk import atomic_write_text
+
+__all__ = ["Sweep", "load_sweep", "run_sweep", "run_point"]
+
+_SWEEP_KEYS = {"scenario", "output", "set", "grid", "points", "name", "description"}
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A validated sweep: the base scenario source, shared overrides and the points."""
+
+    scenario: str
+    output: Path
+    common: dict = field(default_factory=dict)
+    points: tuple[dict, ...] = ()
+
+    @property
+    def columns(self) -> list[str]:
+        keys: list[str] = []
+        for p in self.points:
+            for k in p:
+                if k not in keys:
+                    keys.append(k)
+        return keys
+
+
+def load_sweep(path: str | Path, output: str | Path | None = None) -> Sweep:
+    """Read and validate a sweep file; every point's scenario is validated up front so a
+    typo fails at once, with the key named, before any work is sent out."""
+    path = Path(path)
+    if not path.is_file():
+        raise ScenarioError("", f"no sweep file {str(path)!r}")
+    try:
+        table = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError("", f"{path}: not valid TOML ({err})") from None
+    for k in table:
+        if k not in _SWEEP_KEYS:
+            raise ScenarioError(k, f"unknown sweep key (known: {', '.join(sorted(_SWEEP_KEYS))})")
+    if "scenario" not in table:
+        raise ScenarioError("scenario", "missing required key")
+    src = str(table["scenario"])
+    if (path.parent / src).is_file():
+        src = str((path.parent / src).resolve())
+    common = dict(table.get("set", {}))
+    grid = table.get("grid", {})
+    listed = table.get("points", [])
+    if grid and listed:
+        raise ScenarioError("grid", "give either [grid] or [[points]], not both")
+    if grid:
+        for k, v in grid.items():
+            if not isinstance(v, list) or not v:
+                raise ScenarioError(f"grid.{k}", "must be a non-empty list of values")
+        keys = list(grid)
+        points = tuple(dict(zip(keys, vals, strict=True))
+                       for vals in itertools.product(*(grid[k] for k in keys)))
+    elif listed:
+        points = tuple(dict(p) for p in listed)
+    else:
+        points = ({},)
+    out = Path(output) if output else Path(table.get("output", Path("runs") / path.stem))
+    sw = Sweep(scenario=src, output=out, common=common, points=points)
+    for i, p in enumerate(sw.points):
+        try:
+            load_scenario(src, {**common, **p})
+        except ScenarioError as err:
+            raise ScenarioError(f"point {i} ({_label(p)}): {err.key}", err.detail) from None
+    return sw
+
+
+def _label(point: dict) -> str:
+    return ", ".join(f"{k}={v}" for k, v in point.items()) or "base"
+
+
+def run_point(scenario: str, overrides: dict, folder: str) -> dict:
+    """Run one point into ``folder``; never raises: the status says what happened."""
+    from ._simulate import simulate
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    status = {"overrides": overrides, "status": "done", "error": ""}
+    try:
+        simulate(load_scenario(scenario, overrides), folder, progress=False)
+    except Exception as err:  # a failed point is a result, not a crash of the sweep
+        status.update(status="failed", error=f"{type(err).__name__}: {err}")
+    status["seconds"] = time.perf_counter() - t0
+    atomic_write_text(folder / "status.json", json.dumps(status, indent=1))
+    return status
+
+
+def _is_done(folder: Path, overrides: dict) -> bool:
+    f = folder / "status.json"
+    if not f.is_file():
+        return False
+    try:
+        st = json.loads(f.read_text())
+    except json.JSONDecodeError:
+        return False
+    return st.get("status") == "done" and st.get("overrides") == overrides
+
+
+def _client(scheduler: str | None, workers: int):
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError as err:  # pragma: no cover - depends on the install
+        raise ScenarioError("sweep", "needs dask: pip install 'tropism[sweep]'") from err
+    if scheduler:
+        return Client(scheduler), None
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                           dashboard_address=None)
+    return Client(cluster), cluster
+
+
+def run_sweep(sweep: Sweep, scheduler: str | None = None, workers: int = 2,
+              progress: bool = True) -> Path:
+    """Run every unfinished point on Dask and write ``OUT/table.csv``; return its path."""
+    out = sweep.output
+    (out / "points").mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out / "sweep.json", json.dumps(
+        {"scenario": sweep.scenario, "set": sweep.common, "points": list(sweep.points)},
+        indent=1))
+    folders = [out / "points" / f"p{i:04d}" for i in range(len(sweep.points))]
+    todo = [i for i, (p, f) in enumerate(zip(sweep.points, folders, strict=True))
+            if not _is_done(f, {**sweep.common, **p})]
+    n_total, n_done = len(sweep.points), len(sweep.points) - len(todo)
+    if progress:
+        print(f"sweep: {n_total} points, {n_done} already done, {len(todo)} to run",
+              file=sys.stderr)
+    if todo:
+        from dask.distributed import as_completed
+
+        client, cluster = _client(scheduler, workers)
+        try:
+            futures = {client.submit(run_point, sweep.scenario,
+                                     {**sweep.common, **sweep.points[i]}, str(folders[i]),
+                                     pure=False): i for i in todo}
+            failed = 0
+            for fut in as_completed(futures):
+                st = fut.result()
+                n_done += 1
+                failed += st["status"] != "done"
+                if progress:
+                    i = futures[fut]
+                    print(f"  [{n_done}/{n_total}] p{i:04d} {st['status']} "
+                          f"({st['seconds']:.1f} s) {_label(sweep.points[i])}"
+                          + (f": {st['error']}" if st["error"] else ""), file=sys.stderr)
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    return write_table(sweep, folders)
+
+
+def write_table(sweep: Sweep, folders: list[Path]) -> Path:
+    """The tidy table: one row per point and output time."""
+    cols = sweep.columns
+    header = ["point", "status", *cols, "t", "x", "y", "z", "d3x", "d3y", "d3z",
+              "length", "alignment", "curvature", "torsion", "error"]
+    path = sweep.output / "table.csv"
+    tmp = path.with_name(".table.csv.tmp")
+    with open(tmp, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        for i, (p, f) in enumerate(zip(sweep.points, folders, strict=True)):
+            st_file = f / "status.json"
+            st = json.loads(st_file.read_text()) if st_file.is_file() else {"status": "missing"}
+            vals = [p.get(k, "") for k in cols]
+            if st["status"] != "done":
+                w.writerow([f"p{i:04d}", st["status"], *vals, *[""] * 11, st.get("error", "")])
+                continue
+            with open(f / "tip.csv") as a, open(f / "metrics.csv") as b:
+                tips = list(csv.reader(a))[1:]
+                mets = list(csv.reader(b))[1:]
+            for tip, met in zip(tips, mets, strict=False):
+                w.writerow([f"p{i:04d}", "done", *vals, *tip, *met[1:], ""])
+    tmp.replace(path)
+    return path
+

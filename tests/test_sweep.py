@@ -1,0 +1,80 @@
+"""Sweeps on Dask: the tidy table's schema, a failed point recorded, resume."""
+
+import csv
+import json
+
+import pytest
+
+from coupling import ScenarioError
+from coupling._sweep import load_sweep, run_sweep
+
+pytest.importorskip("dask.distributed")
+
+SWEEP = """
+scenario = "fig8a-nutation"
+[set]
+"time.end" = 0.3
+"rod.nodes" = 21
+"output.vtk" = false
+[[points]]
+"stimulus.0.Q" = 1.0
+[[points]]
+"stimulus.0.Q" = 5.0
+[[points]]
+# the tip growth law with A_star = 10 drives gamma to zero at t = 0.1: a run-time failure
+"growth.model" = "tip"
+"growth.delta_C" = 1.0
+"growth.Q" = 1.0
+"growth.A_star" = 10.0
+"""
+
+
+@pytest.fixture(scope="module")
+def swept(tmp_path_factory):
+    d = tmp_path_factory.mktemp("sweep")
+    f = d / "s.toml"
+    f.write_text(SWEEP)
+    sw = load_sweep(f, d / "out")
+    table = run_sweep(sw, workers=2, progress=False)
+    return sw, table
+
+
+def _rows(table):
+    with open(table) as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_table_schema_and_failure(swept):
+    sw, table = swept
+    rows = _rows(table)
+    cols = list(rows[0])
+    assert cols[:2] == ["point", "status"]
+    for k in ("stimulus.0.Q", "growth.model", "t", "x", "y", "z", "alignment", "torsion",
+              "error"):
+        assert k in cols
+    done = [r for r in rows if r["status"] == "done"]
+    assert {r["point"] for r in done} == {"p0000", "p0001"}
+    # 0.3 / (2 pi / 200) output intervals, plus t = 0 and the end
+    assert len([r for r in done if r["point"] == "p0000"]) == 11
+    failed = [r for r in rows if r["status"] == "failed"]
+    assert len(failed) == 1 and failed[0]["point"] == "p0002"
+    assert "growth stretch" in failed[0]["error"]
+
+
+def test_resume_runs_only_unfinished_points(swept, capsys):
+    sw, table = swept
+    st0 = (sw.output / "points" / "p0000" / "status.json").stat().st_mtime_ns
+    (sw.output / "points" / "p0001" / "status.json").unlink()
+    run_sweep(sw, workers=1, progress=True)
+    err = capsys.readouterr().err
+    assert "1 already done, 2 to run" in err  # p0001 (removed) and p0002 (failed) rerun
+    assert (sw.output / "points" / "p0000" / "status.json").stat().st_mtime_ns == st0
+    st1 = json.loads((sw.output / "points" / "p0001" / "status.json").read_text())
+    assert st1["status"] == "done"
+
+
+def test_bad_point_is_refused_up_front(tmp_path):
+    f = tmp_path / "bad.toml"
+    f.write_text('scenario = "fig8a-nutation"\n[grid]\n"stimulus.0.U" = [1.0, 0.0]\n')
+    with pytest.raises(ScenarioError, match=r"point 1 .*stimulus\.0\.U"):
+        load_sweep(f)
