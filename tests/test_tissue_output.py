@@ -1,0 +1,45 @@
+"""The 3D stem of tissue.pvd: prisms between sections along the current centreline."""
+
+import numpy as np
+import pytest
+
+import tissue
+from coupling._outputs import stem_grid, write_tissue
+from rod import FrameIntegrator
+
+pv = pytest.importorskip("pyvista")
+
+
+@pytest.mark.parametrize("k", [0.0, 2.0])
+def test_stem_volume_is_area_times_length(k, tmp_path):
+    """A tube swept along a centreline with the section normal to it has volume A l
+    (Pappus). The straight prisms between sections turned by d = k h lose a fraction
+    d^2/6 to second order: the chord between matching points is (1 - d^2/24) of the arc
+    and leans d/2 off the normal, cos(d/2) ~ 1 - d^2/8. Exact (round-off) when straight;
+    the d^2/6 law to 5 % (next order d^4) when curved."""
+    sec = tissue.disk(0.05, 0.01)
+    S = np.linspace(0, 1, 81)
+    u = np.zeros((S.size, 3))
+    u[:, 1] = k
+    shape = FrameIntegrator(S)(u)
+    pts = np.stack([sec.x1, sec.x2], 1)
+    write_tissue(tmp_path / "t.vtu", pts, sec.mesh.t.T, shape, np.arange(S.size),
+                 {"g": np.ones((S.size, sec.n_dofs))})
+    vol = pv.read(tmp_path / "t.vtu").compute_cell_sizes()["Volume"]
+    assert vol.min() > 0
+    deficit = 1.0 - vol.sum() / sec.area
+    d = k * (S[1] - S[0])
+    if k == 0:
+        assert abs(deficit) < 1e-12
+    else:
+        assert abs(deficit / (d**2 / 6) - 1) < 0.05
+
+
+def test_stations_subset_and_shapes():
+    sec = tissue.disk(0.02, 0.005)
+    S = np.linspace(0, 1, 11)
+    shape = FrameIntegrator(S)(np.zeros((11, 3)))
+    pts, w = stem_grid(np.stack([sec.x1, sec.x2], 1), sec.mesh.t.T, shape, np.array([0, 5, 10]))
+    assert pts.shape == (3 * sec.n_dofs, 3)
+    assert w.shape == (2 * sec.mesh.t.shape[1], 6)
+    assert np.allclose(pts[sec.n_dofs :: sec.n_dofs][:, 2], [0.5, 1.0])
