@@ -3,6 +3,19 @@
 Knows frames, curvature and loads; never auxin.
 """
 
+from ._contact import Contact as Contact
+from ._contact import Corner as Corner
+from ._contact import Pole as Pole
+from ._contact import Proximity as Proximity
+from ._contact import point_at as point_at
+from ._contact import proximity as proximity
+from ._equilibrium import Equilibrium as Equilibrium
+from ._equilibrium import EquilibriumState as EquilibriumState
+from ._equilibrium import disk_stiffness as disk_stiffness
+from ._equilibrium import tail_quadrature as tail_quadrature
+from ._errors import ContactError as ContactError
+from ._errors import EquilibriumError as EquilibriumError
+from ._errors import RodError as RodError
 from ._frames import FrameIntegrator as FrameIntegrator
 from ._frames import RodShape as RodShape
 from ._frames import frenet as frenet
@@ -16,15 +29,28 @@ from ._metrics import metrics as metrics
 from ._metrics import trapezoid as trapezoid
 
 __all__ = [
+    "Contact",
+    "ContactError",
+    "Corner",
+    "Equilibrium",
+    "EquilibriumError",
+    "EquilibriumState",
     "FrameIntegrator",
     "Metrics",
+    "Pole",
+    "Proximity",
+    "RodError",
     "RodShape",
+    "disk_stiffness",
     "frenet",
     "hat",
     "metrics",
+    "point_at",
     "prefix_compose",
+    "proximity",
     "rodrigues",
     "rotation_about",
     "se3_exp",
+    "tail_quadrature",
     "trapezoid",
 ]

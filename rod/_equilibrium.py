@@ -1,0 +1,562 @@
+"""Static equilibrium of a growing, loaded Kirchhoff rod (SI Secs. 1, 6, 8D).
+
+In material arc length ``S`` with growth stretch ``gamma(S)`` (SI Eqs. 3-4, 8-10):
+
+    r' = gamma d3,   d_i' = gamma u x d_i,   n' = -gamma G e_g - f_c nu delta(S - S_c),
+    m' = -gamma d3 x n,   m = K1 (u1 - uhat1) d1 + K2 (u2 - uhat2) d2 + K3 (u3 - uhat3) d3,
+
+with the base clamped (SI Eq. 12) and the tip free, ``n(L) = m(L) = 0`` (SI Eq. 13).
+``G = rho g L^3 / E_b`` is the self-weight of SI Eq. 56 (per unit current length, hence
+``gamma G`` per unit reference length), ``e_g`` the unit direction of gravity, ``K`` the
+nondimensional stiffnesses (``(1, 1, 1/(1 + nu))`` for a disk).
+
+Formulation. Without contact the free tip gives the force in closed form,
+``n(S) = G e_g Gamma(S)``, ``Gamma(S) = int_S^L gamma``, and then the moment too:
+``m(S) = int_S^L gamma d3 x n dS'`` depends on the shape only. The unknown is the nodal
+curvature ``u`` ``(n, 3)`` of the whole rod, and the discrete equilibrium is
+
+    F_j(u) = K (u_j - uhat_j) - R_j^T m_j(u) = 0,                         j = 0 .. n-1,
+
+with the shape ``(r, R)`` from the fourth-order Magnus integrator on ``S`` and ``m_j``
+from a fourth-order tail quadrature: the tip conditions hold by construction and
+``max_j |F_j|`` (moment units, ``E_b / L``) is the equilibrium residual. A point contact
+adds the force ``f_c nu`` at ``S_c`` (the moment ``(r_c - r) x f_c nu`` for ``S < S_c``)
+and two geometric conditions (see :mod:`rod._contact`); ``S_c, f_c`` become unknowns.
+
+Newton. Linearising ``F`` gives a linear two-point problem for the spatial rotation
+``dpsi`` (``dR = [dpsi]_x R``) and moment ``dm``: ``dpsi' = gamma R du``, ``dpsi(0) = 0``,
+``dm' = gamma ((n.d3) I - d3 n^T) dpsi``, ``dm(L) = 0``, with ``du`` from ``dF = -F``.
+It is solved by linear shooting: second-order transfer matrices of every segment,
+composed by the prefix-product scan of :func:`rod._lie.prefix_compose` (``log2 n``
+batched products, no loop over nodes), and one ``3 x 3`` solve for ``dm(0)`` (an
+``11 x 11`` one with contact). That tangent is the continuum one discretised at second
+order, not the exact derivative of the fourth-order residual: Newton converges linearly
+with a rate ``O(h^2)`` (~1e-4 for 200 nodes) instead of quadratically, three iterations
+per quasi-static step, at a cost ``O(n)`` instead of a dense ``3n x 3n`` solve. A
+backtracking line search and, from a cold start, load continuation in ``G`` make it
+robust. The solver finds an equilibrium, not necessarily a stable one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._contact import Contact, Proximity, point_at
+from ._errors import ContactError, EquilibriumError
+from ._frames import FrameIntegrator, RodShape
+from ._lie import cross, hat, prefix_compose
+
+__all__ = ["Equilibrium", "EquilibriumState", "disk_stiffness", "tail_quadrature"]
+
+_I3 = np.eye(3)
+# Backtracking halvings of the Newton step before giving up.
+_LINE_SEARCH = 8
+# Moment scale below which the residual is measured in absolute terms (a rod with no
+# load at all has m = 0 and F = K (u - uhat)).
+_MOMENT_FLOOR = 1e-6
+# Round-off level of the residual, relative to |K u| + |m|: F_j = K (u_j - uhat_j) -
+# R_j^T m_j cannot be made smaller than a few ulps of its terms.
+_ROUND_OFF = 100 * np.finfo(float).eps
+# A penetration is resolved by a contact at the corner when the rod comes within this
+# many times its depth of the edge: a straight chord cutting a right-angled corner at
+# distance e penetrates between e/sqrt(2) and e deep, while a rod whose tip first touches
+# a face penetrates a little, far from the edge.
+_LOCAL = 3.0
+# Load-continuation schedules tried, in order, when a cold Newton solve fails.
+_CONTINUATION = (4, 16)
+
+
+def disk_stiffness(nu: float = 0.5) -> tuple[float, float, float]:
+    """Nondimensional ``(K1, K2, K3)`` of a disk (SI Eq. 11 over ``E I``):
+    ``K3 = mu J / (E I) = 1 / (1 + nu)`` since ``J = 2 I``, ``mu = E / (2 (1 + nu))``."""
+    return 1.0, 1.0, 1.0 / (1.0 + nu)
+
+
+def tail_quadrature(n: int, h: float) -> np.ndarray:
+    """``(n, n)`` matrix ``W`` with ``(W f)_j ~ int_{S_j}^{S_{n-1}} f dS``, fourth order.
+
+    Each segment integral is that of the cubic through the four nearest nodes,
+    ``h/24 (-f_{k-1} + 13 f_k + 13 f_{k+1} - f_{k+2})``, one-sided at the two end
+    segments; the rows sum them from the tip. Needs ``n >= 4``.
+    """
+    seg = np.zeros((n - 1, n))
+    for k in range(1, n - 2):
+        seg[k, k - 1:k + 3] = (-1.0, 13.0, 13.0, -1.0)
+    seg[0, 0:4] = (9.0, 19.0, -5.0, 1.0)
+    seg[n - 2, n - 4:n] = (1.0, -5.0, 19.0, 9.0)
+    seg *= h / 24.0
+    W = np.zeros((n, n))
+    W[:-1] = np.cumsum(seg[::-1], axis=0)[::-1]
+    return W
+
+
+@dataclass(frozen=True)
+class EquilibriumState:
+    """One equilibrium configuration.
+
+    Attributes
+    ----------
+    u
+        Curvature in the local frame, ``(n, 3)``.
+    shape
+        Centreline and frames (:class:`~rod.RodShape`).
+    n, m
+        Resultant force and moment in global components, ``(n, 3)`` each (SI Eqs. 8-9);
+        ``n`` jumps by ``-f_c nu`` across ``S_c``.
+    contact
+        The active point contact, or ``None``.
+    proximity
+        Closest approach to each obstacle, ``tuple[Proximity, ...]`` in the order given.
+    residual
+        ``max_j |K (u_j - uhat_j) - R_j^T m_j|`` (and ``|r_c - p|``-type contact
+        conditions), the equilibrium residual; the tip conditions hold by construction.
+    iterations
+        Newton iterations of this solve (0 when the guess already was in equilibrium).
+    """
+
+    u: np.ndarray
+    shape: RodShape
+    n: np.ndarray
+    m: np.ndarray
+    contact: Contact | None
+    proximity: tuple
+    residual: float
+    iterations: int
+
+
+@dataclass
+class _Problem:
+    """The data of one solve: everything but the unknowns."""
+
+    uhat: np.ndarray
+    gamma: np.ndarray
+    G: float
+    e_g: np.ndarray
+    base_R: np.ndarray | None
+    base_r: np.ndarray | None
+    Gamma: np.ndarray  # int_S^L gamma, (n,)
+    n_w: np.ndarray  # weight part of n, (n, 3)
+
+    def scaled(self, G: float) -> _Problem:
+        return _Problem(self.uhat, self.gamma, G, self.e_g, self.base_R, self.base_r,
+                        self.Gamma, G * self.Gamma[:, None] * self.e_g)
+
+
+@dataclass
+class _Active:
+    """Geometry of a contact at one iterate."""
+
+    obstacle: object
+    index: int
+    S: float
+    f: float
+    k: int
+    x: float
+    r: np.ndarray
+    t: np.ndarray  # dr/dS at S_c
+    d3: np.ndarray
+    dd3: np.ndarray  # d d3/dS at S_c
+    nu: np.ndarray
+    N_r: np.ndarray
+    N_d: np.ndarray
+    c: np.ndarray
+    Dc_r: np.ndarray
+    Dc_d: np.ndarray
+    H: np.ndarray  # nodes before the contact, (n,) bool
+
+
+@dataclass
+class _Eval:
+    u: np.ndarray
+    shape: RodShape
+    m: np.ndarray
+    n: np.ndarray
+    F: np.ndarray
+    active: _Active | None
+    residual: float  # absolute: max |F_j| and |c|
+    f_abs: float  # max |F_j|
+    c_abs: float  # max |c| (0 without contact)
+    scale: float  # moment scale max(|m|, _MOMENT_FLOOR)
+    floor: float  # round-off level of F
+
+    def merit(self, scale: float, length: float) -> float:
+        """Residual relative to a given moment scale and the rod's length."""
+        return max(self.f_abs / scale, self.c_abs / length)
+
+
+class Equilibrium:
+    """Static equilibrium solver on a fixed uniform material grid.
+
+    Build once per discretisation, call :meth:`solve` at every time (warm-started from
+    the previous state).
+
+    Parameters
+    ----------
+    S
+        Uniform material grid ``(n,)``, ``n >= 4``.
+    K
+        Nondimensional stiffnesses ``(K1, K2, K3)`` (SI Eqs. 10-11), positive.
+    radius
+        Stem radius ``a``, used by obstacles that see the stem's surface (the pole).
+    order
+        Order of the frame integrator (:class:`~rod.FrameIntegrator`).
+    tol
+        Convergence: residual below ``tol`` times the largest moment ``max |m|`` (or
+        ``1e-6``, whichever is larger) plus its round-off level, ``100 eps (|K u| +
+        |m|)``; contact conditions below ``tol L``.
+    max_iter
+        Newton iterations allowed per solve.
+    gap_tol
+        A rod penetrating an obstacle by less than this is taken as touching.
+    """
+
+    def __init__(self, S: np.ndarray, K=(1.0, 1.0, 2.0 / 3.0), *, radius: float = 0.0,
+                 order: int = 4, tol: float = 1e-10, max_iter: int = 30,
+                 gap_tol: float = 1e-9):
+        S = np.asarray(S, dtype=float)
+        if S.size < 4:
+            raise ValueError("the equilibrium solver needs at least 4 nodes")
+        self.frames = FrameIntegrator(S, order)
+        self.S, self.h, self.n = S, self.frames.h, S.size
+        self.K = np.asarray(K, dtype=float)
+        if self.K.shape != (3,) or np.any(self.K <= 0):
+            raise ValueError(f"K must be three positive stiffnesses, got {K!r}")
+        self.radius = float(radius)
+        self.tol, self.max_iter, self.gap_tol = tol, max_iter, gap_tol
+        self.W = tail_quadrature(self.n, self.h)
+        self.length = float(S[-1] - S[0])
+
+    # -- the discrete equations ----------------------------------------------------------
+
+    def _problem(self, uhat, gamma, G, g_dir, base_R, base_r) -> _Problem:
+        uhat = np.asarray(uhat, dtype=float)
+        if uhat.shape != (self.n, 3):
+            raise ValueError(f"uhat must have shape ({self.n}, 3), got {uhat.shape}")
+        gamma = np.array(np.broadcast_to(np.asarray(gamma, dtype=float), (self.n,)))
+        e_g = np.asarray(g_dir, dtype=float)
+        norm = np.linalg.norm(e_g)
+        if not norm > 0:
+            raise ValueError("g_dir must be a nonzero vector")
+        if not (np.isfinite(G) and G >= 0):
+            raise ValueError(f"G must be finite and >= 0, got {G!r}")
+        Gamma = self.W @ gamma
+        p = _Problem(uhat, gamma, float(G), e_g / norm, base_R, base_r, Gamma, None)
+        return p.scaled(float(G))
+
+    def _evaluate(self, p: _Problem, u: np.ndarray, spec=None) -> _Eval:
+        shape = self.frames(u, p.gamma, base_R=p.base_R, base_r=p.base_r)
+        R, r = shape.R, shape.r
+        if p.G:
+            w = self.W @ ((p.gamma * p.Gamma)[:, None] * R[:, :, 2])
+            m = cross(w, p.G * p.e_g[None, :])
+        else:
+            m = np.zeros((self.n, 3))
+        nf = p.n_w
+        active = None
+        if spec is not None:
+            ob, index, Sc, fc = spec
+            k, x, rc, t, tt = point_at(shape, p.gamma, Sc)
+            nt = np.linalg.norm(t)
+            d3 = t / nt
+            dd3 = (tt - (tt @ d3) * d3) / nt
+            nu, N_r, N_d = ob.direction(rc, d3)
+            c, Dc_r, Dc_d = ob.constraint(rc, d3, self.radius)
+            H = self.S < Sc
+            Fc = fc * nu
+            m[H] += cross(rc[None, :] - r[H], Fc[None, :])
+            nf = nf.copy()
+            nf[H] += Fc
+            active = _Active(ob, index, Sc, fc, k, x, rc, t, d3, dd3, nu, N_r, N_d, c, Dc_r,
+                             Dc_d, H)
+        Ku = self.K * u
+        F = Ku - self.K * p.uhat - np.einsum("nji,nj->ni", R, m)
+        f_abs = float(np.abs(F).max())
+        m_abs = float(np.abs(m).max())
+        c_abs = 0.0 if active is None else float(np.abs(active.c).max())
+        floor = _ROUND_OFF * (float(np.abs(Ku).max()) + m_abs)
+        return _Eval(u, shape, m, nf, F, active, max(f_abs, c_abs), f_abs, c_abs,
+                     max(m_abs, _MOMENT_FLOOR), floor)
+
+    def _converged(self, ev: _Eval) -> bool:
+        return (ev.f_abs <= self.tol * ev.scale + ev.floor
+                and ev.c_abs <= (self.tol + _ROUND_OFF) * self.length)
+
+    def residual(self, u: np.ndarray, uhat: np.ndarray, gamma=1.0, G: float = 0.0,
+                 g_dir=(0.0, 0.0, -1.0), base_R=None, base_r=None) -> np.ndarray:
+        """The discrete equilibrium residual ``F_j = K (u_j - uhat_j) - R_j^T m_j(u)``,
+        ``(n, 3)``, without contact (SI Eqs. 8-10 integrated from the free tip, Eq. 13)."""
+        p = self._problem(uhat, gamma, G, g_dir, base_R, base_r)
+        return self._evaluate(p, np.asarray(u, dtype=float)).F
+
+    # -- Newton ------------------------------------------------------------------------
+
+    def _tangent(self, p: _Problem, ev: _Eval):
+        """Newton direction ``(du, dS_c, df_c)`` from the linearised two-point problem."""
+        n, h = self.n, self.h
+        R, d3, g, m, a = ev.shape.R, ev.shape.R[:, :, 2], p.gamma, ev.m, ev.active
+        Kinv = 1.0 / self.K
+        C = (R * (g[:, None, None] * Kinv)) @ R.transpose(0, 2, 1)
+        fpsi = -g[:, None] * np.einsum("nij,nj->ni", R, ev.F * Kinv)
+        nd = np.einsum("ni,ni->n", p.n_w, d3)
+        B = g[:, None, None] * (nd[:, None, None] * _I3 - d3[:, :, None] * p.n_w[:, None, :])
+        if a is None:
+            d, q = 6, 1  # state (dpsi, dm); forcing columns: F
+        else:
+            d, q = 9, 7  # state (dpsi, dr, dm_weight); forcing: F, dr_c, dF_c
+        A = np.zeros((n, d, d))
+        A[:, :3, :3] = C @ hat(m)
+        A[:, :3, d - 3:] = C
+        A[:, d - 3:, :3] = B
+        Bq = np.zeros((n, d, q))
+        Bq[:, :3, 0] = fpsi
+        if a is not None:
+            Fc = a.f * a.nu
+            CH = C * a.H[:, None, None]
+            A[:, :3, 3:6] = CH @ hat(Fc)
+            A[:, 3:6, :3] = -g[:, None, None] * hat(d3)
+            Bq[:, :3, 1:4] = -CH @ hat(Fc)
+            Bq[:, :3, 4:7] = CH @ hat(a.r[None, :] - ev.shape.r)
+        Ab, Bb = 0.5 * (A[:-1] + A[1:]), 0.5 * (Bq[:-1] + Bq[1:])
+        Phi = h * Ab + (0.5 * h * h) * (Ab @ Ab)
+        Phi[:, np.arange(d), np.arange(d)] += 1.0
+        T = np.zeros((n - 1, d + q, d + q))
+        T[:, :d, :d] = Phi.transpose(0, 2, 1)
+        T[:, d:, :d] = (h * Bb + (0.5 * h * h) * (Ab @ Bb)).transpose(0, 2, 1)
+        T[:, np.arange(d, d + q), np.arange(d, d + q)] = 1.0
+        # P[j] = (M_j ... M_0)^T: the state at node j+1 is (z_0, xi) @ P[j][:, :d]
+        P = prefix_compose(T, inplace=True)
+        w = np.zeros(d + q)
+        w[d] = 1.0
+        if a is None:
+            try:
+                w[3:6] = np.linalg.solve(P[-1][3:6, 3:6].T, -P[-1][6, 3:6])
+            except np.linalg.LinAlgError:
+                raise EquilibriumError("singular tangent (a buckling point?)", ev.residual) \
+                    from None
+            dS = df = 0.0
+        else:
+            w, dS, df = self._contact_system(P, w, a, ev.residual)
+        z = np.empty((n, d))
+        z[0] = w[:d]
+        z[1:] = np.einsum("a,jai->ji", w, P[:, :, :d])
+        dpsi, dm = z[:, :3], z[:, d - 3:]
+        if a is not None:
+            dm = dm.copy()
+            qr, qF = w[d + 1:d + 4], w[d + 4:d + 7]
+            Fc = a.f * a.nu
+            extra = cross(np.broadcast_to(qr, (n, 3)) - z[:, 3:6], np.broadcast_to(Fc, (n, 3)))
+            extra += cross(a.r[None, :] - ev.shape.r, np.broadcast_to(qF, (n, 3)))
+            dm[a.H] += extra[a.H]
+        du = (np.einsum("nji,nj->ni", R, dm + cross(m, dpsi)) - ev.F) * Kinv
+        return du, dS, df
+
+    def _contact_system(self, P, w, a: _Active, merit):
+        """The ``11 x 11`` system for ``x = (dm_weight(0), dr_c, dF_c, dS_c, df_c)``.
+
+        Rows: ``dm(L) = 0``; ``dr_c = dr(S_c) + r'(S_c) dS_c``; ``dF_c = df_c nu +
+        f_c (N_r dr_c + N_d dd3_c)``; the linearised contact conditions
+        ``Dc_r dr_c + Dc_d dd3_c = -c``; with ``dd3_c = dpsi(S_c) x d3_c + d3_c' dS_c`` and
+        the state at ``S_c`` interpolated linearly between its two nodes.
+        """
+        d = 9
+        cols = [6, 7, 8, 10, 11, 12, 13, 14, 15]
+
+        def lin(j):  # state at node j = L[j] @ x[:9] + z0[j]
+            if j == 0:
+                L = np.zeros((d, 9))
+                L[6:9, 0:3] = _I3
+                return L, np.zeros(d)
+            return P[j - 1][cols, :d].T, P[j - 1][d, :d]
+
+        L_end, z_end = lin(self.n - 1)
+        L0, z0 = lin(a.k)
+        L1, z1 = lin(a.k + 1)
+        Lc, zc = (1 - a.x) * L0 + a.x * L1, (1 - a.x) * z0 + a.x * z1
+        Dpsi = -hat(a.d3)  # dpsi -> dpsi x d3_c
+        M = np.zeros((11, 11))
+        rhs = np.zeros(11)
+        M[0:3, 0:9] = L_end[6:9]
+        rhs[0:3] = -z_end[6:9]
+        M[3:6, 3:6] = _I3
+        M[3:6, 0:9] -= Lc[3:6]
+        M[3:6, 9] = -a.t
+        rhs[3:6] = zc[3:6]
+        M[6:9, 6:9] = _I3
+        M[6:9, 3:6] -= a.f * a.N_r
+        M[6:9, 0:9] -= a.f * a.N_d @ Dpsi @ Lc[0:3]
+        M[6:9, 9] = -a.f * a.N_d @ a.dd3
+        M[6:9, 10] = -a.nu
+        rhs[6:9] = a.f * a.N_d @ Dpsi @ zc[0:3]
+        M[9:11, 3:6] = a.Dc_r
+        M[9:11, 0:9] += a.Dc_d @ Dpsi @ Lc[0:3]
+        M[9:11, 9] = a.Dc_d @ a.dd3
+        rhs[9:11] = -a.c - a.Dc_d @ Dpsi @ zc[0:3]
+        try:
+            x = np.linalg.solve(M, rhs)
+        except np.linalg.LinAlgError:
+            raise EquilibriumError("singular contact tangent", merit) from None
+        w[6:9] = x[0:3]
+        w[10:16] = x[3:9]
+        return w, float(x[9]), float(x[10])
+
+    def _newton(self, p: _Problem, u: np.ndarray, contact=None):
+        """Newton with backtracking from ``u`` (and ``contact = (obstacle, index, S_c,
+        f_c)``). Returns ``(_Eval, iterations)``; raises :class:`EquilibriumError`."""
+        ev = self._evaluate(p, u, contact)
+        it = 0
+        while not self._converged(ev):
+            if it >= self.max_iter:
+                raise EquilibriumError(f"no convergence in {it} Newton iterations",
+                                      ev.residual, it)
+            du, dS, df = self._tangent(p, ev)
+            alpha = 1.0
+            for _ in range(_LINE_SEARCH):
+                spec = None
+                if ev.active is not None:
+                    a = ev.active
+                    Sc = a.S + alpha * dS
+                    if not self.S[0] <= Sc <= self.S[-1]:
+                        alpha *= 0.5
+                        continue
+                    spec = (a.obstacle, a.index, Sc, a.f + alpha * df)
+                with np.errstate(all="ignore"):
+                    trial = self._evaluate(p, ev.u + alpha * du, spec)
+                # both at the same moment scale, the larger: a contact creates the moment
+                scale = max(ev.scale, trial.scale) if np.isfinite(trial.scale) else ev.scale
+                merit = trial.merit(scale, self.length)
+                if np.isfinite(merit) and (merit < ev.merit(scale, self.length)
+                                           or self._converged(trial)):
+                    break
+                alpha *= 0.5
+            else:
+                raise EquilibriumError("the Newton step does not reduce the residual "
+                                       "(load step too large, or a singular tangent)",
+                                       ev.residual, it)
+            ev = trial
+            it += 1
+        return ev, it
+
+    def _free(self, p: _Problem, u: np.ndarray, cold: bool):
+        """No-contact solve; from a cold start, fall back on load continuation in ``G``."""
+        try:
+            return self._newton(p, u)
+        except EquilibriumError as err:
+            if not cold or p.G == 0:
+                raise
+            first = err
+        for steps in _CONTINUATION:
+            total, v = 0, u
+            try:
+                for k in range(1, steps + 1):
+                    ev, it = self._newton(p.scaled(p.G * k / steps), v)
+                    total, v = total + it, ev.u
+                return ev, total
+            except EquilibriumError:
+                continue
+        raise EquilibriumError(f"{first.reason}; load continuation in G failed too",
+                               first.residual, first.iterations)
+
+    # -- the entry point -----------------------------------------------------------------
+
+    def solve(self, uhat: np.ndarray, gamma=1.0, G: float = 0.0, g_dir=(0.0, 0.0, -1.0),
+              base_R: np.ndarray | None = None, base_r: np.ndarray | None = None,
+              obstacles=(), guess: EquilibriumState | None = None) -> EquilibriumState:
+        """Equilibrium under self-weight ``G`` and point contact with ``obstacles``.
+
+        Parameters
+        ----------
+        uhat
+            Intrinsic curvature ``(n, 3)`` in the local frame.
+        gamma
+            Growth stretch ``(n,)`` or a scalar.
+        G
+            Self-weight ``rho g L^3 / E_b`` (SI Eq. 56), ``>= 0``.
+        g_dir
+            Direction of gravity ``(3,)`` (normalised here), pointing down.
+        base_R, base_r
+            Clamped frame ``(3, 3)`` and position ``(3,)`` at ``S = 0`` (SI Eq. 12).
+        obstacles
+            :class:`~rod.Corner` / :class:`~rod.Pole` instances. At most one contact is
+            active at a time: it is kept while its force ``f_c >= 0``, released when it
+            would turn adhesive, and made when the free rod would penetrate an obstacle.
+        guess
+            The previous state (warm start of ``u`` and of the contact).
+
+        Returns
+        -------
+        EquilibriumState
+
+        Raises
+        ------
+        EquilibriumError
+            Newton failed (the reason says why); :class:`ContactError` for a contact
+            problem outside the model.
+        """
+        p = self._problem(uhat, gamma, G, g_dir, base_R, base_r)
+        obstacles = tuple(obstacles)
+        total = 0
+        if G == 0 and not obstacles:
+            ev = self._evaluate(p, p.uhat.copy())  # no load: u = uhat exactly
+            return self._state(p, ev, obstacles, 0)
+        u0 = p.uhat.copy() if guess is None else np.asarray(guess.u, dtype=float)
+        c = None if guess is None else guess.contact
+        if c is not None and c.obstacle < len(obstacles):
+            try:
+                ev, it = self._newton(p, u0, (obstacles[c.obstacle], c.obstacle, c.S, c.force))
+                total += it
+                if ev.active.f >= 0.0:
+                    return self._accept(p, ev, obstacles, total)
+                u0 = ev.u  # the force would turn adhesive: release
+            except EquilibriumError:
+                pass  # e.g. the contact point slid off the tip: release
+        ev, it = self._free(p, u0, cold=guess is None)
+        total += it
+        prox = self._proximity(p, ev, obstacles)
+        gaps = [pr.gap for pr in prox]
+        if not obstacles or min(gaps) >= -self.gap_tol:
+            return self._state(p, ev, obstacles, total, prox)
+        i = int(np.argmin(gaps))
+        if abs(prox[i].feature_gap) > _LOCAL * -gaps[i] + self.gap_tol:
+            raise ContactError(f"the free rod penetrates obstacle {i} by {-gaps[i]:.3g} at "
+                               f"{abs(prox[i].feature_gap):.3g} from its edge: face contact "
+                               "is not modelled (SI Sec. 6: point contact at the corner "
+                               "only)", ev.residual, total)
+        ev, it = self._newton(p, ev.u, (obstacles[i], i, prox[i].S, 0.0))
+        total += it
+        if ev.active.f < 0.0:
+            raise ContactError(f"the free rod penetrates obstacle {i} (gap {gaps[i]:.3g} at "
+                               f"S = {prox[i].S:.4g}) but the contact force would be "
+                               f"adhesive (f_c = {ev.active.f:.3g})", ev.residual, total)
+        return self._accept(p, ev, obstacles, total)
+
+    def _proximity(self, p, ev, obstacles):
+        return tuple(ob.proximity(ev.shape, p.gamma, self.radius) for ob in obstacles)
+
+    def _accept(self, p, ev: _Eval, obstacles, total: int) -> EquilibriumState:
+        """Check that nothing but the contact point touches an obstacle."""
+        a = ev.active
+        away = np.abs(self.S - a.S) > 2.0 * self.h
+        for j, ob in enumerate(obstacles):
+            gaps = ob.node_gaps(ev.shape.r, self.radius)
+            if j == a.index:
+                gaps = gaps[away]
+            if gaps.size and gaps.min() < -self.gap_tol:
+                raise ContactError(f"with contact on obstacle {a.index} at S_c = {a.S:.4g}, "
+                                   f"the rod still penetrates obstacle {j} by "
+                                   f"{-gaps.min():.3g}: only one point contact is modelled",
+                                   ev.residual, total)
+        return self._state(p, ev, obstacles, total)
+
+    def _state(self, p, ev: _Eval, obstacles, total: int, prox=None) -> EquilibriumState:
+        if prox is None:
+            prox = self._proximity(p, ev, obstacles)
+        contact = None
+        if ev.active is not None:
+            a = ev.active
+            pr: Proximity = prox[a.index]
+            contact = Contact(obstacle=a.index, S=a.S, force=a.f, direction=a.nu, point=a.r,
+                              psi=pr.psi)
+        return EquilibriumState(u=ev.u, shape=ev.shape, n=ev.n, m=ev.m, contact=contact,
+                                proximity=prox, residual=ev.residual, iterations=total)

@@ -1,0 +1,37 @@
+"""Errors of the rod mechanics. ``rod`` never imports the coupling layer: the time loop
+catches these and adds the time at which they happened."""
+
+from __future__ import annotations
+
+__all__ = ["RodError", "EquilibriumError", "ContactError"]
+
+
+class RodError(RuntimeError):
+    """Base class of the errors raised by :mod:`rod`."""
+
+
+class EquilibriumError(RodError):
+    """A static equilibrium (SI Eqs. 3-4, 8-13) could not be found.
+
+    Attributes
+    ----------
+    reason
+        Why, in one sentence (no convergence, singular tangent, ...).
+    residual
+        The equilibrium residual when the solver gave up (``nan`` if never evaluated).
+    iterations
+        Newton iterations spent.
+    """
+
+    def __init__(self, reason: str, residual: float = float("nan"), iterations: int = 0):
+        self.reason = reason
+        self.residual = residual
+        self.iterations = iterations
+        super().__init__(f"rod equilibrium failed: {reason} (residual {residual:.3g} "
+                         f"after {iterations} Newton iterations)")
+
+
+class ContactError(EquilibriumError):
+    """The contact problem (SI Sec. 6) has no admissible solution of the supported kind:
+    an adhesive force right at first contact, a second simultaneous contact, a
+    penetration away from the modelled contact point."""
