@@ -186,6 +186,33 @@ class _Eval:
         return max(self.f_abs / scale, self.c_abs / length)
 
 
+def _times_hat(C: np.ndarray, v: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """``C @ [v]_x`` for stacks ``C`` ``(n, 3, 3)`` and ``v`` ``(n, 3)`` or ``(3,)``,
+    column by column (``[v]_x e_j = v x e_j``), written into ``out`` ``(n, 3, 3)``."""
+    v = np.broadcast_to(v, (C.shape[0], 3))
+    x, y, z = v[:, 0, None], v[:, 1, None], v[:, 2, None]
+    out[:, :, 0] = z * C[:, :, 1] - y * C[:, :, 2]
+    out[:, :, 1] = x * C[:, :, 2] - z * C[:, :, 0]
+    out[:, :, 2] = y * C[:, :, 0] - x * C[:, :, 1]
+    return out
+
+
+def _block_scan(A: np.ndarray, B: np.ndarray):
+    """Prefix products of ``[[A_k, 0], [B_k, I]]``, ``A`` ``(m, d, d)``, ``B`` ``(m, q, d)``.
+
+    ``P_j = T_0 ... T_j = [[A_0 ... A_j, 0], [B'_j, I]]``, by the Hillis-Steele scan of
+    :func:`rod._lie.prefix_compose` on the two nonzero blocks only:
+    ``[[A1, 0], [B1, I]] [[A2, 0], [B2, I]] = [[A1 A2, 0], [B1 A2 + B2, I]]``.
+    """
+    A, B = A.copy(), B.copy()
+    k, m = 1, A.shape[0]
+    while k < m:
+        B[k:] = B[:-k] @ A[k:] + B[k:]
+        A[k:] = A[:-k] @ A[k:]
+        k *= 2
+    return A, B
+
+
 class Equilibrium:
     """Static equilibrium solver on a fixed uniform material grid.
 
@@ -306,7 +333,7 @@ class Equilibrium:
         else:
             d, q = 9, 7  # state (dpsi, dr, dm_weight); forcing: F, dr_c, dF_c
         A = np.zeros((n, d, d))
-        A[:, :3, :3] = C @ hat(m)
+        _times_hat(C, m, A[:, :3, :3])
         A[:, :3, d - 3:] = C
         A[:, d - 3:, :3] = B
         Bq = np.zeros((n, d, q))
@@ -314,33 +341,41 @@ class Equilibrium:
         if a is not None:
             Fc = a.f * a.nu
             CH = C * a.H[:, None, None]
-            A[:, :3, 3:6] = CH @ hat(Fc)
-            A[:, 3:6, :3] = -g[:, None, None] * hat(d3)
-            Bq[:, :3, 1:4] = -CH @ hat(Fc)
-            Bq[:, :3, 4:7] = CH @ hat(a.r[None, :] - ev.shape.r)
+            _times_hat(CH, Fc, A[:, :3, 3:6])
+            Bq[:, :3, 1:4] = -A[:, :3, 3:6]
+            _times_hat(CH, a.r[None, :] - ev.shape.r, Bq[:, :3, 4:7])
+            gd = g[:, None] * d3  # -gamma [d3]_x
+            A[:, 3, 1], A[:, 3, 2] = gd[:, 2], -gd[:, 1]
+            A[:, 4, 0], A[:, 4, 2] = -gd[:, 2], gd[:, 0]
+            A[:, 5, 0], A[:, 5, 1] = gd[:, 1], -gd[:, 0]
         Ab, Bb = 0.5 * (A[:-1] + A[1:]), 0.5 * (Bq[:-1] + Bq[1:])
+        # segment transfer z_{k+1} = Phi_k z_k + Psi_k xi, second order (xi = (1, q))
         Phi = h * Ab + (0.5 * h * h) * (Ab @ Ab)
         Phi[:, np.arange(d), np.arange(d)] += 1.0
-        T = np.zeros((n - 1, d + q, d + q))
-        T[:, :d, :d] = Phi.transpose(0, 2, 1)
-        T[:, d:, :d] = (h * Bb + (0.5 * h * h) * (Ab @ Bb)).transpose(0, 2, 1)
-        T[:, np.arange(d, d + q), np.arange(d, d + q)] = 1.0
-        # P[j] = (M_j ... M_0)^T: the state at node j+1 is (z_0, xi) @ P[j][:, :d]
-        P = prefix_compose(T, inplace=True)
+        Psi = h * Bb + (0.5 * h * h) * (Ab @ Bb)
         w = np.zeros(d + q)
         w[d] = 1.0
         if a is None:
+            # (M_j ... M_0)^T with M = [[Phi, Psi], [0, I]]: one prefix product of 7 x 7
+            T = np.zeros((n - 1, d + q, d + q))
+            T[:, :d, :d] = Phi.transpose(0, 2, 1)
+            T[:, d:, :d] = Psi.transpose(0, 2, 1)
+            T[:, d, d] = 1.0
+            P = prefix_compose(T, inplace=True)
+            X, Y = P[:, :d, :d], P[:, d:, :d]
             try:
-                w[3:6] = np.linalg.solve(P[-1][3:6, 3:6].T, -P[-1][6, 3:6])
+                w[3:6] = np.linalg.solve(X[-1][3:6, 3:6].T, -Y[-1][0, 3:6])
             except np.linalg.LinAlgError:
-                raise EquilibriumError("singular tangent (a buckling point?)", ev.residual) \
-                    from None
+                raise EquilibriumError("singular tangent (a buckling point?)",
+                                       ev.residual) from None
             dS = df = 0.0
         else:
-            w, dS, df = self._contact_system(P, w, a, ev.residual)
+            X, Y = _block_scan(Phi.transpose(0, 2, 1), Psi.transpose(0, 2, 1))
+            w, dS, df = self._contact_system(X, Y, w, a, ev.residual)
+        # the state at node j + 1 is z_0 @ X[j] + xi @ Y[j]
         z = np.empty((n, d))
         z[0] = w[:d]
-        z[1:] = np.einsum("a,jai->ji", w, P[:, :, :d])
+        z[1:] = np.einsum("a,jai->ji", w[:d], X) + np.einsum("a,jai->ji", w[d:], Y)
         dpsi, dm = z[:, :3], z[:, d - 3:]
         if a is not None:
             dm = dm.copy()
@@ -352,7 +387,7 @@ class Equilibrium:
         du = (np.einsum("nji,nj->ni", R, dm + cross(m, dpsi)) - ev.F) * Kinv
         return du, dS, df
 
-    def _contact_system(self, P, w, a: _Active, merit):
+    def _contact_system(self, X, Y, w, a: _Active, merit):
         """The ``11 x 11`` system for ``x = (dm_weight(0), dr_c, dF_c, dS_c, df_c)``.
 
         Rows: ``dm(L) = 0``; ``dr_c = dr(S_c) + r'(S_c) dS_c``; ``dF_c = df_c nu +
@@ -361,14 +396,13 @@ class Equilibrium:
         the state at ``S_c`` interpolated linearly between its two nodes.
         """
         d = 9
-        cols = [6, 7, 8, 10, 11, 12, 13, 14, 15]
 
         def lin(j):  # state at node j = L[j] @ x[:9] + z0[j]
             if j == 0:
                 L = np.zeros((d, 9))
                 L[6:9, 0:3] = _I3
                 return L, np.zeros(d)
-            return P[j - 1][cols, :d].T, P[j - 1][d, :d]
+            return np.concatenate([X[j - 1][6:9], Y[j - 1][1:7]]).T, Y[j - 1][0]
 
         L_end, z_end = lin(self.n - 1)
         L0, z0 = lin(a.k)

@@ -23,6 +23,9 @@ DOWN = (0.0, 0.0, -1.0)
 # Round-off of a solve: ~1e-16 per operation, amplified by the prefix products and the
 # Newton tolerance 1e-10 relative to the moment; far below any discretisation error.
 ROUND_OFF = 1e-10
+# The solver stops at residual <= tol max|m| + 100 eps (|K u| + |m|), tol = 1e-10;
+# with |K u| ~ |m| here, below 2e-10 max|m|.
+CONVERGED = 2e-10
 
 
 def _fit(x, y):
@@ -154,7 +157,7 @@ def test_warm_start_converges_in_at_most_three_iterations():
             base = rotation_about((0.0, 1.0, 0.2), 1e-3 * k) @ HORIZONTAL
             st = eq.solve(uhat, 1.2 + 1e-3 * k, 2.5, DOWN, base, guess=st)
             assert st.iterations <= 3
-            assert st.residual <= eq.tol * np.abs(st.m).max()
+            assert st.residual <= CONVERGED * np.abs(st.m).max()
 
 
 def test_uniformly_grown_rod_is_a_longer_rod():
@@ -253,7 +256,7 @@ def test_residual_is_the_discrete_balance_and_the_continuum_balance_holds():
     st = eq.solve(uhat, 1.1, G, DOWN, HORIZONTAL)
     F = eq.residual(st.u, uhat, 1.1, G, DOWN, HORIZONTAL)
     assert abs(np.abs(F).max() - st.residual) < 1e-15
-    assert st.residual <= eq.tol * np.abs(st.m).max()
+    assert st.residual <= CONVERGED * np.abs(st.m).max()
     m = np.einsum("nij,nj->ni", st.shape.R, eq.K * (st.u - uhat))
     assert np.abs(m - st.m).max() < 1e-8
 

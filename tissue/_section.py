@@ -79,6 +79,9 @@ class Section:
         ``x = rotation @ (x_input - offset)``.
     h
         Longest edge of the mesh.
+    layers
+        For layered disks and ellipses: node indices of each closed layer (centre node
+        excluded), from the centre out, each in increasing polar angle; else ``None``.
     """
 
     mesh: MeshTri
@@ -98,6 +101,7 @@ class Section:
     offset: np.ndarray
     rotation: np.ndarray
     h: float
+    layers: tuple[np.ndarray, ...] | None = None
 
     @property
     def n_dofs(self) -> int:
@@ -294,7 +298,8 @@ def _principal_rotation(J: np.ndarray) -> np.ndarray:
 
 
 def from_triangles(points: np.ndarray, triangles: np.ndarray, *, kind: str = "mesh",
-                   ring: float | None = None, ring_nodes: np.ndarray | None = None) -> Section:
+                   ring: float | None = None, ring_nodes: np.ndarray | None = None,
+                   layers: list[np.ndarray] | None = None) -> Section:
     """A section from nodes ``(n, 2)`` and triangles ``(m, 3)`` (any orientation).
 
     The nodes are moved to the centroid and rotated to principal axes (SI Eq. 14); nodes
@@ -320,6 +325,8 @@ def from_triangles(points: np.ndarray, triangles: np.ndarray, *, kind: str = "me
     p, t = p[used].T.copy(), renum[t].T.copy()
     if ring_nodes is not None:
         ring_nodes = renum[np.asarray(ring_nodes)]
+    if layers is not None:
+        layers = tuple(renum[np.asarray(L)] for L in layers)
     area_t, _, _ = _polygon_moments(p, t)
     scale = float(np.ptp(p, axis=1).max())
     if np.any(np.abs(area_t) <= 1e-14 * scale**2):
@@ -343,7 +350,7 @@ def from_triangles(points: np.ndarray, triangles: np.ndarray, *, kind: str = "me
     return Section(mesh=MeshTri(p, t), kind=kind, x1=p[0].copy(), x2=p[1].copy(),
                    w0=w0, w1=w1, w2=w2, wall_n1=n1, wall_n2=n2, area=float(area_t.sum()),
                    I1=float(J[1, 1]), I2=float(J[0, 0]), ring=ring, ring_edges=ring_edges,
-                   offset=offset, rotation=R, h=h)
+                   offset=offset, rotation=R, h=h, layers=layers)
 
 
 def from_mesh(path: str | Path) -> Section:
@@ -485,7 +492,8 @@ def _layered(radius, r_wall_min: float, r_wall_max: float, perimeter: float, h: 
     for a in range(1, len(layers)):
         tris += _zipper(index[a], angles[a - 1], index[a + 1], angles[a])
     ring_nodes = index[ring_layer + 1] if ring_layer is not None else None
-    return from_triangles(p.T, np.array(tris), kind=kind, ring=ring, ring_nodes=ring_nodes)
+    return from_triangles(p.T, np.array(tris), kind=kind, ring=ring, ring_nodes=ring_nodes,
+                          layers=index[1:])
 
 
 def disk(radius: float, h: float, *, ring: float | None = None,

@@ -1,0 +1,303 @@
+"""Steady gravitropic drift of auxin across a section (SI Eq. 27, with diffusion).
+
+On the section ``Omega`` (centroid 0, principal axes) the auxin ``A(x1, x2)`` solves
+
+    div(-D grad A + k A f) = -Q A + C_in delta(r - r0)/|ring| - C_out delta(x),
+    (-D grad A + k A f) . n = 0   on the wall,
+
+with ``f = (g.d1, g.d2)`` constant on the section, the ring source spread uniformly over
+the circle ``r = r0`` (total ``C_in``) and the point sink at the centroid (total
+``C_out``), as in the contract's ``tropism section``.
+
+Discretisation
+--------------
+Plain P1 Galerkin in the conservative weak form: find ``A`` with, for every P1 ``v``,
+
+    D (grad A, grad v) - k (A f, grad v) + Q (A, v) = C_in <ring, v> - C_out v(0).
+
+The no-flux wall is the natural condition (no boundary term). Because ``1, x1, x2`` are
+P1 functions they are admissible test functions, and the discrete solution satisfies the
+moment identities of the continuous problem *exactly* (to round-off):
+
+    v = 1:   Q M0 = C_in - C_out,
+    v = x2:  Q M2 = k f2 M0 - D oint A n2 ds + int x2 S       (and the same for M1),
+
+with ``M_i`` the moments of SI Eq. 24 (``int x2 A = w2 @ A``), ``int grad A = oint A n``
+exact on the polygon, and ``int x2 S = 0`` for the centred ring and sink. SUPG would add
+``tau (residual, f.grad v)``, which does not vanish for ``v = x2`` and breaks the second
+identity; the edge-jump (CIP) penalty vanishes for linear ``v`` but was measured to make
+the no-flux operator nearly singular as ``D -> 0``. So no stabilisation: the moments are
+the product, and they are exact functions of the wall term ``D oint A n ds``; what must
+be resolved is the wall layer of width ``~D/k`` where the drift piles auxin against the
+wall, and the tangential drift of that layer along the wall. A mesh with wall-graded layers
+(``wall_layer <= D/(2k)``) and tangential mesh Peclet number ``k h/D <= 40`` resolves both;
+the operator is linear in ``f``, ``K(f) = D L + Q M + k (f1 B1 + f2 B2)``, so the four
+matrices are assembled once per section.
+
+The wall at ``D = 0`` (and unresolved ``D``)
+-------------------------------------------
+At ``D = 0`` the continuous problem is singular: pure drift cannot satisfy a no-flux wall,
+and the auxin it brings to the wall collects there. We define the ``D = 0`` problem as the
+limit ``D -> 0+`` of the no-flux problem: the wall layer shrinks to a line mass on the
+outflow wall (``f.n > 0``) that slides along the wall with the tangential drift and turns
+over at rate ``Q``; mass is conserved (``Q M0 = C_in - C_out`` still), and the moments
+converge, linearly in ``D``: ``M(D) = M(0+) + c D + O(D^2)``. Not the SI's closed form,
+which drops the wall term and is the limit only when the auxin decays before reaching the
+wall (``k/Q`` small next to the distance from the ring to the wall).
+
+A given mesh resolves diffusivities down to ``D_res = max(2 k t_w, k h_w/40)`` (``t_w``
+the thickness of the first element layer at the wall, ``h_w`` the longest wall edge). For
+``D < D_res``, including ``D = 0``, the field is the linear extrapolation in ``D`` from the
+two resolved solutions at ``D_a = D_res`` and ``D_b = 2 D_res``:
+
+    A(D) = A(D_a) + (D - D_a)/(D_b - D_a) (A(D_b) - A(D_a)),
+
+which is continuous in ``D`` at ``D_res``, keeps ``Q M0 = C_in - C_out`` exactly (the
+weights add to 1) and the first-moment identity exactly with the wall term extrapolated the
+same way (``wall_flux``), and has a model error ``O(D_res^2)``, i.e. ``O(h^2)`` on a mesh
+refined at a fixed wall grading ratio. The tests check the ``D = 0`` moments against the
+``D -> 0+`` limit computed independently by characteristics (``tests/analytical_tissue.py``)
+and check that resolved ``D > 0`` results approach them linearly. The exact wall trace
+``oint A n ds`` is infinite at ``D = 0`` (a line mass); ``boundary`` then holds that of the
+extrapolated field, which grows like ``1/D_res``: use ``wall_flux`` (finite) instead.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from skfem import BilinearForm, asm
+from skfem.helpers import dot, grad
+
+from ._errors import TissueError
+from ._section import Section
+
+__all__ = ["DriftParams", "DriftSolution", "DriftOperator", "solve_drift"]
+
+# Smallest resolved diffusivity: wall layer D/k at least twice the first layer thickness
+# (normal mesh Peclet k t_w/(2D) <= 1/4) and tangential mesh Peclet k h_w/D <= 40: with
+# these, plain Galerkin matched the D -> 0+ characteristic limit to ~1e-4 (relative).
+_LAYER_FACTOR = 2.0
+_PECLET_WALL = 40.0
+
+
+@dataclass(frozen=True)
+class DriftParams:
+    """Parameters of SI Eq. 27 with diffusion (symbols of the SI, nondimensional).
+
+    Attributes
+    ----------
+    k
+        Drift rate, ``>= 0`` (the flux is ``k A f``).
+    Q
+        Turnover, ``> 0``.
+    r0
+        Radius of the ring source, ``0 < r0 <`` distance from the centroid to the wall.
+    C_in, C_out
+        Totals per section of the ring source and of the point sink at the centroid.
+    D
+        Diffusivity, ``>= 0``.
+    """
+
+    k: float
+    Q: float
+    r0: float
+    C_in: float
+    C_out: float
+    D: float = 0.0
+
+    def __post_init__(self):
+        for key in ("k", "Q", "r0", "C_in", "C_out", "D"):
+            v = getattr(self, key)
+            if not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise TissueError(key, f"must be a finite number, got {v!r}")
+        if self.k < 0:
+            raise TissueError("k", f"must be >= 0, got {self.k}")
+        if self.Q <= 0:
+            raise TissueError("Q", f"must be > 0 (no steady state without turnover), "
+                                   f"got {self.Q}")
+        if self.D < 0:
+            raise TissueError("D", f"must be >= 0, got {self.D}")
+        if self.r0 <= 0:
+            raise TissueError("r0", f"must be > 0, got {self.r0}")
+
+
+@dataclass(frozen=True)
+class DriftSolution:
+    """One steady drift solution.
+
+    Attributes
+    ----------
+    A
+        Nodal auxin, ``(n_dofs,)``.
+    M0, M1, M2
+        ``int A``, ``int x1 A``, ``int x2 A`` (SI Eq. 24).
+    boundary
+        ``(oint A n1 ds, oint A n2 ds)``, ``(2,)``.
+    wall_flux
+        ``D oint A n ds``, ``(2,)``: the wall term of the moment identities (at unresolved
+        ``D`` the same extrapolation as ``A``; finite at ``D = 0``).
+    f
+        The drift direction, ``(2,)``.
+    D_solved
+        The diffusivities actually solved: ``(D,)``, or ``(D_a, D_b)`` when extrapolated.
+    """
+
+    A: np.ndarray
+    M0: float
+    M1: float
+    M2: float
+    boundary: np.ndarray
+    wall_flux: np.ndarray
+    f: np.ndarray
+    D_solved: tuple[float, ...]
+
+    @property
+    def dofs(self) -> int:
+        return int(self.A.size)
+
+    @property
+    def moments(self) -> np.ndarray:
+        """``(M0, M1, M2)``, ``(3,)``."""
+        return np.array([self.M0, self.M1, self.M2])
+
+
+def _as_f(f) -> np.ndarray:
+    f = np.asarray(f, dtype=float).reshape(-1)
+    if f.shape != (2,) or not np.all(np.isfinite(f)):
+        raise TissueError("f", f"must be two finite numbers, got {f.tolist()}")
+    return f
+
+
+class DriftOperator:
+    """SI Eq. 27 on one section: matrices assembled once, factorizations cached.
+
+    ``K(f, D) = D L + Q M + k (f1 B1 + f2 B2)`` with ``L_ij = (grad phi_j, grad phi_i)``,
+    ``M_ij = (phi_j, phi_i)``, ``(B_m)_ij = -(phi_j, d_m phi_i)``; load
+    ``b = C_in ring - C_out phi(0)``.
+
+    Parameters
+    ----------
+    section
+        The cross-section.
+    params
+        The drift parameters.
+    cache
+        How many LU factorizations to keep (least recently used dropped).
+    """
+
+    def __init__(self, section: Section, params: DriftParams, *, cache: int = 8):
+        self.section = section
+        self.params = params
+        b = section.basis
+        self.L = asm(BilinearForm(lambda u, v, w: dot(grad(u), grad(v))), b).tocsc()
+        self.M = asm(BilinearForm(lambda u, v, w: u * v), b).tocsc()
+        self.B1 = asm(BilinearForm(lambda u, v, w: -u * grad(v)[0]), b).tocsc()
+        self.B2 = asm(BilinearForm(lambda u, v, w: -u * grad(v)[1]), b).tocsc()
+        if params.r0 >= section.inradius and not (
+                section.ring is not None and math.isclose(params.r0, section.ring,
+                                                          rel_tol=1e-12)):
+            raise TissueError("r0", f"the ring r0 = {params.r0} is not inside the section "
+                                    f"(distance from the centroid to the wall "
+                                    f"{section.inradius:.6g})")
+        self.ring = section.ring_load(params.r0)
+        self.sink = section.point_load((0.0, 0.0))
+        self.load = params.C_in * self.ring - params.C_out * self.sink
+        t_w, h_w = _wall_scales(section)
+        self.D_res = params.k * max(_LAYER_FACTOR * t_w, h_w / _PECLET_WALL)
+        self._cache: OrderedDict = OrderedDict()
+        self._cache_size = cache
+
+    # -- linear algebra -------------------------------------------------------------
+    def matrix(self, f, D: float) -> sp.csc_matrix:
+        """``K(f, D)``, ``(n_dofs, n_dofs)``."""
+        f = _as_f(f)
+        p = self.params
+        return (D * self.L + p.Q * self.M + p.k * (f[0] * self.B1 + f[1] * self.B2)).tocsc()
+
+    def _lu(self, f: np.ndarray, D: float):
+        key = (float(f[0]), float(f[1]), float(D))
+        lu = self._cache.pop(key, None)
+        if lu is None:
+            lu = spla.splu(self.matrix(f, D))
+        self._cache[key] = lu
+        while len(self._cache) > self._cache_size:
+            self._cache.popitem(last=False)
+        return lu
+
+    def diffusivities(self, D: float | None = None) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """The diffusivities solved for ``D`` and the weights combining their fields."""
+        D = self.params.D if D is None else float(D)
+        if D >= self.D_res or self.D_res == 0.0:
+            return (D,), (1.0,)
+        Da, Db = self.D_res, 2.0 * self.D_res
+        s = (D - Da) / (Db - Da)
+        return (Da, Db), (1.0 - s, s)
+
+    def field(self, f, load: np.ndarray | None = None, D: float | None = None) -> np.ndarray:
+        """Nodal solution ``(n_dofs,)`` for direction ``f`` (and optional other load)."""
+        f = _as_f(f)
+        rhs = self.load if load is None else np.asarray(load, dtype=float)
+        Ds, ws = self.diffusivities(D)
+        return sum(w * self._lu(f, d).solve(rhs) for d, w in zip(Ds, ws, strict=True))
+
+    def solve(self, f) -> DriftSolution:
+        """The steady solution and its moments for direction ``f`` ``(2,)``."""
+        f = _as_f(f)
+        s = self.section
+        Ds, ws = self.diffusivities()
+        A = np.zeros(s.n_dofs)
+        wf = np.zeros(2)
+        for d, w in zip(Ds, ws, strict=True):
+            Ad = self._lu(f, d).solve(self.load)
+            A += w * Ad
+            wf += w * d * np.array([s.wall_n1 @ Ad, s.wall_n2 @ Ad])
+        return DriftSolution(A=A, M0=float(s.w0 @ A), M1=float(s.w1 @ A), M2=float(s.w2 @ A),
+                             boundary=np.array([s.wall_n1 @ A, s.wall_n2 @ A]),
+                             wall_flux=wf, f=f, D_solved=Ds)
+
+
+def _wall_scales(section: Section) -> tuple[float, float]:
+    """Largest thickness of the first element layer at the wall (height of a boundary
+    triangle over its wall edge) and longest wall edge."""
+    m = section.mesh
+    bf = m.boundary_facets()
+    e = m.facets[:, bf]
+    tri = m.t[:, m.f2t[0, bf]]
+    p = m.p
+    d = p[:, e[1]] - p[:, e[0]]
+    ell = np.linalg.norm(d, axis=0)
+    x = p[:, tri]
+    area = 0.5 * np.abs((x[0, 1] - x[0, 0]) * (x[1, 2] - x[1, 0])
+                        - (x[0, 2] - x[0, 0]) * (x[1, 1] - x[1, 0]))
+    return float((2 * area / ell).max()), float(ell.max())
+
+
+def solve_drift(section: Section, params: DriftParams, f) -> DriftSolution:
+    """Solve SI Eq. 27 with diffusion and no-flux wall on ``section`` for direction ``f``.
+
+    Parameters
+    ----------
+    section
+        The cross-section (e.g. ``disk(a, h, ring=r0, wall_layer=D/(2k))``).
+    params
+        ``k, Q, r0, C_in, C_out, D``.
+    f
+        ``(f1, f2) = (g.d1, g.d2)``, ``(2,)``.
+
+    Returns
+    -------
+    DriftSolution
+        Field, moments ``M0, M1, M2``, wall integrals and wall flux.
+
+    Notes
+    -----
+    For many directions on one section use :class:`DriftOperator` (assembled once) or
+    :class:`tissue.DriftResponse` (interpolated in ``f``).
+    """
+    return DriftOperator(section, params).solve(f)
