@@ -1,0 +1,533 @@
+"""Auxin transport along the stem from a source section, for any D >= 0 (SI Eqs. 36-47).
+
+The problem
+-----------
+In current coordinates (section ``x = (x1, x2)``, current arc length ``s``) the auxin of
+one stimulus obeys (SI Eqs. 36, 40, 46)::
+
+    dA/dt + div(-D grad A + A v) = -Q A + q(x),    v = U sigma e_s + omega r e_theta,
+
+with ``sigma = -1`` basipetal from a tip source, ``sigma = sign(s - s_c)`` both ways from a
+contact or mid-stem source, ``q`` the source/sink density of SI Eqs. 40-42 (a section
+field, the same at every ``s``), no flux through the epidermis, the Dirichlet profile
+``A = a0 + a1 x1 + a2 x2`` on the source section (SI Eqs. 37, 45, nutation) and an outflow
+condition (no diffusive flux) at the far end(s). ``D`` may differ across (``D_section``)
+and along (``D_axial``) the stem.
+
+Growth in material coordinates
+------------------------------
+The stem grows axially only (``G = diag(1, 1, 1 + g)``, SI Eq. 15): a material slice
+``dS`` has current length ``gamma dS`` and an unchanged cross-section. ``U`` is the polar
+transport speed relative to the tissue, so in material coordinates auxin moves at
+``dS/dt = sigma U / gamma``. The auxin in a material slice is ``gamma A dS dx``; its
+balance, with the axial flux ``J = sigma U A - D dA/ds`` through a material section and
+``d/ds = (1/gamma) d/dS``, is::
+
+    d(gamma A)/dt + d/dS(sigma U A - (D_axial/gamma) dA/dS)
+        + gamma div_x(-D_section grad_x A + omega r e_theta A) = gamma (-Q A + q).   (*)
+
+Expanding ``d(gamma A)/dt = gamma dA/dt + (dgamma/dt) A`` shows the dilution by growth:
+a material slice stretching at the rate ``(dgamma/dt)/gamma`` dilutes its auxin at that
+rate. For uniform growth ``gamma(t)`` the characteristic ``dS/dt = U/gamma`` and the
+dilution give ``A = data(t0) exp(-Q (t - t0)) gamma(t0)/gamma(t)`` (tests/analytical_axial),
+which the closed-form laws (delay ``(l - s)/U`` in current length, no dilution) match to
+first order in the growth over one delay. ``dilution=False`` drops the
+``(dgamma/dt) A`` term, for comparisons with them.
+
+Separation
+----------
+The section operator ``L = Q + D_section K + omega R`` (:mod:`tissue._modes`) does not
+depend on ``S``. In the M-orthonormal modes ``A = sum_k c_k(S, t) Phi_k(x)`` the problem
+becomes one 1D problem per mode, coupled only through ``G = Q I + D_section diag(lambda) +
+omega W`` ``(K, K)``; ``G = V diag(mu) V^-1`` (real and diagonal without rotation, complex
+and well conditioned with it) makes them independent: ``z = V^-1 c``, one scalar 1D
+advection-diffusion-reaction problem per ``mu_k``.
+
+Axial discretisation
+--------------------
+P1 along ``S`` on the given grid (the rod's nodes or a refinement; the source is inserted
+as a node). Streamline-upwind Petrov-Galerkin: test functions ``psi_i = phi_i + beta_e
+sigma_e h_e phi_i'`` on element ``e`` with ``beta_e = (coth Pe - 1/Pe)/2``, ``Pe = U
+gamma h/(2 D_axial)`` (the optimal 1D weight), applied to the whole residual (time
+derivative and reaction included), hence consistent. At ``D_axial = 0`` exactly,
+``beta = 1/2``: the upwind Petrov-Galerkin scheme of pure advection with inflow Dirichlet
+data at the source, second order (its nodal stencil is centred at the element
+midpoints). Weighted by ``gamma``, with ``beta`` set once from the initial ``gamma``, the
+semi-discrete system per mode is::
+
+    d/dt(P(gamma) z) + (C + K(gamma) + mu P(gamma)) z = P(gamma) 1 f,
+
+``P`` the Petrov-Galerkin mass, ``C`` the advection, ``K`` the axial diffusion, all
+tridiagonal; every mode shares them and only ``mu`` differs, so all modes are stacked into
+one tridiagonal system of ``K n_ax`` unknowns (decoupled blocks) and factorised once by
+LAPACK ``?gttrf`` while ``dt`` and ``gamma`` do not change.
+
+Time stepping: Crank-Nicolson on the conservative form (the default; second order, but
+only A-stable: stiff modes ``mu dt >> 1`` change sign each step) or TR-BDF2 with
+``gamma = 2 - sqrt(2)`` (L-stable, second order; both stages share one matrix). The
+Dirichlet data and ``gamma`` at the TR-BDF2 stage are linear interpolants.
+
+Initial state: the discrete steady state for the data at ``t = 0`` (:meth:`steady`), the
+'constant history' of the closed-form laws (SI Sec. 8C), so both start identically.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.linalg import get_lapack_funcs
+
+from ._errors import TissueError
+
+__all__ = ["AxialTransport", "axial_grid"]
+
+_G = 2.0 - math.sqrt(2.0)  # TR-BDF2 stage fraction
+_W2 = (1.0 - _G) / (2.0 - _G)  # = _G / 2: both stages share one matrix
+
+
+def axial_grid(S: np.ndarray, refine: int = 1) -> np.ndarray:
+    """The nodes ``S`` ``(n,)`` with every interval split into ``refine`` equal parts,
+    ``((n - 1) refine + 1,)``."""
+    S = np.asarray(S, float)
+    r = int(refine)
+    if r < 1:
+        raise TissueError("refine", f"must be a positive integer, got {refine}")
+    frac = np.arange(r) / r
+    inner = (S[:-1, None] + np.diff(S)[:, None] * frac[None, :]).ravel()
+    return np.append(inner, S[-1])
+
+
+def _check(key: str, value: float, *, positive: bool = False) -> float:
+    value = float(value)
+    if not math.isfinite(value) or value < 0 or (positive and value == 0):
+        raise TissueError(key, f"must be a {'positive' if positive else 'non-negative'} "
+                               f"number, got {value}")
+    return value
+
+
+def _beta(pe: np.ndarray) -> np.ndarray:
+    """``(coth Pe - 1/Pe)/2``, ``1/2`` for ``Pe = inf`` and ``Pe/6`` for small ``Pe``."""
+    out = np.full(pe.shape, 0.5)
+    small = pe < 1e-3
+    out[small] = pe[small] / 6.0
+    mid = ~small & np.isfinite(pe) & (pe < 50.0)
+    out[mid] = 0.5 * (1.0 / np.tanh(pe[mid]) - 1.0 / pe[mid])
+    big = np.isfinite(pe) & (pe >= 50.0)
+    out[big] = 0.5 * (1.0 - 1.0 / pe[big])
+    return out
+
+
+class _Tri:
+    """A tridiagonal matrix ``(n,)``: lower ``l[i] = T[i+1, i]``, diagonal, upper
+    ``u[i] = T[i, i+1]`` (``(n - 1,)`` each)."""
+
+    __slots__ = ("l", "d", "u")
+
+    def __init__(self, l, d, u):
+        self.l, self.d, self.u = l, d, u
+
+    @classmethod
+    def from_elements(cls, e00, e01, e10, e11):
+        d = np.zeros(e00.size + 1)
+        d[:-1] += e00
+        d[1:] += e11
+        return cls(e10.copy(), d, e01.copy())
+
+    def rowsum(self) -> np.ndarray:
+        r = self.d.copy()
+        r[:-1] += self.u
+        r[1:] += self.l
+        return r
+
+
+class AxialTransport:
+    """Transport of one auxin field along the stem, in section modes x P1 along ``S``.
+
+    Parameters
+    ----------
+    section_modes
+        :class:`~tissue.SectionModes` of the section (all modes or a truncated set).
+    S
+        Axial grid in material arc length, ``(n_ax,)``, increasing, from the base ``0`` to
+        ``L``: the rod's nodes or a refinement (:func:`axial_grid`). ``source`` is inserted
+        if it is not a node (see :attr:`S`).
+    U
+        Polar transport speed relative to the tissue (current length per time), ``> 0``.
+    Q
+        Turnover, ``>= 0``.
+    D_axial, D_section
+        Diffusivity along and across the stem, ``>= 0``.
+    omega
+        Angular speed of the rotational flux ``omega r e_theta`` (SI Eq. 46).
+    source
+        Material arc length ``S_c`` of the source section (``L`` for a tip source).
+    both_ways
+        Flow away from the source on both sides (``sign(S - S_c)``, SI Eq. 46; use it for
+        a source at the base too). Otherwise basipetal only: towards ``S = 0``, and no
+        auxin above the source.
+    production
+        Load vector ``(n_dofs,)`` of the source/sink density ``q`` of SI Eqs. 40-42,
+        ``b_i = int q phi_i`` per unit current length, e.g.
+        ``C_in * section.ring_load(r0) - C_out * section.point_load()``.
+    gamma
+        Growth stretch at ``t = 0``: a number or ``(n_ax,)`` on :attr:`S`.
+    scheme
+        ``"cn"`` (Crank-Nicolson) or ``"trbdf2"``.
+    dilution
+        Keep the dilution by growth (module notes); ``False`` only with ``"cn"``.
+
+    Notes
+    -----
+    The state is expressed in :attr:`fields` ``(K, n_dofs)``: ``A(x, S) = coefficients(S)
+    @ fields``. Set it with :meth:`steady`, advance with :meth:`step`.
+    """
+
+    def __init__(self, section_modes, S: np.ndarray, *, U: float, Q: float,
+                 D_axial: float = 0.0, D_section: float = 0.0, omega: float = 0.0,
+                 source: float, both_ways: bool = False,
+                 production: np.ndarray | None = None, gamma: float | np.ndarray = 1.0,
+                 scheme: str = "cn", dilution: bool = True):
+        self.modes = section_modes
+        self.U = _check("U", U, positive=True)
+        self.Q = _check("Q", Q)
+        self.D_axial = _check("D_axial", D_axial)
+        self.D_section = _check("D_section", D_section)
+        self.omega = float(omega)
+        if not math.isfinite(self.omega):
+            raise TissueError("omega", f"must be finite, got {omega}")
+        if scheme not in ("cn", "trbdf2"):
+            raise TissueError("scheme", f"must be 'cn' or 'trbdf2', got {scheme!r}")
+        if scheme == "trbdf2" and not dilution:
+            raise TissueError("dilution", "dilution=False needs scheme='cn'")
+        self.scheme = scheme
+        self.dilution = bool(dilution)
+        self.both_ways = bool(both_ways)
+        self._setup_grid(np.asarray(S, float), float(source))
+        self._setup_section(production)
+        self.gamma = self._gamma_on_grid(gamma, None, "gamma")
+        ge = 0.5 * (self.gamma[:-1] + self.gamma[1:])
+        pe = (np.full(ge.shape, np.inf) if self.D_axial == 0
+              else self.U * ge * self._h / (2.0 * self.D_axial))
+        self._beta_e = _beta(pe)
+        self.t = 0.0
+        self._z = np.zeros((self.K, self.n_ax), dtype=self._dtype)
+        self._p = np.zeros(self.K)  # Dirichlet data at the current time, c-coordinates
+        self._cache: dict = {}
+        self._pending = None
+        self.n_factorisations = 0
+
+    # -- set-up -------------------------------------------------------------------------
+
+    def _setup_grid(self, S: np.ndarray, S_c: float) -> None:
+        if S.ndim != 1 or S.size < 2 or not np.all(np.isfinite(S)) or np.any(np.diff(S) <= 0):
+            raise TissueError("S", "the axial grid must be increasing, with 2 nodes or more")
+        if not (S[0] - 1e-12 * (S[-1] - S[0]) <= S_c <= S[-1] + 1e-12 * (S[-1] - S[0])):
+            raise TissueError("source", f"S_c = {S_c} is outside the stem [{S[0]}, {S[-1]}]")
+        j = int(np.argmin(np.abs(S - S_c)))
+        if abs(S[j] - S_c) > 1e-9 * (S[-1] - S[0]):
+            S = np.sort(np.append(S, S_c))
+            j = int(np.searchsorted(S, S_c))
+        self.S = S
+        self.source = float(S[j])
+        self._js = j
+        self._h = np.diff(S)
+        mid = 0.5 * (S[:-1] + S[1:])
+        self._sigma = np.where(mid > self.source, 1.0, -1.0)
+        fixed = np.zeros(S.size, dtype=bool)
+        fixed[j] = True
+        if not self.both_ways:
+            if j == 0:
+                raise TissueError("source", "a basipetal source at the base carries nothing; "
+                                            "use both_ways=True for a source at S = 0")
+            fixed[j + 1:] = True  # no auxin above a basipetal source
+        self._fixed = fixed
+        self._dead = fixed.copy()
+        self._dead[j] = False
+
+    def _setup_section(self, production) -> None:
+        m = self.modes
+        lam = np.asarray(m.eigenvalues, float)
+        K = lam.size
+        if self.omega == 0.0:
+            self._mu = self.Q + self.D_section * lam
+            self._V = self._Vinv = None
+            self._dtype = float
+            self.condition = 1.0
+        else:
+            G = np.diag(self.Q + self.D_section * lam) + self.omega * m.rotation()
+            mu, V = np.linalg.eig(G)
+            self._mu, self._V = mu, V
+            self._Vinv = np.linalg.inv(V)
+            self._dtype = complex
+            self.condition = float(np.linalg.cond(V))
+        if production is None:
+            self._f = None
+        else:
+            b = np.asarray(production, float)
+            if b.shape != (m.vectors.shape[0],):
+                raise TissueError("production", f"need a load vector of shape "
+                                                f"({m.vectors.shape[0]},), got {b.shape}")
+            self._f = self._to_z(m.project_load(b))
+        self.K = K
+
+    def _to_z(self, c: np.ndarray) -> np.ndarray:
+        """Modal coefficients ``(K, ...)`` to eigen-coordinates of ``G``."""
+        return c if self._Vinv is None else self._Vinv @ c
+
+    def _to_c(self, z: np.ndarray) -> np.ndarray:
+        return z if self._V is None else (self._V @ z).real
+
+    def _gamma_on_grid(self, gamma, gamma_S, key: str) -> np.ndarray:
+        if gamma_S is not None:
+            g = np.interp(self.S, np.asarray(gamma_S, float), np.asarray(gamma, float))
+        else:
+            g = np.asarray(gamma, float)
+            if g.ndim == 0:
+                g = np.full(self.n_ax, float(g))
+            elif g.shape != (self.n_ax,):
+                raise TissueError(key, f"need a number, ({self.n_ax},) values on the axial "
+                                       f"grid, or gamma_S, got shape {g.shape}")
+        if not np.all(np.isfinite(g)) or np.any(g <= 0):
+            raise TissueError(key, "the growth stretch must be positive")
+        return g
+
+    # -- public properties ----------------------------------------------------------------
+
+    @property
+    def n_ax(self) -> int:
+        """Number of axial nodes."""
+        return int(self.S.size)
+
+    @property
+    def fields(self) -> np.ndarray:
+        """The section fields the state is expressed in, ``(K, n_dofs)``."""
+        return self.modes.fields
+
+    @property
+    def unknowns(self) -> int:
+        """Modal unknowns evolved, ``K n_ax`` (the resolution is ``n_dofs n_ax``)."""
+        return self.K * self.n_ax
+
+    @property
+    def state(self) -> np.ndarray:
+        """Coefficients on the axial grid at the current time, ``(n_ax, K)``."""
+        return self._to_c(self._z).T.copy()
+
+    def profile(self, a1: float, a2: float, a0: float = 0.0) -> np.ndarray:
+        """``profile_coeffs`` ``(K,)`` of the Dirichlet data ``a0 + a1 x1 + a2 x2``."""
+        return self.modes.linear_profile(a1, a2, a0)
+
+    # -- matrices -------------------------------------------------------------------------
+
+    def _element_tris(self, gamma: np.ndarray) -> tuple[_Tri, _Tri]:
+        """``P(gamma)`` and ``C + K(gamma)`` (module notes), tridiagonal ``(n_ax,)``."""
+        h, s, b = self._h, self._sigma, self._beta_e
+        ge = 0.5 * (gamma[:-1] + gamma[1:])
+        g = ge * h
+        bs = 0.5 * b * s
+        P = _Tri.from_elements(g * (1 / 3 - bs), g * (1 / 6 - bs), g * (1 / 6 + bs),
+                               g * (1 / 3 + bs))
+        U, k = self.U, self.D_axial / (ge * h)
+        A = _Tri.from_elements(U * (-0.5 * s + b) + k, U * (0.5 * s - b) - k,
+                               U * (-0.5 * s - b) - k, U * (0.5 * s + b) + k)
+        return P, A
+
+    def _op(self, a: float, gE: np.ndarray, c: float, gA: np.ndarray):
+        """Diagonals ``(K, n_ax)`` of ``a P(gE) + c (C + K(gA) + mu P(gA))`` per mode."""
+        key = ("op", a, c, gE.tobytes(), gA.tobytes())
+        hit = self._cache.get(key)
+        if hit is not None:
+            return hit
+        PE, _ = self._element_tris(gE)
+        PA, AA = self._element_tris(gA)
+        mu = self._mu[:, None]
+        out = []
+        for name in ("l", "d", "u"):
+            pe, pa, aa = getattr(PE, name), getattr(PA, name), getattr(AA, name)
+            out.append((a * pe + c * aa)[None, :] + c * mu * pa[None, :])
+        self._store(key, out)
+        return out
+
+    def _store(self, key, value) -> None:
+        if len(self._cache) >= 12:
+            self._cache.clear()
+        self._cache[key] = value
+
+    def _factor(self, a: float, gE: np.ndarray, c: float, gA: np.ndarray):
+        """LU of the stacked system with Dirichlet rows, cached."""
+        key = ("lu", a, c, gE.tobytes(), gA.tobytes())
+        hit = self._cache.get(key)
+        if hit is not None:
+            return hit
+        l, d, u = (x.copy() for x in self._op(a, gE, c, gA))
+        K, n = d.shape
+        fixed = self._fixed
+        d[:, fixed] = 1.0
+        u[:, fixed[:-1]] = 0.0
+        l[:, fixed[1:]] = 0.0
+        L = np.zeros((K, n), dtype=d.dtype)
+        Uu = np.zeros((K, n), dtype=d.dtype)
+        L[:, :-1] = l
+        Uu[:, :-1] = u
+        gttrf, gttrs = get_lapack_funcs(("gttrf", "gttrs"), dtype=d.dtype)
+        lu = gttrf(L.ravel()[:-1], d.ravel(), Uu.ravel()[:-1])
+        if lu[-1] != 0:
+            raise TissueError("dt", f"singular axial system (LAPACK info {lu[-1]})")
+        self.n_factorisations += 1
+        value = (gttrs, lu[:-1])
+        self._store(key, value)
+        return value
+
+    @staticmethod
+    def _apply(op, z: np.ndarray) -> np.ndarray:
+        l, d, u = op
+        y = d * z
+        y[:, 1:] += l * z[:, :-1]
+        y[:, :-1] += u * z[:, 1:]
+        return y
+
+    def _production(self, gamma: np.ndarray) -> np.ndarray | float:
+        """``P(gamma) 1 f`` ``(K, n_ax)``, or 0 without production."""
+        if self._f is None:
+            return 0.0
+        P, _ = self._element_tris(gamma)
+        return self._f[:, None] * P.rowsum()[None, :]
+
+    def _solve(self, a, gE, c, gA, rhs: np.ndarray, data_z: np.ndarray) -> np.ndarray:
+        gttrs, lu = self._factor(a, gE, c, gA)
+        rhs[:, self._fixed] = 0.0
+        rhs[:, self._js] = data_z
+        x, info = gttrs(*lu, rhs.reshape(-1, 1))
+        return x.reshape(self.K, self.n_ax)
+
+    # -- API -------------------------------------------------------------------------------
+
+    def _check_profile(self, p) -> np.ndarray:
+        p = np.asarray(p, float)
+        if p.shape != (self.K,) or not np.all(np.isfinite(p)):
+            raise TissueError("profile_coeffs", f"need ({self.K},) finite coefficients, "
+                                                f"got shape {p.shape}")
+        return p
+
+    def steady(self, profile_coeffs: np.ndarray) -> None:
+        """Set the state to the discrete steady state for constant Dirichlet data
+        ``profile_coeffs`` ``(K,)`` and the current ``gamma`` (no growth before ``t``):
+        the constant history of SI Sec. 8C. A step with the same data leaves it unchanged
+        (to round-off) when nothing grows."""
+        p = self._check_profile(profile_coeffs)
+        g = self.gamma
+        rhs = np.zeros((self.K, self.n_ax), dtype=self._dtype) + self._production(g)
+        self._z = self._solve(0.0, g, 1.0, g, rhs, self._to_z(p))
+        self._p = p.copy()
+        self._pending = None
+
+    def step(self, dt: float, profile_coeffs_new: np.ndarray, gamma=None, *,
+             gamma_S: np.ndarray | None = None, commit: bool = True):
+        """Advance from :attr:`t` to ``t + dt`` with the Dirichlet data at ``t + dt``.
+
+        Parameters
+        ----------
+        dt
+            Time step, ``> 0``.
+        profile_coeffs_new
+            Source-section data at ``t + dt``, ``(K,)`` (:meth:`profile`).
+        gamma
+            Growth stretch at ``t + dt``: ``None`` (unchanged), a number, ``(n_ax,)`` on
+            :attr:`S`, or values at the abscissae ``gamma_S`` (e.g. the rod nodes),
+            interpolated linearly.
+        commit
+            ``False``: compute the step without accepting it (Heun's second stage needs
+            the state at ``t + dt``); :meth:`commit` accepts it later.
+
+        Returns
+        -------
+        None, or with ``commit=False`` the provisional coefficients ``(n_ax, K)`` on
+        :attr:`S` (pass them as ``state`` to :meth:`coefficients`).
+        """
+        dt = _check("dt", dt, positive=True)
+        p1 = self._check_profile(profile_coeffs_new)
+        g0 = self.gamma
+        g1 = g0 if gamma is None else self._gamma_on_grid(gamma, gamma_S, "gamma")
+        z0 = self._z
+        if self.scheme == "cn":
+            z1 = self._cn(dt, g0, g1, z0, p1)
+        else:
+            z1 = self._trbdf2(dt, g0, g1, z0, p1)
+        pending = (self.t + dt, z1, p1, g1)
+        if commit:
+            self._adopt(pending)
+            return None
+        self._pending = pending
+        return self._to_c(z1).T.copy()
+
+    def commit(self) -> None:
+        """Accept the last provisional step (``step(..., commit=False)``)."""
+        if self._pending is None:
+            raise TissueError("commit", "no provisional step to commit")
+        self._adopt(self._pending)
+
+    def _adopt(self, pending) -> None:
+        self.t, self._z, self._p, self.gamma = pending
+        self._pending = None
+
+    def _cn(self, dt, g0, g1, z0, p1):
+        h = 0.5 * dt
+        if self.dilution:
+            gE0, gE1 = g0, g1
+        else:
+            gE0 = gE1 = 0.5 * (g0 + g1)
+        rhs = self._apply(self._op(1.0, gE0, -h, g0), z0)
+        if self._f is not None:
+            rhs = rhs + h * (self._production(g0) + self._production(g1))
+        return self._solve(1.0, gE1, h, g1, rhs, self._to_z(p1))
+
+    def _trbdf2(self, dt, g0, g1, z0, p1):
+        gs = g0 + _G * (g1 - g0)
+        ps = self._p + _G * (p1 - self._p)
+        c1 = 0.5 * _G * dt
+        rhs = self._apply(self._op(1.0, g0, -c1, g0), z0)
+        if self._f is not None:
+            rhs = rhs + c1 * (self._production(g0) + self._production(gs))
+        zs = self._solve(1.0, gs, c1, gs, rhs, self._to_z(ps))
+        a_s = 1.0 / (_G * (2.0 - _G))
+        a_0 = (1.0 - _G) ** 2 / (_G * (2.0 - _G))
+        rhs = (a_s * self._apply(self._op(1.0, gs, 0.0, gs), zs)
+               - a_0 * self._apply(self._op(1.0, g0, 0.0, g0), z0))
+        if self._f is not None:
+            rhs = rhs + _W2 * dt * self._production(g1)
+        return self._solve(1.0, g1, _W2 * dt, g1, rhs, self._to_z(p1))
+
+    def _interp(self, S_query: np.ndarray):
+        Sq = np.asarray(S_query, float)
+        if Sq.ndim != 1 or np.any(Sq < self.S[0] - 1e-12) or np.any(Sq > self.S[-1] + 1e-12):
+            raise TissueError("S_query", "query points must be a 1D array inside [0, L]")
+        i = np.clip(np.searchsorted(self.S, Sq, side="right") - 1, 0, self.n_ax - 2)
+        w = np.clip((Sq - self.S[i]) / self._h[i], 0.0, 1.0)
+        return i, w
+
+    def coefficients(self, S_query: np.ndarray, state: np.ndarray | None = None) -> np.ndarray:
+        """Coefficients ``(n_q, K)`` at material points ``S_query`` ``(n_q,)`` (P1
+        interpolation along ``S``): ``A(x, S_q) = coefficients @ fields``.
+
+        ``state`` ``(n_ax, K)``: interpolate provisional coefficients from :meth:`step`
+        instead of the current state.
+        """
+        i, w = self._interp(S_query)
+        if state is not None:
+            c = np.asarray(state)
+            return c[i] * (1.0 - w)[:, None] + c[i + 1] * w[:, None]
+        z = self._z
+        zq = z[:, i] * (1.0 - w) + z[:, i + 1] * w
+        return self._to_c(zq).T
+
+    def moments(self, S_query: np.ndarray | None = None,
+                state: np.ndarray | None = None) -> np.ndarray:
+        """``(int A, int x1 A, int x2 A)`` over the section at ``S_query`` (default: the
+        axial grid), ``(n_q, 3)`` (SI Eq. 24)."""
+        Sq = self.S if S_query is None else S_query
+        return self.coefficients(Sq, state) @ self.modes.moment_matrix
+
+    def field(self, S_query: np.ndarray, state: np.ndarray | None = None) -> np.ndarray:
+        """Nodal values of ``A`` on the section at ``S_query``, ``(n_q, n_dofs)``."""
+        return self.coefficients(S_query, state) @ self.fields

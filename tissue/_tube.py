@@ -1,0 +1,239 @@
+"""The 3D reference: the transport of :mod:`tissue._axial` solved directly on a tube mesh.
+
+The stem (reference configuration, no growth: ``gamma = 1``) is the section extruded along
+``S``: every prism (triangle x axial interval) is split into three P1 tetrahedra with the
+diagonals of its quadrilateral faces chosen by the global node numbers, so neighbouring
+prisms match (a conforming mesh). On it, with ``v = (-omega x2, omega x1, sigma U)``
+(SI Eq. 46; ``sigma = -1`` basipetal, ``sign(S - S_c)`` both ways)::
+
+    dA/dt + v . grad A - div(diag(D_section, D_section, D_axial) grad A) + Q A = 0,
+
+no flux through the epidermis and the far end(s) (natural conditions), Dirichlet data
+``a0 + a1 x1 + a2 x2`` on the source plane ``S = S_c``, and no auxin above a basipetal
+source. Streamline-upwind Petrov-Galerkin on every tetrahedron: test ``v + tau b . grad v``
+on the whole residual, ``tau = h_b/(2|b|) (coth Pe - 1/Pe)`` with the streamline length
+``h_b = 2|b| / sum_a |b . grad phi_a|`` (``tau = 1/sum_a |b . grad phi_a|`` at ``D = 0``).
+This is an independent discretisation (tetrahedra, skfem's 3D assembly, a 3D
+stabilisation) of the problem the modal method solves in section modes x 1D elements.
+
+Time stepping: Crank-Nicolson, each step a Jacobi-preconditioned BiCGSTAB solve started
+from the current state (a sparse LU of a 104k-unknown tube took 202 s and 2.6 GB; the
+Crank-Nicolson matrix is mass-dominated, so Jacobi-BiCGSTAB converges in tens of
+iterations). The steady initial state (advection-dominated, not mass-dominated) is solved
+by GMRES preconditioned with an incomplete LU.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from skfem import Basis, BilinearForm, ElementTetP1, MeshTet, asm
+from skfem.helpers import grad
+
+from ._errors import TissueError
+
+__all__ = ["TubeTransport", "tube_mesh"]
+
+
+def tube_mesh(section, S: np.ndarray) -> MeshTet:
+    """The section extruded through the planes ``S`` ``(n_ax,)``: nodes ``(x1, x2, S_j)``
+    numbered plane by plane (node ``j n_sec + i`` is section node ``i`` on plane ``j``),
+    ``3 n_tri (n_ax - 1)`` tetrahedra."""
+    S = np.asarray(S, float)
+    p2, t2 = section.mesh.p, np.sort(section.mesh.t, axis=0)  # a < b < c per triangle
+    n_sec = p2.shape[1]
+    n_ax = S.size
+    p = np.vstack([np.tile(p2, (1, n_ax)), np.repeat(S, n_sec)[None, :]])
+    a, b, c = t2
+    tets = []
+    for j in range(n_ax - 1):
+        lo, hi = j * n_sec, (j + 1) * n_sec
+        a0, b0, c0, a1, b1, c1 = a + lo, b + lo, c + lo, a + hi, b + hi, c + hi
+        tets += [np.stack([a0, b1, c1, a1]), np.stack([a0, b0, b1, c1]),
+                 np.stack([a0, b0, c0, c1])]
+    t = np.concatenate(tets, axis=1)
+    return MeshTet(p, t)
+
+
+def _xi(pe: np.ndarray) -> np.ndarray:
+    out = np.ones_like(pe)
+    fin = np.isfinite(pe)
+    small = fin & (pe < 1e-3)
+    out[small] = pe[small] / 3.0
+    mid = fin & ~small
+    out[mid] = 1.0 / np.tanh(pe[mid]) - 1.0 / pe[mid]
+    return out
+
+
+class TubeTransport:
+    """Transport on the 3D tube, P1 tetrahedra, SUPG, Crank-Nicolson (module notes).
+
+    Parameters
+    ----------
+    section
+        The :class:`~tissue.Section`.
+    S
+        Axial planes ``(n_ax,)``, increasing; ``source`` must be one of them.
+    U, Q, D_axial, D_section, omega, source, both_ways
+        As for :class:`~tissue.AxialTransport` (no growth, no production).
+    rtol
+        Relative residual tolerance of the iterative solves.
+
+    Attributes
+    ----------
+    n_unknowns
+        Number of nodes ``n_sec n_ax``.
+    timings
+        Wall times of the assembly, steady solve and steps, seconds.
+    iterations
+        BiCGSTAB iterations of the last step.
+    """
+
+    def __init__(self, section, S: np.ndarray, *, U: float, Q: float, D_axial: float = 0.0,
+                 D_section: float = 0.0, omega: float = 0.0, source: float,
+                 both_ways: bool = False, rtol: float = 1e-10):
+        t0 = time.perf_counter()
+        S = np.asarray(S, float)
+        js = int(np.argmin(np.abs(S - source)))
+        if abs(S[js] - source) > 1e-12 * (S[-1] - S[0]):
+            raise TissueError("source", f"S_c = {source} must be one of the axial planes")
+        if not both_ways and js == 0:
+            raise TissueError("source", "a basipetal source at the base carries nothing")
+        self.section, self.S, self.js = section, S, js
+        self.U, self.Q, self.omega = float(U), float(Q), float(omega)
+        self.D_axial, self.D_section = float(D_axial), float(D_section)
+        self.rtol = float(rtol)
+        self.mesh = tube_mesh(section, S)
+        self.basis = Basis(self.mesh, ElementTetP1())
+        n_sec = section.n_dofs
+        self.n_sec, self.n_ax = n_sec, S.size
+        self.n_unknowns = n_sec * S.size
+        self._assemble(both_ways)
+        fixed = np.zeros(self.n_unknowns, dtype=bool)
+        fixed[js * n_sec:(js + 1) * n_sec] = True
+        if not both_ways:
+            fixed[(js + 1) * n_sec:] = True
+        self._fixed = fixed
+        self._free = np.flatnonzero(~fixed)
+        self._src = np.arange(js * n_sec, (js + 1) * n_sec)
+        self.x = np.zeros(self.n_unknowns)
+        self.t = 0.0
+        self._cn = None
+        self.iterations = 0
+        self.timings = {"assembly": time.perf_counter() - t0, "steady": 0.0, "steps": 0.0}
+
+    def _assemble(self, both_ways: bool) -> None:
+        m = self.mesh
+        p, t = m.p, m.t
+        x = p[:, t]  # (3, 4, n_el)
+        J = x[:, 1:, :] - x[:, :1, :]  # (3, 3, n_el): columns edges
+        Jt = np.transpose(J, (2, 0, 1))  # (n_el, 3, 3) rows = coords, cols = edges
+        G = np.linalg.inv(Jt)  # rows: gradients of barycentrics 1..3
+        g = np.concatenate([-G.sum(axis=1, keepdims=True), G], axis=1)  # (n_el, 4, 3)
+        cen = x.mean(axis=1)  # (3, n_el)
+        sigma = np.where(cen[2] > self.S[self.js], 1.0, -1.0) if both_ways \
+            else -np.ones(cen.shape[1])
+        b = np.stack([-self.omega * cen[1], self.omega * cen[0], sigma * self.U], axis=1)
+        bg = np.abs(np.einsum("ek,eak->ea", b, g)).sum(axis=1)  # sum_a |b . grad phi_a|
+        nb = np.linalg.norm(b, axis=1)
+        h_b = 2.0 * nb / bg
+        d_eff = (self.D_section * (b[:, 0] ** 2 + b[:, 1] ** 2)
+                 + self.D_axial * b[:, 2] ** 2) / nb**2
+        with np.errstate(divide="ignore"):
+            pe = np.where(d_eff > 0, nb * h_b / (2.0 * np.where(d_eff > 0, d_eff, 1.0)),
+                          np.inf)
+        tau = h_b / (2.0 * nb) * _xi(pe)
+        nq = self.basis.X.shape[1]
+        self._tau = tau
+        sig_q = np.repeat(sigma[:, None], nq, axis=1)
+        tau_q = np.repeat(tau[:, None], nq, axis=1)
+        om, U, Q = self.omega, self.U, self.Q
+        Ds, Da = self.D_section, self.D_axial
+
+        def bgrad(w, f):
+            gf = grad(f)
+            return -om * w.x[1] * gf[0] + om * w.x[0] * gf[1] + w.sig * U * gf[2]
+
+        @BilinearForm
+        def mass(u, v, w):
+            return u * (v + w.tau * bgrad(w, v))
+
+        @BilinearForm
+        def operator(u, v, w):
+            gu, gv = grad(u), grad(v)
+            test = v + w.tau * bgrad(w, v)
+            return ((bgrad(w, u) + Q * u) * test
+                    + Ds * (gu[0] * gv[0] + gu[1] * gv[1]) + Da * gu[2] * gv[2])
+
+        self.M = asm(mass, self.basis, tau=tau_q, sig=sig_q).tocsr()
+        self.A = asm(operator, self.basis, tau=tau_q, sig=sig_q).tocsr()
+
+    def _data(self, a1: float, a2: float, a0: float) -> np.ndarray:
+        s = self.section
+        return a0 + a1 * s.x1 + a2 * s.x2
+
+    def steady(self, a1: float, a2: float, a0: float = 0.0) -> None:
+        """The steady state for constant data ``a0 + a1 x1 + a2 x2`` (GMRES + ILU)."""
+        t0 = time.perf_counter()
+        x = np.zeros(self.n_unknowns)
+        x[self._src] = self._data(a1, a2, a0)
+        f = self._free
+        A_ff = self.A[f][:, f].tocsc()
+        rhs = -(self.A[f] @ x)
+        ilu = spla.spilu(A_ff, drop_tol=1e-5, fill_factor=20)
+        pre = spla.LinearOperator(A_ff.shape, ilu.solve)
+        y, info = spla.gmres(A_ff, rhs, M=pre, rtol=self.rtol, restart=50, maxiter=200)
+        if info != 0:
+            raise TissueError("steady", f"GMRES did not converge (info {info})")
+        x[f] = y
+        self.x = x
+        self.timings["steady"] += time.perf_counter() - t0
+
+    def step(self, dt: float, a1: float, a2: float, a0: float = 0.0) -> None:
+        """One Crank-Nicolson step to ``t + dt`` with the data at ``t + dt``
+        (Jacobi-preconditioned BiCGSTAB)."""
+        t0 = time.perf_counter()
+        f = self._free
+        if self._cn is None or self._cn[0] != dt:
+            L = (self.M + 0.5 * dt * self.A).tocsr()
+            R = (self.M - 0.5 * dt * self.A).tocsr()
+            # Jacobi preconditioning applied as a row scaling: the scaled system has a
+            # unit diagonal, so BiCGSTAB's absolute breakdown tests (eps^2) do not fire
+            # on the tiny entries of a thin tube's mass matrix
+            dinv = sp.diags(1.0 / L[f][:, f].diagonal())
+            L_ff = (dinv @ L[f][:, f]).tocsr()
+            L_fd = (dinv @ L[f][:, self._fixed]).tocsr()
+            self._cn = (dt, L_ff, L_fd, (dinv @ R[f]).tocsr())
+        _, L_ff, L_fd, R_f = self._cn
+        new = np.zeros(self.n_unknowns)
+        new[self._src] = self._data(a1, a2, a0)
+        rhs = R_f @ self.x - L_fd @ new[self._fixed]
+        count = [0]
+
+        def cb(_):
+            count[0] += 1
+
+        y, info = spla.bicgstab(L_ff, rhs, x0=self.x[f], rtol=self.rtol, maxiter=2000,
+                                callback=cb)
+        if info != 0:
+            raise TissueError("dt", f"BiCGSTAB did not converge (info {info})")
+        new[f] = y
+        self.x = new
+        self.t += dt
+        self.iterations = count[0]
+        self.timings["steps"] += time.perf_counter() - t0
+
+    def moments(self) -> np.ndarray:
+        """``(int A, int x1 A, int x2 A)`` on every plane ``S_j``, ``(n_ax, 3)``: the trace
+        of a P1 tetrahedral field on a plane of nodes is the P1 field of the section."""
+        s = self.section
+        X = self.x.reshape(self.n_ax, self.n_sec)
+        return X @ np.stack([s.w0, s.w1, s.w2], axis=1)
+
+    @property
+    def volume(self) -> float:
+        """``int 1`` over the tube (a check of the mesh and its orientation)."""
+        return float(asm(BilinearForm(lambda u, v, w: u * v), self.basis).sum())
