@@ -31,14 +31,17 @@ composed by the prefix-product scan of :func:`rod._lie.prefix_compose` (``log2 n
 batched products, no loop over nodes), and one ``3 x 3`` solve for ``dm(0)`` (an
 ``11 x 11`` one with contact). That tangent is the continuum one discretised at second
 order, not the exact derivative of the fourth-order residual: Newton converges linearly
-with a rate ``O(h^2)`` (~1e-4 for 200 nodes) instead of quadratically, three iterations
-per quasi-static step, at a cost ``O(n)`` instead of a dense ``3n x 3n`` solve. A
-backtracking line search and, from a cold start, load continuation in ``G`` make it
-robust. The solver finds an equilibrium, not necessarily a stable one.
+with a rate ``O(h^2)`` (~1e-4 for 200 nodes) instead of quadratically, two iterations
+per quasi-static step (three with a contact), at a cost ``O(n)`` instead of a dense
+``3n x 3n`` solve. A backtracking line search and load continuation in ``G`` (for cold
+starts under heavy loads, and when Newton fails) make it robust. The solver finds an
+equilibrium, not necessarily a stable one: warm starts follow the branch they start on,
+and a perfectly straight vertical column past Greenhill's load stays straight.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -64,8 +67,11 @@ _ROUND_OFF = 100 * np.finfo(float).eps
 # distance e penetrates between e/sqrt(2) and e deep, while a rod whose tip first touches
 # a face penetrates a little, far from the edge.
 _LOCAL = 3.0
-# Load-continuation schedules tried, in order, when a cold Newton solve fails.
+# Load-continuation schedules tried, in order, when a Newton solve fails.
 _CONTINUATION = (4, 16)
+# Cold starts take load steps of at most this much G l^3 (l the current length): a
+# quarter of Greenhill's 7.84, so that each step stays on the branch it starts from.
+_DIRECT = 2.0
 
 
 def disk_stiffness(nu: float = 0.5) -> tuple[float, float, float]:
@@ -473,24 +479,48 @@ class Equilibrium:
         return ev, it
 
     def _free(self, p: _Problem, u: np.ndarray, cold: bool):
-        """No-contact solve; from a cold start, fall back on load continuation in ``G``."""
+        """No-contact solve from ``u``.
+
+        A cold start under a heavy load (``G l^3`` above ``_DIRECT``, ``l`` the current
+        length) follows the primary branch from the unloaded rod by load continuation (at
+        most 32 steps),
+        rather than letting Newton from ``u = uhat`` land on whichever equilibrium is
+        nearest (past Greenhill's load: the unstable, near-upright one). If Newton fails,
+        load continuation from ``u = uhat`` with 4, then 16 load steps.
+        """
+        heavy = p.G * p.Gamma[0] ** 3
+        if cold and heavy > _DIRECT:
+            try:
+                return self._continuation(p, min(math.ceil(heavy / _DIRECT), 32))
+            except EquilibriumError:
+                pass
         try:
             return self._newton(p, u)
         except EquilibriumError as err:
-            if not cold or p.G == 0:
+            if p.G == 0:
                 raise
             first = err
+        spent = first.iterations
         for steps in _CONTINUATION:
-            total, v = 0, u
             try:
-                for k in range(1, steps + 1):
-                    ev, it = self._newton(p.scaled(p.G * k / steps), v)
-                    total, v = total + it, ev.u
-                return ev, total
-            except EquilibriumError:
-                continue
+                ev, it = self._continuation(p, steps)
+                return ev, spent + it
+            except EquilibriumError as err:
+                spent += err.iterations
         raise EquilibriumError(f"{first.reason}; load continuation in G failed too",
-                               first.residual, first.iterations)
+                               first.residual, spent)
+
+    def _continuation(self, p: _Problem, steps: int):
+        """Newton at ``G k / steps``, ``k = 1 .. steps``, each from the previous one."""
+        v, spent = p.uhat, 0
+        for k in range(1, steps + 1):
+            try:
+                ev, it = self._newton(p.scaled(p.G * k / steps), v)
+            except EquilibriumError as err:
+                err.iterations += spent
+                raise
+            spent, v = spent + it, ev.u
+        return ev, spent
 
     # -- the entry point -----------------------------------------------------------------
 
@@ -543,8 +573,8 @@ class Equilibrium:
                 if ev.active.f >= 0.0:
                     return self._accept(p, ev, obstacles, total)
                 u0 = ev.u  # the force would turn adhesive: release
-            except EquilibriumError:
-                pass  # e.g. the contact point slid off the tip: release
+            except EquilibriumError as err:
+                total += err.iterations  # e.g. the contact point slid off the tip: release
         ev, it = self._free(p, u0, cold=guess is None)
         total += it
         prox = self._proximity(p, ev, obstacles)

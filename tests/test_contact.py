@@ -105,7 +105,7 @@ def test_hermite_point_is_fourth_order_on_a_helix():
     errs, ns = [], np.array([11, 21, 41, 81])
     for n in ns:
         S = np.linspace(0, 1, n)
-        shape = FrameIntegrator(S)(np.tile(u, (n, 3 // 3)).reshape(n, 3), 1.2)
+        shape = FrameIntegrator(S)(np.tile(u, (n, 1)), 1.2)
         Sq = np.linspace(0.013, 0.987, 37)
         exact, _ = helix(Sq, u, 1.2)
         errs.append(max(np.abs(point_at(shape, np.full(n, 1.2), s)[2] - e).max()

@@ -132,6 +132,42 @@ def test_greenhill_self_buckling_from_the_discrete_jacobian():
     assert errs[-1] < 2e-7
 
 
+def _smallest_eigenvalue(eq, u, uhat, gamma, G, base):
+    """Smallest real part of the eigenvalues of the full discrete Jacobian dF/du
+    (central differences, step 1e-6). F is the gradient of the energy in a
+    gamma-weighted metric (SI Eqs. 8-10 are its Euler-Lagrange equations): an equilibrium
+    is stable when every eigenvalue is positive."""
+    n, eps = eq.n, 1e-6
+    J = np.empty((3 * n, 3 * n))
+    for j in range(3 * n):
+        up, um = u.copy(), u.copy()
+        up.flat[j] += eps
+        um.flat[j] -= eps
+        J[:, j] = (eq.residual(up, uhat, gamma, G, DOWN, base)
+                   - eq.residual(um, uhat, gamma, G, DOWN, base)).ravel() / (2 * eps)
+    return np.linalg.eigvals(J).real.min()
+
+
+def test_cold_start_past_greenhill_takes_the_stable_buckled_branch():
+    """A slightly curved column (uhat2 = 0.2) grown to gamma = 2 under G = 2.5 (the
+    Fig. 7 setting), G l^3 = 20 > 7.84: from a cold start the solver follows the primary
+    branch, which has buckled and droops (stable: every eigenvalue of the Jacobian
+    positive). Newton from u = uhat instead finds the near-upright equilibrium, which
+    is an equilibrium too (residual converged) but unstable (a negative eigenvalue)."""
+    n = 41
+    eq = _solver(n)
+    uhat = np.zeros((n, 3))
+    uhat[:, 1] = 0.2
+    up = np.eye(3)
+    cold = eq.solve(uhat, 2.0, 2.5, DOWN, up)
+    assert cold.shape.r[-1, 2] < 0  # the tip hangs below the base
+    assert _smallest_eigenvalue(eq, cold.u, uhat, 2.0, 2.5, up) > 0
+    unloaded = eq.solve(uhat, 2.0, 0.0, DOWN, up)
+    upright = eq.solve(uhat, 2.0, 2.5, DOWN, up, guess=unloaded)
+    assert upright.shape.r[-1, 2] > 1.9
+    assert _smallest_eigenvalue(eq, upright.u, uhat, 2.0, 2.5, up) < 0
+
+
 def test_no_load_gives_the_intrinsic_curvature_exactly(rng):
     n = 51
     S = np.linspace(0, 1, n)
