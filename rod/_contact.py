@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._errors import ContactError
 from ._frames import RodShape
 
 __all__ = ["Corner", "Pole", "Proximity", "Contact", "proximity", "point_at"]
@@ -243,7 +244,7 @@ class Corner(_LineObstacle):
         a = np.array([-d3[1], d3[0], 0.0])  # e_z x d3
         na = np.linalg.norm(a)
         if na < 1e-12:
-            raise ValueError("the rod is tangent to the corner edge: no contact normal")
+            raise ContactError("the rod is tangent to the corner edge: no contact normal")
         nu = a / na
         bis = np.array([self.signs[0], self.signs[1], 0.0])  # into the region
         if nu @ bis > 0:

@@ -100,6 +100,11 @@ def test_contact_conditions_and_normal_derivatives(ob, rng):
                            / (2 * eps), Nd[:, k], atol=1e-8)
 
 
+def test_a_rod_along_the_corner_edge_has_no_contact_normal():
+    with pytest.raises(ContactError, match="tangent to the corner edge"):
+        Corner().direction(np.array([1.0, 1.2, 0.0]), np.array([0.0, 0.0, 1.0]))
+
+
 def test_hermite_point_is_fourth_order_on_a_helix():
     u = np.array([1.5, -0.5, 0.8])
     errs, ns = [], np.array([11, 21, 41, 81])
