@@ -12,6 +12,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from ._cmd_section import register as register_section
 from ._errors import ScenarioError, SimulationError, TropismError
 
 __all__ = ["main"]
@@ -144,6 +145,7 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--workers", type=int, default=2, help="local workers (default 2)")
     sw.add_argument("-q", "--quiet", action="store_true")
     sw.set_defaults(func=_cmd_sweep)
+    register_section(sub)
     return p
 
 
