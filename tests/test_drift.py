@@ -20,7 +20,7 @@ from tissue import (
 from .analytical_tissue import drift_disk_f0, drift_disk_limit_D0, manufactured_drift
 
 # Identities hold in exact arithmetic for the discrete solution; what remains is round-off
-# amplified by the conditioning of K (measured <= 1e-12 relative up to k a/D = 1e4).
+# amplified by the conditioning of K (measured 1e-14 here; 3e-11 at k a/D = 1e4).
 IDENTITY_TOL = 1e-10
 RATE_TOL = 0.2  # house rule for fitted orders
 
