@@ -33,6 +33,8 @@ class RunWriter:
         self._met = open(self.outdir / "metrics.csv", "w", buffering=1)
         self._met.write("t,length,alignment,curvature,torsion\n")
         self._pvd: list[tuple[float, str]] = []
+        self._mech = None
+        self._n_events = 0
         self.radius = scenario.rod.radius
         if self.vtk:
             (self.outdir / "rod").mkdir(exist_ok=True)
@@ -67,9 +69,29 @@ class RunWriter:
             self._pvd.append((t, name))
             write_pvd(self.outdir / "rod.pvd", self._pvd)
 
+    def write_mechanics(self, t: float, st) -> None:
+        """``mechanics.csv``: equilibrium residual, Newton iterations and the contact."""
+        if self._mech is None:
+            self._mech = open(self.outdir / "mechanics.csv", "w", buffering=1)
+            self._mech.write("t,residual,iterations,contact_S,contact_force\n")
+        c = st.contact
+        row = (t, st.residual, st.iterations, c.S if c else float("nan"),
+               c.force if c else float("nan"))
+        self._mech.write(",".join(f"{v:.12g}" for v in row) + "\n")
+
+    def write_events(self, events: list) -> None:
+        """``events.json``: contact events so far (rewritten when one is added)."""
+        if len(events) != self._n_events:
+            import json
+
+            atomic_write_text(self.outdir / "events.json", json.dumps(events, indent=1))
+            self._n_events = len(events)
+
     def close(self) -> None:
         self._tip.close()
         self._met.close()
+        if self._mech is not None:
+            self._mech.close()
 
 
 def stem_grid(section_points: np.ndarray, triangles: np.ndarray, shape: RodShape,

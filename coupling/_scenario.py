@@ -178,11 +178,23 @@ class Growth:
             raise ScenarioError("rate", "is the uniform law's; set model = 'uniform' or drop it")
 
 
+def _poisson(v) -> str | None:
+    return None if -1.0 < v <= 0.5 else f"must lie in (-1, 0.5], got {v!r}"
+
+
 @dataclass(frozen=True)
 class Mechanics:
+    """Loads and stiffness. With ``self_weight > 0`` or a corner obstacle the rod's
+    equilibrium is solved at every step (SI Secs. 1, 6, Eq. 56), else ``u = uhat``.
+
+    Stiffness (SI Eq. 11), nondimensional by the bending stiffness of the disk:
+    ``K1 = K2 = 1``, ``K3 = mu J / (E I) = 1/(1 + poisson)``.
+    """
+
     gravity: Vec3 = spec_field((0.0, 0.0, -1.0), length=3, check=_nonzero3,
                                doc="unit direction of gravity")
     self_weight: float = spec_field(0.0, check=nonnegative, doc="G of SI Eq. 56")
+    poisson: float = spec_field(0.5, check=_poisson, doc="Poisson ratio (K3 = 1/(1+nu))")
 
     @property
     def g(self) -> np.ndarray:
@@ -274,6 +286,8 @@ class Nutation:
     omega: float = spec_field(1.0)
     alpha: float = spec_field(0.0)
     omega_hat: float = spec_field(0.0)
+    until: str | None = spec_field(None, check=one_of("contact"),
+                                   doc="'contact': switched off at the first pole contact")
     type: str = spec_field("nutation")
 
 
@@ -291,6 +305,9 @@ class Thigmotropism:
     angle: float = spec_field(math.pi / 2, doc="psi_c")
     pole_radius: float | None = spec_field(None, check=positive, doc="c")
     decay: float = spec_field(0.0, check=nonnegative, doc="beta of SI Eq. 61")
+    from_contact: bool = spec_field(False, doc="switched on at the first pole contact, with "
+                                    "contact and angle taken from it; the stem below S_c "
+                                    "then holds its shape (SI Sec. 8G)")
     type: str = spec_field("thigmotropism")
 
 
@@ -305,8 +322,10 @@ _STIMULI = {
 
 @dataclass(frozen=True)
 class Obstacle:
-    """A rigid obstacle: ``corner`` (the region ``x <= px, y >= py`` of SI Sec. 6) or a
-    vertical ``pole`` through ``point`` of radius ``radius``."""
+    """A rigid obstacle: ``corner`` (the region ``x <= px, y >= py`` of SI Sec. 6, a
+    frictionless point contact solved with the rod's equilibrium) or a vertical ``pole``
+    through ``point`` of radius ``radius`` (drawn, and detected for contact events; its
+    wrapping is the SI's pole-limited curvature, Sec. 8F, not a contact force)."""
 
     type: str = spec_field(check=one_of("corner", "pole"))
     point: Vec3 = spec_field(length=3)
@@ -315,6 +334,8 @@ class Obstacle:
     def __post_init__(self):
         if self.type == "pole" and self.radius is None:
             raise ScenarioError("radius", "missing required key for a pole")
+        if self.type == "corner" and self.radius is not None:
+            raise ScenarioError("radius", "a corner has no radius")
 
 
 @dataclass(frozen=True)
@@ -379,9 +400,13 @@ def _check_cross(sc: Scenario) -> None:
     g_end = 1.0 + sc.growth.rate * sc.time.end
     if sc.growth.model == "uniform" and g_end <= 0:
         raise ScenarioError("growth.rate", f"gives gamma = {g_end:.3g} <= 0 by time.end")
-    if sc.mechanics.self_weight > 0:
-        raise ScenarioError("mechanics.self_weight", "self-weight needs the equilibrium solver, "
-                                                     "which this version does not have yet")
+    poles = [ob for ob in sc.obstacle if ob.type == "pole"]
+    for i, st in enumerate(sc.stimulus):
+        waits = getattr(st, "until", None) == "contact" or getattr(st, "from_contact", False)
+        if waits and not poles:
+            key = "until" if isinstance(st, Nutation) else "from_contact"
+            raise ScenarioError(f"stimulus.{i}.{key}", "a contact event needs a pole "
+                                                       "([[obstacle]] type = 'pole')")
     if sc.transport.model == "fem":
         raise ScenarioError("transport.model", "'fem' is not available in this version yet")
     S = np.linspace(0.0, L, sc.rod.nodes)

@@ -10,13 +10,25 @@ second-order scheme (the default).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from rod import FrameIntegrator, RodShape, frenet, metrics
+from rod import (
+    Corner,
+    Equilibrium,
+    FrameIntegrator,
+    Pole,
+    RodError,
+    RodShape,
+    disk_stiffness,
+    frenet,
+    metrics,
+    proximity,
+)
 
 from ._errors import SimulationError
 from ._laws import Context, ThigmotropismLaw, make_law, tip_growth_rate
@@ -50,6 +62,11 @@ class Result:
         Frenet curvature and torsion (SI Eqs. 6-7), ``(m, n)``.
     metrics
         SI Sec. 5 metrics: ``length, alignment, curvature, torsion``, each ``(m,)``.
+    equilibrium
+        With loads: per accepted step ``t, residual, iterations, contact_S, contact_force``
+        (``nan`` without contact), each ``(steps + 1,)``; ``None`` without loads.
+    events
+        Contact events: ``{"t", "type", "S", "psi", "point"}`` dicts.
     """
 
     scenario: Scenario
@@ -65,6 +82,8 @@ class Result:
     tau: np.ndarray
     metrics: dict[str, np.ndarray]
     outdir: Path | None = None
+    equilibrium: dict[str, np.ndarray] | None = None
+    events: list = field(default_factory=list)
 
     @property
     def tip(self) -> np.ndarray:
@@ -118,7 +137,8 @@ class Simulation:
             sources, growth_field = build_sources(sc, self.S)
         self.sources = list(sources or [])
         fem_types = {src.stimulus_type for src in self.sources}
-        self.laws = [make_law(st, sc) for st in sc.stimulus if st.type not in fem_types]
+        self._fem_types = fem_types
+        self.laws = [make_law(st, sc) for st in self._law_specs()]
         self.growth_field = growth_field
         self.xi = sc.growth.autotropism
         self.g = sc.mechanics.g
@@ -128,8 +148,31 @@ class Simulation:
                       if isinstance(law, ThigmotropismLaw) and law.khat is not None]
         self.frozen = np.zeros(n, dtype=bool)
         self.khat = min((law.khat for law in self.poles), default=None)
+        # mechanics (SI Secs. 1, 6): equilibrium under self-weight and corner contact
+        mech = sc.mechanics
+        self.G = mech.self_weight
+        self.corners = [Corner(point=tuple(ob.point)) for ob in sc.obstacle
+                        if ob.type == "corner"]
+        self.pole_obstacles = [Pole(point=tuple(ob.point), radius=ob.radius,
+                                    axis=tuple(-self.g)) for ob in sc.obstacle
+                               if ob.type == "pole"]
+        self.equilibrium = None
+        if self.G > 0 or self.corners:
+            self.equilibrium = Equilibrium(self.S, K=disk_stiffness(mech.poisson),
+                                           radius=sc.rod.radius)
+        self._eq_guess = None
+        self.eq_log: list[tuple] = []
+        # contact events (SI Sec. 8G): stimuli waiting to switch on / off
+        self.pending = [st for st in sc.stimulus if getattr(st, "from_contact", False)]
+        self.laws = [law for law, st in zip(self.laws, self._law_specs(), strict=True)
+                     if not getattr(st, "from_contact", False)]
+        self.events: list[dict] = []
         self.t = 0.0
         self.state = self.initial_state()
+
+    def _law_specs(self):
+        """Stimuli carried by closed-form laws (the others are FEM auxin sources)."""
+        return [st for st in self.sc.stimulus if st.type not in self._fem_types]
 
     def initial_state(self) -> dict[str, np.ndarray]:
         n = self.S.size
@@ -166,11 +209,55 @@ class Simulation:
         return self.curvature_and_stretch(self.t, self.state)[1]
 
     def configuration(self, t: float, uhat: np.ndarray, gamma: np.ndarray):
-        """Equilibrium curvature and shape at time ``t``: without loads ``u = uhat``."""
-        u = uhat
+        """Equilibrium curvature and shape at time ``t``: without loads ``u = uhat``; with
+        self-weight or a corner, the Kirchhoff equilibrium (SI Eqs. 8-13, 51, 56), warm
+        started from the previous solve."""
         R0 = self.sc.rod.base_frame(t, self._base_R0) if self.sc.rod.base_moves else self._base_R0
-        shape = self.frames(u, gamma, base_R=R0, base_r=self.base_r)
-        return u, shape
+        if self.equilibrium is None:
+            return uhat, self.frames(uhat, gamma, base_R=R0, base_r=self.base_r)
+        try:
+            st = self.equilibrium.solve(uhat, gamma, self.G, self.g, R0, self.base_r,
+                                        self.corners, guess=self._eq_guess)
+        except RodError as err:
+            raise SimulationError(f"equilibrium failed at t = {t:.6g}: {err}") from None
+        self._eq_guess = st
+        self._eq_last = st
+        return st.u, st.shape
+
+    def _log_equilibrium(self, t: float) -> None:
+        st = self._eq_last
+        c = st.contact
+        self.eq_log.append((t, st.residual, st.iterations, c.S if c else math.nan,
+                            c.force if c else math.nan))
+
+    def _check_events(self, t: float, shape: RodShape, gamma: np.ndarray) -> None:
+        """First contact with a pole (SI Sec. 8G): stimuli with ``until = "contact"`` stop,
+        those with ``from_contact`` start about the contact point, and the stem below it
+        holds its shape."""
+        if not self.pole_obstacles or self.events:
+            return
+        if not self.pending and not any(getattr(law, "spec", None) is not None and
+                                        getattr(law.spec, "until", None) == "contact"
+                                        for law in self.laws):
+            return
+        prox = proximity(shape, self.pole_obstacles, gamma, radius=self.sc.rod.radius)
+        hit = [p for p in prox if p.gap <= 0.0]
+        if not hit:
+            return
+        p = min(hit, key=lambda q: q.gap)
+        self.events.append({"t": float(t), "type": "contact", "S": float(p.S), "psi": float(p.psi),
+                            "point": [float(x) for x in p.point]})
+        self.laws = [law for law in self.laws
+                     if getattr(getattr(law, "spec", None), "until", None) != "contact"]
+        for st in self.pending:
+            spec = dataclasses.replace(st, contact=float(p.S), angle=float(p.psi),
+                                       from_contact=False)
+            self.laws.append(make_law(spec, self.sc))
+        self.pending = []
+        self.poles = [law for law in self.laws
+                      if isinstance(law, ThigmotropismLaw) and law.khat is not None]
+        self.khat = min((law.khat for law in self.poles), default=None)
+        self.frozen |= self.S < p.S
 
     # -- dynamics -----------------------------------------------------------------------
 
@@ -182,6 +269,10 @@ class Simulation:
         """
         uhat, gamma = self.curvature_and_stretch(t, y)
         u, shape = self.configuration(t, uhat, gamma)
+        if accepted:
+            if self.equilibrium is not None:
+                self._log_equilibrium(t)
+            self._check_events(t, shape, gamma)
         ctx = Context(t=t, shape=shape, u=u, uhat=uhat, gamma=gamma, accepted=accepted)
         du = np.zeros_like(uhat)
         for law in self.laws:
@@ -259,6 +350,9 @@ class Simulation:
             frames.rows.append((shape, u.copy(), uhat.copy(), gamma.copy(), kappa, tau, m))
             if writer is not None:
                 writer.write(self.t, shape, u, uhat, gamma, kappa, tau, m)
+                if self.equilibrium is not None:
+                    writer.write_mechanics(self.t, self._eq_last)
+                writer.write_events(self.events)
 
         self._project()
         try:
@@ -276,7 +370,16 @@ class Simulation:
             bar.close()
             if writer is not None:
                 writer.close()
-        return _collect(sc, self.S, frames, Path(outdir) if outdir is not None else None)
+        res = _collect(sc, self.S, frames, Path(outdir) if outdir is not None else None)
+        if self.equilibrium is not None:
+            if self.state is not None:
+                self.configuration(self.t, *self.curvature_and_stretch(self.t, self.state))
+                self._log_equilibrium(self.t)
+            log = np.array(self.eq_log, dtype=float).reshape(-1, 5)
+            res.equilibrium = {k: log[:, i] for i, k in enumerate(
+                ("t", "residual", "iterations", "contact_S", "contact_force"))}
+        res.events = list(self.events)
+        return res
 
 
 def output_times(end: float, every: float) -> np.ndarray:

@@ -1,0 +1,121 @@
+"""Self-weight and contact inside the time loop (SI Secs. 6, 8D, 8G)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from coupling import ScenarioError, load_scenario, simulate
+from rod import Pole, proximity
+
+# The equilibrium solver converges to |F| <= 1e-10 max|m| (rod/_equilibrium.py); a
+# residual above this bound at any accepted step would be a silent failure.
+RESIDUAL_BOUND = 1e-9
+
+
+@pytest.fixture(scope="module")
+def heavy():
+    return simulate(load_scenario("fig7-G2.5-Cgrav1", {"time.end": 3.0}))
+
+
+def test_residual_bound_at_every_step(heavy):
+    eq = heavy.equilibrium
+    assert eq is not None and eq["t"].size > 100  # one entry per accepted step
+    assert np.all(eq["residual"] < RESIDUAL_BOUND)
+    assert eq["iterations"].max() <= 4  # warm starts
+
+
+def test_self_weight_makes_the_stem_sag(heavy):
+    light = simulate(load_scenario("fig7-G2.5-Cgrav1", {"time.end": 3.0,
+                                                         "mechanics.self_weight": 0.0}))
+    assert light.equilibrium is None
+    assert heavy.tip[-1, 1] < light.tip[-1, 1] - 0.1
+    assert np.abs(heavy.u - heavy.uhat).max() > 0.1  # u != uhat under load
+
+
+def test_small_weight_cantilever_in_the_loop():
+    """A horizontal straight stem, no stimulus: Euler-Bernoulli tip deflection G/8 at
+    t = 0 (relative error O(G^2): 1.6e-5 at G = 1e-2, tolerance 1e-4)."""
+    G = 1e-2
+    sc = load_scenario({"time": {"end": 0.01, "dt": 0.01},
+                        "rod": {"base": {"d3": [1.0, 0, 0], "d1": [0, 1.0, 0]}},
+                        "mechanics": {"gravity": [0, -1.0, 0], "self_weight": G}})
+    res = simulate(sc)
+    assert abs(-res.tip[0, 1] / (G / 8) - 1) < 1e-4
+
+
+def test_canopy_contact_is_compressive_and_on_the_corner():
+    res = simulate(load_scenario("fig7de-canopy-escape", {"time.end": 5.0}))
+    eq = res.equilibrium
+    on = np.isfinite(eq["contact_S"])
+    assert on.sum() > 10, "the stem never met the corner"
+    assert np.all(eq["contact_force"][on] >= 0)  # never adhesive
+    # in contact at the end (t = 5): the centreline passes through the corner at S_c;
+    # linear interpolation between nodes (h = 0.01, curvature ~1) errs by ~h^2 k/8
+    assert eq["t"][-1] == res.t[-1] and on[-1]
+    S_c = eq["contact_S"][-1]
+    r = np.array([np.interp(S_c, res.S, res.r[-1][:, k]) for k in range(3)])
+    assert np.linalg.norm(r[:2] - [1.0, 1.2]) < 1e-4
+
+
+def test_pole_dance_contact_event():
+    """Nutation until the first pole contact (detected, SI Sec. 8G), then thigmotropism
+    about it; before it the stem kept clear of the pole, after it the stem below S_c
+    holds its curvature."""
+    res = simulate(load_scenario("pole-dance", {"time.end": 3.5}))
+    assert len(res.events) == 1
+    ev = res.events[0]
+    assert 2.0 < ev["t"] < 3.5
+    sc = res.scenario
+    ob = sc.obstacle[0]
+    pole = Pole(point=tuple(ob.point), radius=ob.radius)
+    before = res.t < ev["t"] - 1e-9
+    gaps = [proximity(res.shape(i), [pole], res.gamma[i], radius=sc.rod.radius)[0].gap
+            for i in np.nonzero(before)[0]]
+    assert min(gaps) > 0
+    after = np.nonzero(res.t > ev["t"] + 1e-9)[0]
+    below = res.S < ev["S"]
+    assert np.abs(res.uhat[after[-1]][below] - res.uhat[after[0]][below]).max() < 1e-12
+    above = ~below
+    assert np.abs(res.uhat[after[-1]][above] - res.uhat[after[0]][above]).max() > 0.1
+
+
+def test_contact_events_need_a_pole():
+    with pytest.raises(ScenarioError, match=r"stimulus\.0\.until: a contact event needs a pole"):
+        load_scenario({"time": {"end": 1.0}, "stimulus": [
+            {"type": "nutation", "C": 1.0, "U": 1.0, "until": "contact"}]})
+    with pytest.raises(ScenarioError, match=r"mechanics\.poisson"):
+        load_scenario({"time": {"end": 1.0}, "mechanics": {"poisson": 0.7}})
+
+
+def test_equilibrium_failure_is_a_simulation_error():
+    """A light straight above the canopy drives the stem into the canopy's face, which the
+    point-contact model refuses: one clear error with the time, not a traceback."""
+    from coupling import SimulationError
+
+    with pytest.raises(SimulationError, match=r"equilibrium failed at t = "):
+        simulate(load_scenario("fig7de-canopy-escape",
+                               {"stimulus.0.light.position": [2.0, 4.0, 0.0]}))
+
+
+def test_heun_order_with_self_weight():
+    """Heun stays second order with the equilibrium solved at every stage."""
+    name, ov = "fig7-G2.5-Cgrav1", {"time.end": 1.0, "rod.nodes": 41, "time.output_every": 1.0}
+    ref = simulate(load_scenario(name, {**ov, "time.dt": 0.025 / 64})).tip[-1]
+    dts = [0.025, 0.0125, 0.00625]
+    errs = [np.linalg.norm(simulate(load_scenario(name, {**ov, "time.dt": dt})).tip[-1] - ref)
+            for dt in dts]
+    assert abs(np.polyfit(np.log(dts), np.log(errs), 1)[0] - 2) < 0.2
+    assert math.isfinite(errs[-1])
+
+
+def test_mechanics_outputs(tmp_path):
+    simulate(load_scenario("pole-dance", {"time.end": 3.2, "mechanics.self_weight": 0.01}),
+             tmp_path)
+    rows = (tmp_path / "mechanics.csv").read_text().splitlines()
+    assert rows[0] == "t,residual,iterations,contact_S,contact_force"
+    assert len(rows) == len((tmp_path / "tip.csv").read_text().splitlines())
+    import json
+
+    ev = json.loads((tmp_path / "events.json").read_text())
+    assert ev and ev[0]["type"] == "contact"
