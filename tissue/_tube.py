@@ -12,9 +12,18 @@ no flux through the epidermis and the far end(s) (natural conditions), Dirichlet
 ``a0 + a1 x1 + a2 x2`` on the source plane ``S = S_c``, and no auxin above a basipetal
 source. Streamline-upwind Petrov-Galerkin on every tetrahedron: test ``v + tau b . grad v``
 on the whole residual, ``tau = h_b/(2|b|) (coth Pe - 1/Pe)`` with the streamline length
-``h_b = 2|b| / sum_a |b . grad phi_a|`` (``tau = 1/sum_a |b . grad phi_a|`` at ``D = 0``).
-This is an independent discretisation (tetrahedra, skfem's 3D assembly, a 3D
-stabilisation) of the problem the modal method solves in section modes x 1D elements.
+``h_b = 2|b| / sum_a |b . grad phi_a|`` (``tau = 1/sum_a |b . grad phi_a|`` at ``D = 0``);
+the residual's diffusion term, zero on P1 tetrahedra, is recovered (``_setup_recovery``),
+else SUPG is only first order at ``D > 0``. This is an independent discretisation
+(tetrahedra, skfem's 3D assembly, a 3D stabilisation) of the problem the modal method
+solves in section modes x 1D elements.
+
+Accuracy (measured, tests/test_tube.py): second order when space is refined as a whole,
+but only first order in ``h_S`` at fixed ``h_x`` (a tetrahedron cannot hold the bilinear
+``x S`` term: an ``O(h_x h_S)`` error, large for a thin stem unless ``h_S ~ h_x``), and
+near a source whose profile breaks the no-flux condition (a linear profile at ``D > 0``:
+the corner where source plane meets wall is singular) the error near the source converges
+more slowly than the modal method's, which resolves that corner mode by mode.
 
 Time stepping: Crank-Nicolson, each step a Jacobi-preconditioned BiCGSTAB solve started
 from the current state (a sparse LU of a 104k-unknown tube took 202 s and 2.6 GB; the
@@ -31,7 +40,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from skfem import Basis, BilinearForm, ElementTetP1, MeshTet, asm
-from skfem.helpers import grad
+from skfem.helpers import dot, grad
 
 from ._errors import TissueError
 
@@ -56,6 +65,36 @@ def tube_mesh(section, S: np.ndarray) -> MeshTet:
                  np.stack([a0, b0, c0, c1])]
     t = np.concatenate(tets, axis=1)
     return MeshTet(p, t)
+
+
+def _second_difference(S: np.ndarray, js: int, both_ways: bool) -> np.ndarray:
+    """``-d^2/dS^2`` on the nodes ``S`` as a dense ``(n, n)`` matrix: 3-point differences
+    inside, the ghost-point form for ``dA/dS = 0`` at the far ends, one-sided 4-point
+    differences at the source node ``js`` (averaged over both sides when both exist)."""
+    n = S.size
+    D = np.zeros((n, n))
+    h = np.diff(S)
+    for i in range(1, n - 1):
+        hl, hr = h[i - 1], h[i]
+        D[i, i - 1:i + 2] = -2.0 / (hl + hr) * np.array([1 / hl, -1 / hl - 1 / hr, 1 / hr])
+    D[0, :2] = -2.0 / h[0] ** 2 * np.array([-1.0, 1.0])
+    D[-1, -2:] = -2.0 / h[-1] ** 2 * np.array([1.0, -1.0])
+    rows = []
+    for side in (-1, 1):
+        idx = js + side * np.arange(4)
+        if idx.min() < 0 or idx.max() >= n:
+            continue
+        if side == 1 and not both_ways:
+            continue
+        x = S[idx] - S[js]
+        V = np.vander(x, 4, increasing=True).T  # V[k, m] = x_m^k
+        w = np.linalg.solve(V, np.array([0.0, 0.0, 2.0, 0.0]))  # weights of A''(S_js)
+        row = np.zeros(n)
+        row[idx] = -w
+        rows.append(row)
+    if rows:
+        D[js] = np.mean(rows, axis=0)
+    return D
 
 
 def _xi(pe: np.ndarray) -> np.ndarray:
@@ -111,6 +150,7 @@ class TubeTransport:
         n_sec = section.n_dofs
         self.n_sec, self.n_ax = n_sec, S.size
         self.n_unknowns = n_sec * S.size
+        self._both_ways = bool(both_ways)
         self._assemble(both_ways)
         fixed = np.zeros(self.n_unknowns, dtype=bool)
         fixed[js * n_sec:(js + 1) * n_sec] = True
@@ -159,64 +199,134 @@ class TubeTransport:
 
         @BilinearForm
         def mass(u, v, w):
-            return u * (v + w.tau * bgrad(w, v))
+            return u * v
 
         @BilinearForm
-        def operator(u, v, w):
+        def mass_supg(u, v, w):
+            return u * w.tau * bgrad(w, v)
+
+        @BilinearForm
+        def advection(u, v, w):
+            return bgrad(w, u) * (v + w.tau * bgrad(w, v))
+
+        @BilinearForm
+        def diffusion(u, v, w):
             gu, gv = grad(u), grad(v)
-            test = v + w.tau * bgrad(w, v)
-            return ((bgrad(w, u) + Q * u) * test
-                    + Ds * (gu[0] * gv[0] + gu[1] * gv[1]) + Da * gu[2] * gv[2])
+            return Ds * (gu[0] * gv[0] + gu[1] * gv[1]) + Da * gu[2] * gv[2]
 
-        self.M = asm(mass, self.basis, tau=tau_q, sig=sig_q).tocsr()
-        self.A = asm(operator, self.basis, tau=tau_q, sig=sig_q).tocsr()
+        kw = dict(tau=tau_q, sig=sig_q)
+        M0 = asm(mass, self.basis).tocsr()
+        self._Mt = asm(mass_supg, self.basis, **kw).tocsr()
+        Kd = asm(diffusion, self.basis).tocsr()
+        self.M = (M0 + self._Mt).tocsr()
+        self.A = (asm(advection, self.basis, **kw) + Kd + Q * self.M).tocsr()
+        self._recover = Ds > 0 or Da > 0
+        if self._recover:
+            self._setup_recovery()
 
-    def _data(self, a1: float, a2: float, a0: float) -> np.ndarray:
+    def _setup_recovery(self) -> None:
+        """The diffusion term of the SUPG residual, ``-div(D grad A)``, vanishes on each P1
+        tetrahedron; dropping it costs consistency (an ``O(tau D lambda)`` error, first
+        order: measured). It is recovered plane by plane and line by line,
+        ``D_s M2^-1 K2 A - D_a A_SS`` with the consistent section mass (exact for a section
+        eigenmode; a 3D ``M_L^-1 K3 A`` is O(1) wrong on these tetrahedra, whose gradients
+        mix two planes, and lumped 2D masses leave an O(h) error, again first order; along
+        ``S`` second differences, the ghost-point one at the far ends). Applied matrix-free
+        (``M2^-1`` is dense). On the source plane: the section part as anywhere (zeroing it
+        there, an O(1) inconsistency in the first layer, is first order again: measured);
+        the axial part by one-sided 4-point differences (the average of both sides for a
+        both-ways source, where ``A`` has a kink but ``A_SS`` is symmetric)."""
+        sec = self.section
+        K2 = asm(BilinearForm(lambda u, v, w: dot(grad(u), grad(v))), sec.basis).toarray()
+        M2 = asm(BilinearForm(lambda u, v, w: u * v), sec.basis).toarray()
+        self._rec2 = np.linalg.solve(M2, K2).T  # X @ rec2 = (M2^-1 K2 X^T)^T, dense
+        self._rec1 = _second_difference(self.S, self.js, self._both_ways)
+
+    def _recovered(self, x: np.ndarray) -> np.ndarray:
+        X = x.reshape(self.n_ax, self.n_sec)
+        R = np.zeros_like(X)
+        if self.D_axial:
+            R += self.D_axial * (self._rec1 @ X)
+        if self.D_section:
+            R += self.D_section * (X @ self._rec2)
+        return R.ravel()
+
+    def apply(self, x: np.ndarray) -> np.ndarray:
+        """The operator ``A x`` ``(n,)`` (Galerkin, SUPG and the recovered diffusion)."""
+        y = self.A @ x
+        if self._recover:
+            y += self._Mt @ self._recovered(x)
+        return y
+
+    def _restricted(self, a: float, c: float, dinv: np.ndarray | None = None):
+        """``(a M + c A)`` on the free nodes, as a linear operator, rows scaled by
+        ``dinv``."""
+        f, n = self._free, self.n_unknowns
+
+        def mv(y):
+            x = np.zeros(n)
+            x[f] = y
+            out = (a * (self.M @ x) + c * self.apply(x))[f]
+            return out if dinv is None else dinv * out
+
+        return spla.LinearOperator((f.size, f.size), matvec=mv)
+
+    def _data(self, a1: float, a2: float, a0: float, values=None) -> np.ndarray:
+        if values is not None:
+            return np.asarray(values, float)
         s = self.section
         return a0 + a1 * s.x1 + a2 * s.x2
 
-    def steady(self, a1: float, a2: float, a0: float = 0.0) -> None:
-        """The steady state for constant data ``a0 + a1 x1 + a2 x2`` (GMRES + ILU)."""
+    def steady(self, a1: float = 0.0, a2: float = 0.0, a0: float = 0.0, *,
+               values: np.ndarray | None = None) -> None:
+        """The steady state for constant data ``a0 + a1 x1 + a2 x2`` on the source plane,
+        or nodal ``values`` ``(n_sec,)`` there (GMRES, preconditioned by an incomplete LU
+        of the sparse part of the operator)."""
         t0 = time.perf_counter()
         x = np.zeros(self.n_unknowns)
-        x[self._src] = self._data(a1, a2, a0)
+        x[self._src] = self._data(a1, a2, a0, values)
         f = self._free
+        rhs = -self.apply(x)[f]
         A_ff = self.A[f][:, f].tocsc()
-        rhs = -(self.A[f] @ x)
         ilu = spla.spilu(A_ff, drop_tol=1e-5, fill_factor=20)
         pre = spla.LinearOperator(A_ff.shape, ilu.solve)
-        y, info = spla.gmres(A_ff, rhs, M=pre, rtol=self.rtol, restart=50, maxiter=200)
+        op = self._restricted(0.0, 1.0) if self._recover else A_ff
+        y, info = spla.gmres(op, rhs, M=pre, rtol=self.rtol, restart=50, maxiter=200)
         if info != 0:
             raise TissueError("steady", f"GMRES did not converge (info {info})")
         x[f] = y
         self.x = x
         self.timings["steady"] += time.perf_counter() - t0
 
-    def step(self, dt: float, a1: float, a2: float, a0: float = 0.0) -> None:
-        """One Crank-Nicolson step to ``t + dt`` with the data at ``t + dt``
-        (Jacobi-preconditioned BiCGSTAB)."""
+    def step(self, dt: float, a1: float = 0.0, a2: float = 0.0, a0: float = 0.0, *,
+             values: np.ndarray | None = None) -> None:
+        """One Crank-Nicolson step to ``t + dt`` with the data at ``t + dt`` (as for
+        :meth:`steady`), by Jacobi-preconditioned BiCGSTAB."""
         t0 = time.perf_counter()
         f = self._free
+        h = 0.5 * dt
         if self._cn is None or self._cn[0] != dt:
-            L = (self.M + 0.5 * dt * self.A).tocsr()
-            R = (self.M - 0.5 * dt * self.A).tocsr()
+            L = (self.M + h * self.A).tocsr()
             # Jacobi preconditioning applied as a row scaling: the scaled system has a
             # unit diagonal, so BiCGSTAB's absolute breakdown tests (eps^2) do not fire
             # on the tiny entries of a thin tube's mass matrix
-            dinv = sp.diags(1.0 / L[f][:, f].diagonal())
-            L_ff = (dinv @ L[f][:, f]).tocsr()
-            L_fd = (dinv @ L[f][:, self._fixed]).tocsr()
-            self._cn = (dt, L_ff, L_fd, (dinv @ R[f]).tocsr())
-        _, L_ff, L_fd, R_f = self._cn
+            dinv = 1.0 / L[f][:, f].diagonal()
+            if self._recover:
+                op = self._restricted(1.0, h, dinv)
+            else:
+                op = (sp.diags(dinv) @ L[f][:, f]).tocsr()
+            self._cn = (dt, op, dinv)
+        _, op, dinv = self._cn
         new = np.zeros(self.n_unknowns)
-        new[self._src] = self._data(a1, a2, a0)
-        rhs = R_f @ self.x - L_fd @ new[self._fixed]
+        new[self._src] = self._data(a1, a2, a0, values)
+        # rhs = (M - h A) x_old - (M + h A) x_dirichlet_new, on the free rows
+        rhs = dinv * (self.M @ (self.x - new) - h * self.apply(self.x + new))[f]
         count = [0]
 
         def cb(_):
             count[0] += 1
 
-        y, info = spla.bicgstab(L_ff, rhs, x0=self.x[f], rtol=self.rtol, maxiter=2000,
+        y, info = spla.bicgstab(op, rhs, x0=self.x[f], rtol=self.rtol, maxiter=2000,
                                 callback=cb)
         if info != 0:
             raise TissueError("dt", f"BiCGSTAB did not converge (info {info})")
