@@ -65,6 +65,7 @@ class GrowthField:
     def __init__(self, section, blocks: Sequence[np.ndarray] = ()):
         sm = SectionMoments.of(section)
         self.section = sm
+        self.section_mesh = section  # the section itself (mesh, nodes) for output
         n_dofs = sm.w0.size
         parts = [np.asarray(b, float).reshape(-1, n_dofs) for b in blocks]
         sizes = [p.shape[0] for p in parts]

@@ -6,6 +6,7 @@ killed keeps every output time it finished.
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from pathlib import Path
@@ -35,6 +36,15 @@ class RunWriter:
         self._pvd: list[tuple[float, str]] = []
         self._mech = None
         self._n_events = 0
+        self._tissue_pvd: list[tuple[float, str]] = []
+        self.tissue = scenario.output.tissue and scenario.transport.model == "fem"
+        self.stations = scenario.output.tissue_stations
+        self._tissue_calls = 0
+        # at most output.tissue_frames 3D frames over the run (they are large)
+        from ._simulate import output_times
+
+        n_out = len(output_times(scenario.time.end, scenario.time.output_interval))
+        self.tissue_every = max(1, math.ceil(n_out / scenario.output.tissue_frames))
         self.radius = scenario.rod.radius
         if self.vtk:
             (self.outdir / "rod").mkdir(exist_ok=True)
@@ -68,6 +78,28 @@ class RunWriter:
             )
             self._pvd.append((t, name))
             write_pvd(self.outdir / "rod.pvd", self._pvd)
+
+    def tissue_due(self) -> bool:
+        """Whether this output time gets a tissue frame (every ``tissue_every``-th)."""
+        if not self.tissue:
+            return False
+        self._tissue_calls += 1
+        return (self._tissue_calls - 1) % self.tissue_every == 0
+
+    def stations_of(self, shape: RodShape) -> np.ndarray:
+        n = shape.S.size
+        return np.unique(np.linspace(0, n - 1, min(n, self.stations)).round().astype(int))
+
+    def write_tissue(self, t: float, section, shape: RodShape, stations: np.ndarray,
+                     fields: dict) -> None:
+        """``tissue.pvd`` and ``tissue/tissue_NNNNN.vtu``: the 3D stem in its current shape
+        with ``fields`` ``(len(stations), n_dofs)`` on the sections of ``stations``."""
+        (self.outdir / "tissue").mkdir(exist_ok=True)
+        name = f"tissue/tissue_{len(self._tissue_pvd):05d}.vtu"
+        write_tissue(self.outdir / name, np.stack([section.x1, section.x2], 1),
+                     section.mesh.t.T, shape, stations, fields)
+        self._tissue_pvd.append((t, name))
+        write_pvd(self.outdir / "tissue.pvd", self._tissue_pvd)
 
     def write_mechanics(self, t: float, st) -> None:
         """``mechanics.csv``: equilibrium residual, Newton iterations and the contact."""
@@ -136,13 +168,13 @@ def stem_grid(section_points: np.ndarray, triangles: np.ndarray, shape: RodShape
 
 def write_tissue(path, section_points, triangles, shape: RodShape, stations,
                  fields: dict[str, np.ndarray]) -> None:
-    """``tissue_NNNNN.vtu``: the 3D stem with point data ``fields[name]`` ``(n_rod, n_sec)``
-    (restricted to the station nodes)."""
+    """``tissue_NNNNN.vtu``: the 3D stem with point data ``fields[name]``, given on the
+    sections of the station nodes, ``(len(stations), n_sec)``."""
     from ._vtk import write_vtu
 
     pts, wedges = stem_grid(section_points, triangles, shape, stations)
-    data = {name: np.asarray(v)[stations].reshape(-1) for name, v in fields.items()}
-    write_vtu(path, pts, wedges, "wedge", data)
+    data = {name: np.asarray(v).reshape(-1) for name, v in fields.items()}
+    write_vtu(path, pts, wedges, "wedge", data, compact=True)
 
 
 class Progress:

@@ -31,6 +31,7 @@ else:  # pragma: no cover
 __all__ = [
     "Base",
     "BaseRotation",
+    "SectionSpec",
     "Rod",
     "Time",
     "Growth",
@@ -103,6 +104,30 @@ class BaseRotation:
 
 
 @dataclass(frozen=True)
+class SectionSpec:
+    """Cross-section shape (SI Eq. 14: recentred, principal axes along d1, d2).
+
+    ``disk`` of radius ``rod.radius``; ``ellipse`` with semi-axes ``a`` (along ``d1``)
+    and ``b``; or ``mesh``, a triangle mesh file meshio reads. Used in fem mode.
+    """
+
+    shape: str = spec_field("disk", check=one_of("disk", "ellipse", "mesh"))
+    a: float | None = spec_field(None, check=positive)
+    b: float | None = spec_field(None, check=positive)
+    mesh: str | None = spec_field(None)
+
+    def __post_init__(self):
+        if self.shape == "ellipse":
+            for k in ("a", "b"):
+                if getattr(self, k) is None:
+                    raise ScenarioError(k, "missing required key for shape = 'ellipse'")
+        if self.shape == "mesh" and self.mesh is None:
+            raise ScenarioError("mesh", "missing required key for shape = 'mesh'")
+        if self.shape != "mesh" and self.mesh is not None:
+            raise ScenarioError("mesh", "set shape = 'mesh' to read a mesh file")
+
+
+@dataclass(frozen=True)
 class Rod:
     length: float = spec_field(1.0, check=positive, doc="L, initial length")
     radius: float = spec_field(0.02, check=positive, doc="a, disk radius")
@@ -110,6 +135,7 @@ class Rod:
     initial_curvature: tuple[float, ...] = spec_field((0.0, 0.0), length=2)
     base: Base = spec_field(Base())
     base_rotation: BaseRotation = spec_field(BaseRotation())
+    section: SectionSpec = spec_field(SectionSpec())
     magnus_order: int = spec_field(4, check=one_of(2, 4), doc="order of the frame integrator")
 
     def base_frame(self, t: float, at_zero: np.ndarray | None = None) -> np.ndarray:
@@ -204,13 +230,34 @@ class Mechanics:
 
 @dataclass(frozen=True)
 class Transport:
+    """How auxin is transported: the closed-form D = 0 laws, or finite elements.
+
+    In fem mode: ``D`` the diffusivity (``D_section``/``D_axial`` override it across and
+    along the stem), ``h`` the section mesh size (default ``radius/20``), ``n_rho`` the
+    Chebyshev points in ``|f|`` of the gravitropic drift response (``tissue.DriftResponse``).
+    """
+
     model: str = spec_field("closed-form", check=one_of("closed-form", "fem"))
     D: float = spec_field(0.0, check=nonnegative, doc="auxin diffusivity (fem only)")
+    D_section: float | None = spec_field(None, check=nonnegative)
+    D_axial: float | None = spec_field(None, check=nonnegative)
+    h: float | None = spec_field(None, check=positive, doc="section mesh size")
+    n_rho: int = spec_field(13, check=at_least(2))
 
     def __post_init__(self):
-        if self.model == "closed-form" and self.D > 0:
-            raise ScenarioError("D", "diffusion needs transport.model = 'fem' (the closed-form "
-                                     "laws are the D = 0 limit)")
+        if self.model == "closed-form":
+            for k in ("D", "D_section", "D_axial"):
+                if getattr(self, k):
+                    raise ScenarioError(k, "diffusion needs transport.model = 'fem' (the "
+                                           "closed-form laws are the D = 0 limit)")
+
+    @property
+    def diffusivity_section(self) -> float:
+        return self.D if self.D_section is None else self.D_section
+
+    @property
+    def diffusivity_axial(self) -> float:
+        return self.D if self.D_axial is None else self.D_axial
 
 
 @dataclass(frozen=True)
@@ -250,10 +297,30 @@ class Light:
 
 @dataclass(frozen=True)
 class Gravitropism:
-    """SI Eqs. 33-34: ``d uhat1/dt = C f2``, ``d uhat2/dt = -C f1``."""
+    """SI Eqs. 33-34: ``d uhat1/dt = C f2``, ``d uhat2/dt = -C f1``.
+
+    In fem mode the auxin solves SI Eq. 27 on the section with drift ``k``, turnover
+    ``Q``, ring source ``C_in`` at ``r0`` (default half the inradius) and central sink
+    ``C_out``; the growth sensitivity is derived so that ``C`` keeps its meaning,
+    ``beta = C I1 Q^2 / (k (C_in - C_out))`` (SI Sec. 4B), and ``A_star`` defaults to the
+    mean auxin ``(C_in - C_out)/(Q area)`` (no axial growth, SI Eq. 35). The default
+    ``Q = 40 k / a`` puts the transport length ``k/Q`` at a twentieth of the distance
+    from the source to the wall, where the closed form holds (validation/section.py).
+    """
 
     C: float = spec_field(doc="C_grav")
+    k: float = spec_field(1.0, check=positive, doc="fem: drift rate")
+    Q: float | None = spec_field(None, check=positive, doc="fem: turnover (default 40 k/a)")
+    C_in: float = spec_field(1.0, doc="fem: ring source per section")
+    C_out: float = spec_field(0.5, check=nonnegative, doc="fem: central sink per section")
+    r0: float | None = spec_field(None, check=positive, doc="fem: ring radius (default a/2)")
+    A_star: float | None = spec_field(None, doc="fem: growth threshold (default mean auxin)")
     type: str = spec_field("gravitropism")
+
+    def __post_init__(self):
+        if not self.C_in > self.C_out:
+            raise ScenarioError("C_in", f"must exceed C_out = {self.C_out} (net auxin "
+                                        f"C_in - C_out > 0 drives the response)")
 
 
 @dataclass(frozen=True)
@@ -341,6 +408,11 @@ class Obstacle:
 @dataclass(frozen=True)
 class Output:
     vtk: bool = spec_field(True, doc="write rod.pvd and its .vtp series")
+    tissue: bool = spec_field(True, doc="fem mode: write tissue.pvd (the 3D stem with auxin, g)")
+    tissue_stations: int = spec_field(21, check=at_least(2),
+                                      doc="fem mode: cross-sections drawn along the stem")
+    tissue_frames: int = spec_field(26, check=at_least(1),
+                                    doc="fem mode: at most this many tissue frames")
 
 
 @dataclass(frozen=True)
@@ -408,7 +480,11 @@ def _check_cross(sc: Scenario) -> None:
             raise ScenarioError(f"stimulus.{i}.{key}", "a contact event needs a pole "
                                                        "([[obstacle]] type = 'pole')")
     if sc.transport.model == "fem":
-        raise ScenarioError("transport.model", "'fem' is not available in this version yet")
+        a = sc.rod.radius
+        for i, st in enumerate(sc.stimulus):
+            if isinstance(st, Gravitropism) and st.r0 is not None and st.r0 >= a:
+                raise ScenarioError(f"stimulus.{i}.r0", f"must lie inside the section "
+                                                        f"(< rod.radius = {a})")
     S = np.linspace(0.0, L, sc.rod.nodes)
     R0 = sc.rod.base_frame(0.0)
     r0 = np.asarray(sc.rod.base.position, float)
@@ -551,14 +627,24 @@ def load_scenario(source: str | os.PathLike | dict | Scenario,
 def scenario_table(sc: Scenario) -> dict:
     """The resolved table of a scenario: every key with its value, defaults included."""
     table = to_table(sc)
+    # defaults that depend on other tables, filled in
+    stimuli = []
+    for st in sc.stimulus:
+        if isinstance(st, Gravitropism) and sc.rod.section.shape != "mesh":
+            from ._fem import section_defaults
+
+            r0, Q = section_defaults(sc, st)
+            st = dataclasses.replace(st, r0=r0, Q=Q)
+        stimuli.append(st)
     # the discriminating "type" first, for the reader
-    table["stimulus"] = [{"type": st.type, **to_table(st)} for st in sc.stimulus]
+    table["stimulus"] = [{"type": st.type, **to_table(st)} for st in stimuli]
     table["obstacle"] = [to_table(ob) for ob in sc.obstacle]
     if table["time"].get("output_every") is None:
         table["time"]["output_every"] = sc.time.output_interval
     for i, st in enumerate(sc.stimulus):
         if isinstance(st, Nutation) and st.source is None:
             table["stimulus"][i]["source"] = sc.rod.length
+
     if not table["obstacle"]:
         del table["obstacle"]
     if not table["stimulus"]:

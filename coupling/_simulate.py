@@ -330,6 +330,16 @@ class Simulation:
 
     # -- observation --------------------------------------------------------------------
 
+    def tissue_fields(self, shape, u, uhat, gamma, stations) -> dict[str, np.ndarray]:
+        """Nodal fields on the sections of the rod nodes ``stations``, ``(k, n_dofs)``
+        each: ``g`` and one ``auxin_<type>`` per FEM stimulus (contract: tissue.pvd)."""
+        ctx = Context(t=self.t, shape=shape, u=u, uhat=uhat, gamma=gamma)
+        out = {"g": self.growth_field.field(self.state["B"][stations])}
+        for src in self.sources:
+            key = f"auxin_{src.stimulus_type}"
+            out[key] = out.get(key, 0.0) + src.field(ctx, stations)
+        return out
+
     def observe(self):
         uhat, gamma = self.curvature_and_stretch(self.t, self.state)
         u, shape = self.configuration(self.t, uhat, gamma)
@@ -353,6 +363,10 @@ class Simulation:
                 if self.equilibrium is not None:
                     writer.write_mechanics(self.t, self._eq_last)
                 writer.write_events(self.events)
+                if self.sources and writer.tissue_due():
+                    st = writer.stations_of(shape)
+                    writer.write_tissue(self.t, self.growth_field.section_mesh, shape, st,
+                                        self.tissue_fields(shape, u, uhat, gamma, st))
 
         self._project()
         try:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import base64
 import os
+import zlib
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -41,29 +42,37 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> None:
     atomic_write_bytes(path, text.encode())
 
 
-def _array(name: str | None, values: np.ndarray, indent: str = "        ") -> str:
+def _array(name: str | None, values: np.ndarray, indent: str = "        ",
+           compress: bool = False) -> str:
     a = np.ascontiguousarray(values)
     if a.dtype not in _VTK_TYPES:
         a = a.astype(np.float64)
     ncomp = 1 if a.ndim == 1 else int(np.prod(a.shape[1:]))
     raw = a.tobytes()
-    payload = base64.b64encode(np.uint64(len(raw)).tobytes() + raw).decode()
+    if compress:
+        # vtkZLibDataCompressor, one block: header [1, size, size, compressed size]
+        packed = zlib.compress(raw, 1)
+        head = np.array([1, len(raw), len(raw), len(packed)], dtype=np.uint64).tobytes()
+        payload = base64.b64encode(head).decode() + base64.b64encode(packed).decode()
+    else:
+        payload = base64.b64encode(np.uint64(len(raw)).tobytes() + raw).decode()
     nm = f' Name="{name}"' if name else ""
     return (f'{indent}<DataArray type="{_VTK_TYPES[a.dtype]}"{nm} '
             f'NumberOfComponents="{ncomp}" format="binary">{payload}</DataArray>\n')
 
 
-def _point_data(point_data: Mapping[str, np.ndarray]) -> str:
+def _point_data(point_data: Mapping[str, np.ndarray], compress: bool = False) -> str:
     out = "      <PointData>\n"
     for name, v in point_data.items():
-        out += _array(name, np.asarray(v))
+        out += _array(name, np.asarray(v), compress=compress)
     return out + "      </PointData>\n"
 
 
-def _header(kind: str) -> str:
+def _header(kind: str, compress: bool = False) -> str:
+    comp = ' compressor="vtkZLibDataCompressor"' if compress else ""
     return ('<?xml version="1.0"?>\n'
             f'<VTKFile type="{kind}" version="1.0" byte_order="LittleEndian" '
-            'header_type="UInt64">\n')
+            f'header_type="UInt64"{comp}>\n')
 
 
 def write_vtp_polyline(path, points: np.ndarray, point_data: Mapping[str, np.ndarray],
@@ -92,19 +101,26 @@ VTK_CELL = {"triangle": 5, "quad": 9, "tetra": 10, "wedge": 13, "hexahedron": 12
 
 
 def write_vtu(path, points: np.ndarray, cells: np.ndarray, cell_type: str,
-              point_data: Mapping[str, np.ndarray]) -> None:
-    """An unstructured grid of one cell type, ``cells`` ``(m, k)`` point indices."""
-    points = np.asarray(points, dtype=np.float64)
-    cells = np.asarray(cells, dtype=np.int64)
+              point_data: Mapping[str, np.ndarray], compact: bool = False) -> None:
+    """An unstructured grid of one cell type, ``cells`` ``(m, k)`` point indices.
+
+    ``compact``: single precision point data and coordinates, 32-bit indices and zlib
+    compression (for large 3D fields written many times).
+    """
+    fdt = np.float32 if compact else np.float64
+    idt = np.int32 if compact else np.int64
+    points = np.asarray(points, dtype=fdt)
+    cells = np.asarray(cells, dtype=idt)
     m, k = cells.shape
-    text = _header("UnstructuredGrid") + "  <UnstructuredGrid>\n"
+    z = compact
+    text = _header("UnstructuredGrid", z) + "  <UnstructuredGrid>\n"
     text += f'    <Piece NumberOfPoints="{points.shape[0]}" NumberOfCells="{m}">\n'
-    text += _point_data(point_data)
-    text += "      <Points>\n" + _array(None, points) + "      </Points>\n"
+    text += _point_data({n: np.asarray(v, dtype=fdt) for n, v in point_data.items()}, z)
+    text += "      <Points>\n" + _array(None, points, compress=z) + "      </Points>\n"
     text += "      <Cells>\n"
-    text += _array("connectivity", cells.ravel())
-    text += _array("offsets", (np.arange(1, m + 1) * k).astype(np.int64))
-    text += _array("types", np.full(m, VTK_CELL[cell_type], dtype=np.uint8))
+    text += _array("connectivity", cells.ravel(), compress=z)
+    text += _array("offsets", (np.arange(1, m + 1) * k).astype(idt), compress=z)
+    text += _array("types", np.full(m, VTK_CELL[cell_type], dtype=np.uint8), compress=z)
     text += "      </Cells>\n    </Piece>\n  </UnstructuredGrid>\n</VTKFile>\n"
     atomic_write_text(path, text)
 

@@ -15,8 +15,9 @@ def test_stem_volume_is_area_times_length(k, tmp_path):
     """A tube swept along a centreline with the section normal to it has volume A l
     (Pappus). The straight prisms between sections turned by d = k h lose a fraction
     d^2/6 to second order: the chord between matching points is (1 - d^2/24) of the arc
-    and leans d/2 off the normal, cos(d/2) ~ 1 - d^2/8. Exact (round-off) when straight;
-    the d^2/6 law to 5 % (next order d^4) when curved."""
+    and leans d/2 off the normal, cos(d/2) ~ 1 - d^2/8. Exact up to the single-precision
+    coordinates of the file (relative ~1e-7) when straight; the d^2/6 law to 5 % (next
+    order d^4) when curved."""
     sec = tissue.disk(0.05, 0.01)
     S = np.linspace(0, 1, 81)
     u = np.zeros((S.size, 3))
@@ -24,13 +25,13 @@ def test_stem_volume_is_area_times_length(k, tmp_path):
     shape = FrameIntegrator(S)(u)
     pts = np.stack([sec.x1, sec.x2], 1)
     write_tissue(tmp_path / "t.vtu", pts, sec.mesh.t.T, shape, np.arange(S.size),
-                 {"g": np.ones((S.size, sec.n_dofs))})
+                 {"g": np.ones((S.size, sec.n_dofs))})  # every node a station
     vol = pv.read(tmp_path / "t.vtu").compute_cell_sizes()["Volume"]
     assert vol.min() > 0
     deficit = 1.0 - vol.sum() / sec.area
     d = k * (S[1] - S[0])
     if k == 0:
-        assert abs(deficit) < 1e-12
+        assert abs(deficit) < 1e-6
     else:
         assert abs(deficit / (d**2 / 6) - 1) < 0.05
 
