@@ -37,6 +37,10 @@ from ._scenario import Scenario, load_scenario
 
 __all__ = ["Result", "Simulation", "simulate", "run", "output_times"]
 
+# Largest move of any rod point between two equilibrium solves, relative to the length,
+# before the run stops: a quasi-static step at the presets' dt moves the tip < 2 %.
+_JUMP = 0.25
+
 
 @dataclass
 class Result:
@@ -220,6 +224,14 @@ class Simulation:
                                         self.corners, guess=self._eq_guess)
         except RodError as err:
             raise SimulationError(f"equilibrium failed at t = {t:.6g}: {err}") from None
+        if self._eq_guess is not None:
+            # quasi-static: a step moves the rod a little; a jump means a snap-through or
+            # a solver that changed branch, which must not pass silently
+            jump = float(np.abs(st.shape.r - self._eq_guess.shape.r).max())
+            if jump > _JUMP * st.shape.length:
+                raise SimulationError(f"the equilibrium jumped by {jump:.3g} at t = {t:.6g} "
+                                      "(a snap-through, or another branch): reduce time.dt "
+                                      "to follow it")
         self._eq_guess = st
         self._eq_last = st
         return st.u, st.shape

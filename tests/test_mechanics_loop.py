@@ -119,3 +119,17 @@ def test_mechanics_outputs(tmp_path):
 
     ev = json.loads((tmp_path / "events.json").read_text())
     assert ev and ev[0]["type"] == "contact"
+
+
+def test_a_jump_between_equilibria_stops_the_run():
+    """A warm start far from the solution (here: the previous state replaced by the rod
+    bent the other way) makes the solve land far away: refused, not passed silently."""
+    from coupling import Simulation, SimulationError
+
+    sim = Simulation(load_scenario("fig7-G0.25-Cgrav1", {"time.end": 0.1}))
+    uhat, gamma = sim.curvature_and_stretch(0.0, sim.state)
+    sim.configuration(0.0, uhat, gamma)
+    far = uhat.copy()
+    far[:, 1] = 4.0  # a curl: the equilibrium of this uhat is nowhere near the straight rod
+    with pytest.raises(SimulationError, match="jumped"):
+        sim.configuration(0.0, far, gamma)
