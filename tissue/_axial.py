@@ -177,6 +177,23 @@ class AxialTransport:
     dilution
         Keep the dilution by growth (module notes); ``False`` only with ``"cn"``.
 
+    Attributes
+    ----------
+    S
+        The axial grid ``(n_ax,)`` (the given one, with ``source`` inserted if needed:
+        pass ``gamma_S`` to :meth:`step` when ``gamma`` is known on another grid).
+    K
+        Number of section modes.
+    t
+        Current time (advanced by committed steps).
+    gamma
+        Growth stretch on :attr:`S` at :attr:`t`, ``(n_ax,)``.
+    condition
+        Condition number of the eigenvectors of the modal section operator ``G`` (1
+        without rotation).
+    n_factorisations
+        LU factorisations done so far (one per distinct ``(dt, gamma)``).
+
     Notes
     -----
     The state is expressed in :attr:`fields` ``(K, n_dofs)``: ``A(x, S) = coefficients(S)

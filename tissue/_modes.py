@@ -12,7 +12,9 @@ splits into a section part and an axial part. The section part, on the P1 space 
   ``r e_theta = (-x2, x1)``, divergence-free. This is the advective form
   ``v . grad A = div(A v)``; it rotates every P1 linear field exactly
   (``R x1 = -M x2``, ``R x2 = M x1``), so the linear profiles of SI Eqs. 37, 45 and the
-  nutation profile turn without discretisation error.
+  nutation profile turn without discretisation error. The rotation is tangent to the wall
+  of a disk only; on other sections it crosses the epidermis (meant for discs, as SI Eq.
+  46).
 
 The generalised eigenproblem ``K phi = lambda M phi`` (dense; Cholesky reduction of the
 pencil, fine for a few thousand dofs) gives M-orthonormal modes ``Phi`` ``(n_dofs, n)``
@@ -231,7 +233,7 @@ def _select(modes: SectionModes, tol: float) -> SectionModes:
                         tol=tol)
 
 
-def section_modes(section, *, tol: float | None = 1e-8) -> SectionModes:
+def section_modes(section, *, tol: float | None = 1e-6) -> SectionModes:
     """Neumann eigenmodes of a section, all of them or a truncated set.
 
     Parameters
@@ -241,9 +243,11 @@ def section_modes(section, *, tol: float | None = 1e-8) -> SectionModes:
     tol
         Keep the fewest modes that carry all but ``tol`` (relative) of ``int 1``,
         ``int x1^2`` and ``int x2^2``: the moments of any state driven by linear profiles
-        then change by at most ``tol`` relative (module notes). ``None`` keeps all
-        ``n_dofs`` modes (no modal truncation: the modal method is then exactly the
-        tensor-product P1 x P1 discretisation).
+        then change by at most ``tol`` relative (module notes). The default ``1e-6`` is far
+        below the P1 error of the moments on practical meshes (``~(h/a)^2``: 1e-3 at
+        ``h = a/20``) and keeps ~180 of 1,357 modes of a disk at ``h = a/20``. ``None``
+        keeps all ``n_dofs`` modes (no modal truncation: the modal method is then exactly
+        the tensor-product P1 x P1 discretisation).
 
     Returns
     -------
