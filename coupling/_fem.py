@@ -16,15 +16,16 @@ Each source has ``stimulus_type``, ``fields`` ``(K, n_dofs)``, ``beta``, ``A_sta
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 
 from ._errors import ScenarioError
 from ._growth import GrowthField
-from ._scenario import Gravitropism, Scenario
+from ._scenario import Gravitropism, Nutation, Phototropism, Scenario, Thigmotropism
 
-__all__ = ["build_section", "build_sources", "DriftSource", "section_defaults"]
+__all__ = ["build_section", "build_sources", "DriftSource", "AxialSource", "section_defaults"]
 
 
 def _inradius(sc: Scenario) -> float:
@@ -50,7 +51,10 @@ def build_section(sc: Scenario):
     spec = sc.rod.section
     grav = [st for st in sc.stimulus if isinstance(st, Gravitropism)]
     a = _inradius(sc)
-    h = sc.transport.h if sc.transport.h is not None else a / 20.0
+    # a/12: 513 dofs on a plain disk (the transport modes' dense eigen-decomposition
+    # 0.06 s; with 2 axial elements per rod segment 103k unknowns per field), 1357 on the
+    # graded drift mesh (1 s); the drift moments are exact there by the Galerkin identities
+    h = sc.transport.h if sc.transport.h is not None else a / 12.0
     ring, wall = None, None
     if grav and spec.shape != "mesh":
         r0, _ = section_defaults(sc, grav[0])
@@ -108,17 +112,147 @@ class DriftSource:
         pass
 
 
+class AxialSource:
+    """Auxin carried along the stem from a source section (SI Eqs. 36-47), solved by
+    ``tissue.AxialTransport`` (section modes x SUPG P1 along ``S``, TR-BDF2 or CN).
+
+    The source section carries a linear profile whose moments give the closed-form laws:
+    light ``-kappa I (e1 x1 + e2 x2)`` at the tip (SI Eq. 37), the oscillator
+    ``kappa (cos theta x1 + sin theta x2)`` at ``S_c`` (SI Sec. 4D), touch
+    ``-kappa e^{-decay t} (cos psi_c x1 + sin psi_c x2)`` at ``S_c`` with the rotational
+    flux ``omega r e_theta`` (SI Eqs. 45-46). With ``kappa = 1``, ``beta = C``: at
+    ``D = 0`` and without growth the moments of the transported field are the delayed
+    closed form (SI Eqs. 38-39, 43-44, 57-58). The profile is held at its ``t = 0`` value
+    before (the initial state is the steady one: constant history).
+
+    In a step, the first stage reads the committed state at ``t``; the second advances
+    the transport to ``t + dt`` with the source data of the predicted configuration
+    (``commit=False``), and :meth:`accept` commits it (second order; for forward Euler
+    the step is taken with the data at ``t``).
+    """
+
+    def __init__(self, spec, sc: Scenario, section, modes, S: np.ndarray):
+        self.spec = spec
+        self.stimulus_type = spec.type
+        self.sc = sc
+        self.S = S
+        self.modes = modes
+        self.beta = spec.C  # kappa = 1
+        self.A_star = 0.0  # linear profiles carry no mean auxin
+        self.fields = modes.fields
+        self.active = not getattr(spec, "from_contact", False)
+        self._law = None
+        if isinstance(spec, Phototropism):
+            from ._laws import PhototropismLaw
+
+            self._law = PhototropismLaw(spec, sc)  # light direction and intensity
+            self._build(S_c=float(S[-1]))
+        elif isinstance(spec, Nutation):
+            from ._laws import NutationLaw
+
+            self._law = NutationLaw(spec, sc)  # the oscillator theta(t)
+            self._build(S_c=float(S[-1]) if spec.source is None else spec.source)
+        else:
+            self._build(S_c=spec.contact)
+        self._pending = None
+        self._dt = None
+        self._started = False
+
+    def _build(self, S_c: float) -> None:
+        import tissue
+
+        sc, sp = self.sc, self.spec
+        L = float(self.S[-1])
+        omega = sp.omega if isinstance(sp, Thigmotropism) else 0.0
+        try:
+            self.transport = tissue.AxialTransport(
+                self.modes, tissue.axial_grid(self.S, sc.transport.axial_refine), U=sp.U,
+                Q=sp.Q, D_axial=sc.transport.diffusivity_axial,
+                D_section=sc.transport.diffusivity_section, omega=omega, source=S_c,
+                both_ways=S_c < L - 1e-12, gamma=1.0, scheme=sc.transport.scheme)
+        except tissue.TissueError as err:
+            raise ScenarioError(f"transport.{err.key}", err.detail) from None
+        self.S_c = S_c
+
+    def activate(self, S_c: float, psi: float, t: float, ctx) -> None:
+        """Switch a ``from_contact`` touch on at a contact event (SI Sec. 8G)."""
+        self.spec = dataclasses.replace(self.spec, contact=S_c, angle=psi, from_contact=False)
+        self._build(S_c)
+        self.active = True
+        self.transport.steady(self._profile(t, ctx))
+        self._started = True
+
+    def deactivate(self) -> None:
+        """Switch the source data off (``until = "contact"``): the auxin already in the
+        stem goes on moving and turning over."""
+        self.active = False
+
+    def _profile(self, t: float, ctx) -> np.ndarray:
+        """Source-section data at time ``t``, modal coefficients ``(K,)``."""
+        sp = self.spec
+        if not self.active:
+            return np.zeros(self.transport.K)
+        if isinstance(sp, Phototropism):
+            sig = self._law.signal(t, ctx.shape)  # I(t) (e.d1, e.d2) at the tip
+            a1, a2 = -sig[0], -sig[1]
+        elif isinstance(sp, Nutation):
+            th = float(self._law.theta(t))
+            a1, a2 = math.cos(th), math.sin(th)
+        else:
+            amp = -math.exp(-sp.decay * t)  # as the closed form: SI Eq. 61
+            a1, a2 = amp * math.cos(sp.angle), amp * math.sin(sp.angle)
+        return self.transport.profile(a1, a2)
+
+    def _gamma(self, ctx):
+        return {"gamma": ctx.gamma, "gamma_S": self.S}
+
+    def advance(self, t: float, dt: float) -> None:
+        self._dt = dt
+        self._pending = None
+
+    def coefficients(self, ctx) -> np.ndarray:
+        if not self._started:
+            if self.active:
+                self.transport.steady(self._profile(ctx.t, ctx))
+            self._started = True
+        if ctx.accepted or self._dt is None:
+            self._last_ctx = ctx
+            return self.transport.coefficients(self.S)
+        new = self.transport.step(self._dt, self._profile(ctx.t, ctx), **self._gamma(ctx),
+                                  commit=False)
+        self._pending = True
+        return self.transport.coefficients(self.S, state=new)
+
+    def accept(self) -> None:
+        if self._pending:
+            self.transport.commit()
+        elif self._dt is not None:  # single-stage scheme: data at the start of the step
+            ctx = self._last_ctx
+            self.transport.step(self._dt, self._profile(ctx.t, ctx), **self._gamma(ctx))
+        self._pending = None
+
+    def field(self, ctx, nodes=slice(None)) -> np.ndarray:
+        return self.transport.field(self.S[nodes])
+
+
 def build_sources(sc: Scenario, S: np.ndarray):
     """Auxin sources of a fem-mode scenario and the growth field over their fields.
 
     Stimuli without a FEM model here are left to their closed-form laws (the time loop
     runs both side by side; SI Eq. 50: the rates add).
     """
+    import tissue
+
     section = build_section(sc)
     sources = []
+    modes = None
     for st in sc.stimulus:
         if isinstance(st, Gravitropism):
             sources.append(DriftSource(st, sc, section))
+        else:
+            if modes is None:
+                modes = tissue.section_modes(section, tol=sc.transport.mode_tol)
+            sources.append(AxialSource(st, sc, section, modes, S))
     if not math.isfinite(sum(src.beta for src in sources)):
         raise ScenarioError("stimulus", "the derived growth sensitivity is not finite")
     gf = GrowthField(section, [src.fields for src in sources])

@@ -85,10 +85,7 @@ class GrowthField:
     def initial(self, n_nodes: int, uhat0: Sequence[float]) -> np.ndarray:
         """Coefficients ``(n_nodes, K)`` of ``g = uhat1 x2 - uhat2 x1``: curvature ``uhat0``
         and no stretch (SI Eq. 16 with SI Eq. 14: ``int x1 x2 = 0``)."""
-        B = np.zeros((n_nodes, self.K))
-        B[:, self.i_x2] = uhat0[0] * self.section.I1 / self._x2x2
-        B[:, self.i_x1] = -uhat0[1] * self.section.I2 / self._x1x1
-        return B
+        return self.linear(np.tile(np.asarray(uhat0, float)[:2], (n_nodes, 1)))
 
     @property
     def _x2x2(self) -> float:
@@ -97,6 +94,14 @@ class GrowthField:
     @property
     def _x1x1(self) -> float:
         return float(self.mx1[self.i_x1])
+
+    def linear(self, du: np.ndarray) -> np.ndarray:
+        """Coefficients ``(m, K)`` of the linear growth fields ``g = du1 x2 - du2 x1`` that
+        add ``du`` ``(m, 2)`` to the curvature and nothing to the stretch (SI Eq. 16)."""
+        B = np.zeros((du.shape[0], self.K))
+        B[:, self.i_x2] = du[:, 0] * self.section.I1 / self._x2x2
+        B[:, self.i_x1] = -du[:, 1] * self.section.I2 / self._x1x1
+        return B
 
     def curvature(self, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``uhat`` ``(n, 3)`` and ``gbar`` ``(n,)`` of the coefficients (SI Eqs. 16-17)."""

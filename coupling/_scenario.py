@@ -233,8 +233,10 @@ class Transport:
     """How auxin is transported: the closed-form D = 0 laws, or finite elements.
 
     In fem mode: ``D`` the diffusivity (``D_section``/``D_axial`` override it across and
-    along the stem), ``h`` the section mesh size (default ``radius/20``), ``n_rho`` the
-    Chebyshev points in ``|f|`` of the gravitropic drift response (``tissue.DriftResponse``).
+    along the stem), ``h`` the section mesh size (default ``radius/12``), ``n_rho`` the
+    Chebyshev points in ``|f|`` of the gravitropic drift response (``tissue.DriftResponse``),
+    ``scheme``, ``axial_refine`` and ``mode_tol`` of the axial transport
+    (``tissue.AxialTransport``: section modes x SUPG P1 along the stem).
     """
 
     model: str = spec_field("closed-form", check=one_of("closed-form", "fem"))
@@ -243,6 +245,13 @@ class Transport:
     D_axial: float | None = spec_field(None, check=nonnegative)
     h: float | None = spec_field(None, check=positive, doc="section mesh size")
     n_rho: int = spec_field(13, check=at_least(2))
+    scheme: str = spec_field("trbdf2", check=one_of("trbdf2", "cn"),
+                             doc="time scheme of the axial transport")
+    axial_refine: int = spec_field(2, check=at_least(1),
+                                   doc="axial elements per rod segment")
+    mode_tol: float = spec_field(1e-6, check=positive,
+                                 doc="section modes kept: all but this fraction of the "
+                                     "moments of 1, x1, x2")
 
     def __post_init__(self):
         if self.model == "closed-form":

@@ -31,7 +31,7 @@ from rod import (
 )
 
 from ._errors import SimulationError
-from ._laws import Context, ThigmotropismLaw, make_law, tip_growth_rate
+from ._laws import Context, make_law, tip_growth_rate
 from ._outputs import Progress, RunWriter
 from ._scenario import Scenario, load_scenario
 
@@ -148,10 +148,9 @@ class Simulation:
         self.g = sc.mechanics.g
         self.vertical = -self.g
         self.tip_growth = sc.growth.model == "tip"
-        self.poles = [law for law in self.laws
-                      if isinstance(law, ThigmotropismLaw) and law.khat is not None]
         self.frozen = np.zeros(n, dtype=bool)
-        self.khat = min((law.khat for law in self.poles), default=None)
+        self.khat = self._pole_limit([st for st in sc.stimulus
+                                      if not getattr(st, "from_contact", False)])
         # mechanics (SI Secs. 1, 6): equilibrium under self-weight and corner contact
         mech = sc.mechanics
         self.G = mech.self_weight
@@ -167,12 +166,20 @@ class Simulation:
         self._eq_guess = None
         self.eq_log: list[tuple] = []
         # contact events (SI Sec. 8G): stimuli waiting to switch on / off
-        self.pending = [st for st in sc.stimulus if getattr(st, "from_contact", False)]
+        self.pending = [st for st in self._law_specs() if getattr(st, "from_contact", False)]
         self.laws = [law for law, st in zip(self.laws, self._law_specs(), strict=True)
                      if not getattr(st, "from_contact", False)]
         self.events: list[dict] = []
         self.t = 0.0
         self.state = self.initial_state()
+
+    def _pole_limit(self, specs) -> float | None:
+        """The smallest pole-limited curvature khat of the touch stimuli (SI Sec. 8F)."""
+        from ._laws import pole_limited_curvature
+
+        k = [pole_limited_curvature(self.sc.rod.radius, st.pole_radius, st.omega, st.U)
+             for st in specs if st.type == "thigmotropism" and st.pole_radius is not None]
+        return min(k, default=None)
 
     def _law_specs(self):
         """Stimuli carried by closed-form laws (the others are FEM auxin sources)."""
@@ -242,23 +249,30 @@ class Simulation:
         self.eq_log.append((t, st.residual, st.iterations, c.S if c else math.nan,
                             c.force if c else math.nan))
 
-    def _check_events(self, t: float, shape: RodShape, gamma: np.ndarray) -> None:
+    def _waiting(self) -> bool:
+        def until(x):
+            return getattr(getattr(x, "spec", None), "until", None) == "contact"
+
+        return bool(self.pending or any(until(x) for x in self.laws)
+                    or any(until(src) or not src.active for src in self._axial()))
+
+    def _axial(self):
+        return [src for src in self.sources if hasattr(src, "activate")]
+
+    def _check_events(self, ctx) -> None:
         """First contact with a pole (SI Sec. 8G): stimuli with ``until = "contact"`` stop,
         those with ``from_contact`` start about the contact point, and the stem below it
         holds its shape."""
-        if not self.pole_obstacles or self.events:
+        if not self.pole_obstacles or self.events or not self._waiting():
             return
-        if not self.pending and not any(getattr(law, "spec", None) is not None and
-                                        getattr(law.spec, "until", None) == "contact"
-                                        for law in self.laws):
-            return
-        prox = proximity(shape, self.pole_obstacles, gamma, radius=self.sc.rod.radius)
+        prox = proximity(ctx.shape, self.pole_obstacles, ctx.gamma, radius=self.sc.rod.radius)
         hit = [p for p in prox if p.gap <= 0.0]
         if not hit:
             return
         p = min(hit, key=lambda q: q.gap)
-        self.events.append({"t": float(t), "type": "contact", "S": float(p.S), "psi": float(p.psi),
-                            "point": [float(x) for x in p.point]})
+        t = ctx.t
+        self.events.append({"t": float(t), "type": "contact", "S": float(p.S),
+                            "psi": float(p.psi), "point": [float(x) for x in p.point]})
         self.laws = [law for law in self.laws
                      if getattr(getattr(law, "spec", None), "until", None) != "contact"]
         for st in self.pending:
@@ -266,12 +280,13 @@ class Simulation:
                                        from_contact=False)
             self.laws.append(make_law(spec, self.sc))
         self.pending = []
-        self.poles = [law for law in self.laws
-                      if isinstance(law, ThigmotropismLaw) and law.khat is not None]
-        self.khat = min((law.khat for law in self.poles), default=None)
+        for src in self._axial():
+            if getattr(src.spec, "until", None) == "contact":
+                src.deactivate()
+            elif not src.active:
+                src.activate(float(p.S), float(p.psi), t, ctx)
+        self.khat = self._pole_limit([st for st in self.sc.stimulus])
         self.frozen |= self.S < p.S
-
-    # -- dynamics -----------------------------------------------------------------------
 
     def rates(self, t: float, y: dict, accepted: bool = False) -> dict[str, np.ndarray]:
         """Time derivative of the state at time ``t`` (SI Eqs. 18, 21-22, 42, 50).
@@ -281,11 +296,11 @@ class Simulation:
         """
         uhat, gamma = self.curvature_and_stretch(t, y)
         u, shape = self.configuration(t, uhat, gamma)
+        ctx = Context(t=t, shape=shape, u=u, uhat=uhat, gamma=gamma, accepted=accepted)
         if accepted:
             if self.equilibrium is not None:
                 self._log_equilibrium(t)
-            self._check_events(t, shape, gamma)
-        ctx = Context(t=t, shape=shape, u=u, uhat=uhat, gamma=gamma, accepted=accepted)
+            self._check_events(ctx)
         du = np.zeros_like(uhat)
         for law in self.laws:
             du += law.rate(ctx)
@@ -307,14 +322,20 @@ class Simulation:
         return d
 
     def _project(self) -> None:
-        """Pole-limited curvature (SI Sec. 8F): freeze each node that reaches ``khat``."""
+        """Pole-limited curvature (SI Sec. 8F): freeze each node that reaches ``khat``,
+        its curvature scaled back onto ``khat`` (in fem mode by adding a linear field to
+        its growth field, which changes the curvature and not the stretch)."""
         if self.khat is None:
             return
-        uh = self.state["uhat"]
+        uh, _ = self.curvature_and_stretch(self.t, self.state)
         k = np.hypot(uh[:, 0], uh[:, 1])
         hit = (k >= self.khat) & ~self.frozen
         if hit.any():
-            uh[hit, :2] *= (self.khat / k[hit])[:, None]
+            excess = uh[hit, :2] * (self.khat / k[hit] - 1.0)[:, None]
+            if "B" in self.state:
+                self.state["B"][hit] += self.growth_field.linear(excess)
+            else:
+                self.state["uhat"][hit, :2] += excess
             self.frozen |= hit
 
     def step(self, dt: float) -> None:
