@@ -86,6 +86,10 @@ PANELS = [
      [n for n in preset_names() if n.startswith("fig5-")], "shapes"),
     ("fig6", "Fig. 6: day-night cycle (movies S5, S6)",
      [n for n in preset_names() if n.startswith("fig6-")], "shapes"),
+    ("fig7", "Fig. 7A-C: photogravitropism of a heavy growing stem",
+     [n for n in preset_names() if n.startswith("fig7-")], "shapes"),
+    ("fig7de", "Fig. 7D-E: escape from the shade around a canopy corner",
+     ["fig7de-canopy-escape"], "shapes"),
     ("fig8a", "Fig. 8A: circumnutation", ["fig8a-nutation"], "patterns"),
     ("fig8b", "Fig. 8B: circumnutation, turnover Q = 1..10",
      sorted((n for n in preset_names() if n.startswith("fig8b-")),
@@ -99,13 +103,17 @@ PANELS = [
      [n for n in preset_names() if n.startswith("fig9a-")], "angle"),
     ("fig9b", "Fig. 9B: sunflower tip patterns",
      [n for n in preset_names() if n.startswith("fig9b-")], "patterns"),
+    ("fig9c", "Fig. 9C: tilted poplar stems, isotropic and anisotropic light",
+     [n for n in preset_names() if n.startswith("fig9c-")], "shapes"),
+    ("pole", "Pole dance: nutation finds a pole, thigmotropism wraps (SI Sec. 8G)",
+     ["pole-dance"], "shapes"),
 ]
 
 MOVIES = {
     "S1": "fig4-s1-C0.1", "S2": "fig4-s2-C1", "S3": "fig4-s3-C10", "S4": "fig4-s4-C50",
     "S5": "fig6-s5-day-night", "S6": "fig6-s6-day-night-autotropism",
     "S7": "fig8d-s7-thigmotropism", "S8": "fig8e-s8-thigmotropism",
-    "S9": "fig8f-s9-thigmotropism",
+    "S9": "fig8f-s9-thigmotropism", "pole-dance": "pole-dance",
 }
 
 
