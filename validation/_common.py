@@ -60,3 +60,14 @@ def angle_between(a, b) -> float:
     a = np.asarray(a, float) / np.linalg.norm(a)
     b = np.asarray(b, float) / np.linalg.norm(b)
     return math.atan2(np.linalg.norm(np.cross(a, b)), float(a @ b))
+
+
+def write_sections(name: str, sections: list[tuple[str, list[str]]], outdir: Path | None) -> None:
+    """Print Markdown sections ``(heading, lines)`` and write them to ``outdir/<name>.md``."""
+    text = []
+    for heading, lines in sections:
+        text += [f"## {heading}", "", *lines, ""]
+    print("\n".join(text))
+    if outdir is not None:
+        outdir.mkdir(parents=True, exist_ok=True)
+        (outdir / f"{name}.md").write_text("\n".join(text))

@@ -26,7 +26,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import Check, parser, report  # noqa: E402
+from _common import Check, parser, report, write_sections  # noqa: E402
 
 from coupling import load_scenario, preset_names, simulate  # noqa: E402
 
@@ -134,12 +134,8 @@ def main(argv=None) -> int:
     c2, rows2 = refinement(args.quick)
     c3, rows3 = diffusion(args.quick)
     checks += c2 + c3
-    text = ["## Mesh refinement (fig4-s3-C10)", "", *rows2, "", "## Diffusion (fig4-s3-C10)", "",
-            *rows3]
-    print("\n".join(text) + "\n")
-    if args.outdir is not None:
-        args.outdir.mkdir(parents=True, exist_ok=True)
-        (args.outdir / "gravitropism_fem.md").write_text("\n".join(text) + "\n")
+    write_sections("gravitropism_fem", [("Mesh refinement (fig4-s3-C10)", rows2),
+                                        ("Diffusion (fig4-s3-C10)", rows3)], args.outdir)
     return report("Gravitropism, FEM vs closed form", checks, args.outdir)
 
 

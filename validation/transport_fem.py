@@ -24,7 +24,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import Check, fitted_order, parser, report  # noqa: E402
+from _common import Check, fitted_order, parser, report, write_sections  # noqa: E402
 
 from coupling import load_scenario, preset_names, simulate  # noqa: E402
 
@@ -121,12 +121,9 @@ def main(argv=None) -> int:
     c2, rows2 = refinement(args.quick)
     c3, rows3 = diffusion(args.quick)
     checks += c2 + c3
-    text = ["## Refinement (fig5-Q1-C2.5, t = 2)", "", *rows2, "",
-            "## Cross-sectional diffusion (fig5-Q1-C2.5)", "", *rows3]
-    print("\n".join(text) + "\n")
-    if args.outdir is not None:
-        args.outdir.mkdir(parents=True, exist_ok=True)
-        (args.outdir / "transport_fem.md").write_text("\n".join(text) + "\n")
+    write_sections("transport_fem", [("Refinement (fig5-Q1-C2.5, t = 2)", rows2),
+                                     ("Cross-sectional diffusion (fig5-Q1-C2.5)", rows3)],
+                   args.outdir)
     return report("Light, nutation and touch, FEM vs closed form", checks, args.outdir)
 
 
