@@ -1,6 +1,7 @@
 """3D renders of a run with pyvista, off screen: a still and a movie (GIF, or MP4 when
-imageio-ffmpeg is installed) of the stem as a tube coloured by curvature (or by any point
-array of the run), with the light, pole or obstacle in the scene.
+imageio-ffmpeg is installed) of the stem as a tube coloured by curvature (or torsion,
+stretch, S), or in fem mode the 3D stem of tissue.pvd coloured by auxin or the growth
+field g, with the light, pole or obstacle in the scene.
 
 Needs the ``viz`` extra (pyvista, imageio). Works on a machine with no display.
 """
@@ -85,21 +86,64 @@ def _camera(pl, res, extent):
     pl.camera_position = [tuple(eye), tuple(centre), tuple(up)]
 
 
+_TISSUE = ("auxin", "g")
+
+
+def _tissue_frames(res):
+    """``(times, files)`` of the run's tissue.pvd (fem mode), or ``None``."""
+    from ._vtk import read_pvd
+
+    if res.outdir is None or not (Path(res.outdir) / "tissue.pvd").is_file():
+        return None
+    entries = read_pvd(Path(res.outdir) / "tissue.pvd")
+    return np.array([e[0] for e in entries]), [Path(res.outdir) / e[1] for e in entries]
+
+
+def _tissue_mesh(pv, res, i, scalars):
+    """The 3D stem of the tissue frame nearest output time ``i``, with ``scalars``: ``g``,
+    or ``auxin``, the sum of the ``auxin_<type>`` arrays."""
+    times, files = _tissue_frames(res)
+    grid = pv.read(files[int(np.argmin(np.abs(times - res.t[i])))])
+    if scalars == "auxin":
+        names = [k for k in grid.point_data.keys() if k.startswith("auxin_")]
+        grid.point_data["auxin"] = np.sum([np.asarray(grid[k]) for k in names], axis=0)
+    try:
+        return grid.extract_surface(algorithm="dataset_surface")
+    except TypeError:  # pyvista before the algorithm keyword
+        return grid.extract_surface()
+
+
 def _frame(pv, pl, res, i, scalars, clim, radius, extent):
-    values = getattr(res, scalars)[i] if scalars != "S" else res.S
-    tube = _tube(pv, res.r[i], values, scalars, radius)
-    pl.add_mesh(tube, scalars=scalars, cmap="viridis", clim=clim, name="stem",
-                scalar_bar_args={"title": scalars, "color": "black"})
+    if scalars in _TISSUE:
+        pl.add_mesh(_tissue_mesh(pv, res, i, scalars), scalars=scalars, cmap="coolwarm",
+                    clim=clim, name="stem", scalar_bar_args={"title": scalars,
+                                                              "color": "black"})
+    else:
+        values = getattr(res, scalars)[i] if scalars != "S" else res.S
+        tube = _tube(pv, res.r[i], values, scalars, radius)
+        pl.add_mesh(tube, scalars=scalars, cmap="viridis", clim=clim, name="stem",
+                    scalar_bar_args={"title": scalars, "color": "black"})
     pl.add_text(f"{res.scenario.name}   t = {res.t[i]:.3g}", font_size=10, color="black",
                 name="label")
     _add_props(pv, pl, res, i, extent)
 
 
 def _setup(res, scalars):
-    if scalars not in ("kappa", "tau", "gamma", "S"):
-        raise ScenarioError("color", f"unknown array {scalars!r} (kappa, tau, gamma, S)")
-    vals = getattr(res, scalars) if scalars != "S" else res.S
-    clim = [float(np.min(vals)), float(np.max(vals))]
+    if scalars not in ("kappa", "tau", "gamma", "S", *_TISSUE):
+        raise ScenarioError("color", f"unknown array {scalars!r} (kappa, tau, gamma, S; "
+                                     "auxin, g in fem mode)")
+    if scalars in _TISSUE:
+        if _tissue_frames(res) is None:
+            raise ScenarioError("color", f"{scalars!r} needs a fem run with tissue.pvd")
+        pv = _pv()
+        _, files = _tissue_frames(res)
+        grid = _tissue_mesh(pv, res, len(res.t) - 1, scalars)
+        # symmetric about 0 around the typical magnitude (robust to the sink's spike)
+        big = float(np.percentile(np.abs(grid[scalars]), 99)) or 1.0
+        clim = [-big, big]
+    else:
+        vals = getattr(res, scalars) if scalars != "S" else res.S
+        clim = [float(np.min(vals)), float(np.max(vals))]
     if clim[1] - clim[0] < 1e-12:
         clim[1] = clim[0] + 1.0
     extent = _scene_extent(res)

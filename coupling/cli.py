@@ -131,7 +131,8 @@ def build_parser() -> argparse.ArgumentParser:
     rd.add_argument("run", help="a run folder (written by tropism run)")
     rd.add_argument("-o", "--output", help="folder (default RUN/render)")
     rd.add_argument("--color", default="kappa", help="point array on the tube (kappa, tau, "
-                                                     "gamma, S)")
+                                                     "gamma, S) or, in fem mode, on the 3D "
+                                                     "stem (auxin, g)")
     rd.add_argument("--size", type=int, nargs=2, default=[800, 600], metavar=("W", "H"))
     rd.add_argument("--fps", type=int, default=15)
     rd.add_argument("--movie-format", default="gif", choices=["gif", "mp4"])

@@ -36,3 +36,23 @@ def test_movie_is_written(light_run, tmp_path):
 
     path = render_movie(light_run, tmp_path / "m.gif", size=(160, 120), max_frames=4)
     assert path.stat().st_size > 2000
+
+
+def test_fem_still_coloured_by_auxin(tmp_path):
+    """Fem mode: the 3D stem of tissue.pvd, coloured by auxin, is in the picture."""
+    from coupling._outputs import load_run
+    from coupling._render import render_still
+
+    simulate(load_scenario("fig5-Q1-C2.5", {"transport.model": "fem", "time.end": 0.5,
+                                            "rod.nodes": 21}), tmp_path / "run")
+    path = render_still(load_run(tmp_path / "run"), tmp_path / "aux.png", scalars="auxin",
+                        size=(320, 240))
+    import matplotlib.image as mpimg
+
+    img = mpimg.imread(path)[..., :3]
+    # the colour bar spans the bottom rows: look above it for the shaded stem
+    top = img[:190]
+    ink = top.min(axis=-1) < 0.8
+    assert ink.mean() > 0.003
+    rows, _ = np.nonzero(ink)
+    assert np.ptp(rows) > 0.2 * 240
