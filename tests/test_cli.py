@@ -107,3 +107,18 @@ def test_plot_and_render_commands(tmp_path):
 def test_plot_of_a_folder_that_is_not_a_run(tmp_path):
     p = run_cli("plot", str(tmp_path))
     assert p.returncode == 2 and "not a run folder" in p.stderr
+
+
+def test_progress_bar_only_when_asked_or_on_a_terminal(capsys):
+    from coupling._outputs import Progress
+
+    silent = Progress(10.0)  # under pytest stderr is not a terminal
+    silent.update(5.0)
+    silent.close()
+    assert capsys.readouterr().err == ""
+    bar = Progress(10.0, enabled=True, after=0.0, label="x")
+    bar._last = -1.0
+    bar.update(5.0)
+    bar.close()
+    err = capsys.readouterr().err
+    assert "50.0%" in err and err.endswith("\n")
