@@ -142,7 +142,10 @@ class Simulation:
         self.sources = list(sources or [])
         fem_types = {src.stimulus_type for src in self.sources}
         self._fem_types = fem_types
-        self.laws = [make_law(st, sc) for st in self._law_specs()]
+        specs = self._law_specs()
+        # contact events (SI Sec. 8G): closed-form touch waiting for the first pole contact
+        self.pending = [st for st in specs if getattr(st, "from_contact", False)]
+        self.laws = [make_law(st, sc) for st in specs if not getattr(st, "from_contact", False)]
         self.growth_field = growth_field
         self.xi = sc.growth.autotropism
         self.g = sc.mechanics.g
@@ -165,10 +168,6 @@ class Simulation:
                                            radius=sc.rod.radius)
         self._eq_guess = None
         self.eq_log: list[tuple] = []
-        # contact events (SI Sec. 8G): stimuli waiting to switch on / off
-        self.pending = [st for st in self._law_specs() if getattr(st, "from_contact", False)]
-        self.laws = [law for law, st in zip(self.laws, self._law_specs(), strict=True)
-                     if not getattr(st, "from_contact", False)]
         self.events: list[dict] = []
         self.t = 0.0
         self.state = self.initial_state()
