@@ -95,8 +95,9 @@ class DriftSource:
         self.g = sc.mechanics.g
 
     def _f(self, ctx) -> np.ndarray:
-        """``f = (g . d1, g . d2)`` at every node, ``(n, 2)``."""
-        return np.einsum("k,nki->ni", self.g, ctx.shape.R[:, :, :2])
+        from ._laws import gravity_in_sections
+
+        return gravity_in_sections(self.g, ctx.shape)
 
     def coefficients(self, ctx) -> np.ndarray:
         return self.response.weights(self._f(ctx))

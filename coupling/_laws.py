@@ -32,6 +32,7 @@ __all__ = [
     "PhototropismLaw",
     "NutationLaw",
     "ThigmotropismLaw",
+    "gravity_in_sections",
     "make_law",
     "pole_limited_curvature",
     "tip_growth_rate",
@@ -99,6 +100,11 @@ class DelayLine:
         return np.stack([np.interp(tq, ts, vs[:, k]) for k in range(self.dim)], axis=-1)
 
 
+def gravity_in_sections(g: np.ndarray, shape: RodShape) -> np.ndarray:
+    """``f = (g . d1, g . d2)`` at every node, ``(n, 2)`` (SI Sec. 4B)."""
+    return np.einsum("k,nki->ni", g, shape.R[:, :, :2])
+
+
 class GravitropismLaw:
     """SI Eqs. 33-34: ``d uhat1/dt = C f2``, ``d uhat2/dt = -C f1``, ``f_i = g . d_i``."""
 
@@ -107,7 +113,7 @@ class GravitropismLaw:
         self.g = sc.mechanics.g
 
     def rate(self, ctx: Context) -> np.ndarray:
-        f = np.einsum("k,nki->ni", self.g, ctx.shape.R[:, :, :2])  # (n, 2): g.d1, g.d2
+        f = gravity_in_sections(self.g, ctx.shape)
         out = np.zeros((f.shape[0], 3))
         out[:, 0] = self.C * f[:, 1]
         out[:, 1] = -self.C * f[:, 0]
