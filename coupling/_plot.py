@@ -96,14 +96,11 @@ def _draw_scene_2d(ax, res, axes, which: tuple[int, int], labels):
                 c = p[which[0]]
                 ax.axvspan(c - ob.radius, c + ob.radius, color="saddlebrown", alpha=0.3)
         elif ob.type == "corner" and which == (0, 2):
-            # the canopy x <= px, y >= py (SI Sec. 6), drawn over the current view only
+            # the canopy x <= px, y >= py (SI Sec. 6), drawn over a scene-sized patch
+            span = float(np.ptp(res.r.reshape(-1, 3), axis=0).max()) or 1.0
             ax.plot(p[0], p[2], "s", color="k", ms=5)
-            x0, x1 = ax.get_xlim()
-            y0, y1 = ax.get_ylim()
-            ax.fill_between([min(x0, p[0]), p[0]], p[2], max(y1, p[2]), color="0.6",
+            ax.fill_between([p[0] - 0.6 * span, p[0]], p[2], p[2] + 0.6 * span, color="0.6",
                             alpha=0.5, zorder=0)
-            ax.set_xlim(x0, x1)
-            ax.set_ylim(y0, y1)
 
 
 def fig_shapes(res, times=None):
