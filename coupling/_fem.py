@@ -49,7 +49,8 @@ def build_section(sc: Scenario):
     import tissue
 
     spec = sc.rod.section
-    grav = [st for st in sc.stimulus if isinstance(st, Gravitropism)]
+    grav = [st for st in sc.stimulus if isinstance(st, Gravitropism)
+            and "gravitropism" in sc.transport.fem]
     a = _inradius(sc)
     # a/12: 513 dofs on a plain disk (the transport modes' dense eigen-decomposition
     # 0.06 s; with 2 axial elements per rod segment 103k unknowns per field), 1357 on the
@@ -248,6 +249,8 @@ def build_sources(sc: Scenario, S: np.ndarray):
     sources = []
     modes = None
     for st in sc.stimulus:
+        if st.type not in sc.transport.fem:
+            continue
         if isinstance(st, Gravitropism):
             sources.append(DriftSource(st, sc, section))
         else:

@@ -62,6 +62,14 @@ Vec3 = tuple[float, ...]
 _ORTHO_TOL = 1e-6
 
 
+_STIMULUS_TYPES = ("gravitropism", "phototropism", "nutation", "thigmotropism")
+
+
+def _known_types(v) -> str | None:
+    bad = [x for x in v if x not in _STIMULUS_TYPES]
+    return f"unknown stimulus type(s) {bad}; known: {list(_STIMULUS_TYPES)}" if bad else None
+
+
 def _nonzero3(v) -> str | None:
     return None if math.hypot(*v) > 0 else "must be a nonzero vector"
 
@@ -236,7 +244,9 @@ class Transport:
     along the stem), ``h`` the section mesh size (default ``radius/12``), ``n_rho`` the
     Chebyshev points in ``|f|`` of the gravitropic drift response (``tissue.DriftResponse``),
     ``scheme``, ``axial_refine`` and ``mode_tol`` of the axial transport
-    (``tissue.AxialTransport``: section modes x SUPG P1 along the stem).
+    (``tissue.AxialTransport``: section modes x SUPG P1 along the stem); ``fem`` the
+    stimulus types solved by FEM (default all; the others keep their closed-form laws,
+    SI Eq. 50: the rates add).
     """
 
     model: str = spec_field("closed-form", check=one_of("closed-form", "fem"))
@@ -252,6 +262,9 @@ class Transport:
     mode_tol: float = spec_field(1e-6, check=positive,
                                  doc="section modes kept: all but this fraction of the "
                                      "moments of 1, x1, x2")
+    fem: tuple[str, ...] = spec_field(_STIMULUS_TYPES, check=lambda v: _known_types(v),
+                                      doc="stimulus types solved by FEM in fem mode (the "
+                                          "others keep their closed-form laws)")
 
     def __post_init__(self):
         if self.model == "closed-form":

@@ -80,3 +80,15 @@ def test_pole_dance_in_fem_mode(tmp_path):
     pv = pytest.importorskip("pyvista")
     grid = pv.read(tmp_path / entries[-1][1])
     assert {"g", "auxin_nutation", "auxin_thigmotropism"} <= set(grid.point_data.keys())
+
+
+def test_fem_selects_its_stimuli():
+    """transport.fem: only the listed stimulus types are solved by FEM, the others keep
+    their closed-form laws (SI Eq. 50: the rates add); unknown types are refused."""
+    from coupling import ScenarioError
+
+    sim = Simulation(load_scenario("fig7-G0.25-Cgrav1", {**FEM, "transport.fem": ["gravitropism"]}))
+    assert [src.stimulus_type for src in sim.sources] == ["gravitropism"]
+    assert [type(law).__name__ for law in sim.laws] == ["PhototropismLaw"]
+    with pytest.raises(ScenarioError, match=r"transport\.fem"):
+        load_scenario("fig5-Q1-C2.5", {**FEM, "transport.fem": ["magnetotropism"]})

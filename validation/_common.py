@@ -19,6 +19,8 @@ class Check:
 
     @property
     def ok(self) -> bool:
+        if math.isinf(self.tolerance):  # a finding: reported, never failed
+            return True
         return bool(np.isfinite(self.error)) and self.error <= self.tolerance
 
 

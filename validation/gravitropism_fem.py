@@ -2,7 +2,8 @@
 problem driving the rod, in and out of the regime where the closed form holds.
 
 1. Every gravitropic preset in both modes with the default tissue parameters (k/Q a
-   twentieth of the source-wall distance, D = 0): tip trajectories must agree.
+   twentieth of the source-wall distance, D = 0): tip trajectories must agree; and the
+   same presets with k/Q = a/4, outside that regime: the difference is a finding.
 2. Mesh refinement in that regime: the Galerkin identities Q M0 = C_in - C_out and
    Q M2 = k f2 M0 - D oint A n2 make the moments exact but for the wall term, and the
    wall term the mesh lets through (its resolved diffusivity D_res ~ k h/40 at D = 0)
@@ -28,9 +29,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _common import Check, parser, report, write_sections  # noqa: E402
 
-from coupling import load_scenario, preset_names, simulate  # noqa: E402
+from coupling import SimulationError, load_scenario, preset_names, simulate  # noqa: E402
 
-FEM = {"transport.model": "fem"}
+# gravitropism by FEM; other stimuli of combined presets keep their closed-form laws
+FEM = {"transport.model": "fem", "transport.fem": ["gravitropism"]}
 # In the regime the neglected wall term is ~exp(-20) ~ 2e-9 of the response; tip
 # differences accumulate it over the run: 1e-6 L bounds that with a wide margin.
 AGREE = 1e-6
@@ -54,6 +56,18 @@ def gravitropic_presets(quick: bool) -> list[str]:
     return names
 
 
+def _amplification(sc, reference) -> float:
+    """Tip difference / L of the closed form when its initial curvature is perturbed by
+    random 1e-9: how much the run amplifies a small disturbance (a heavy growing stem near
+    its buckling load does, by ~1e4 over the Fig. 7 runs)."""
+    from coupling import Simulation
+
+    sim = Simulation(sc)
+    rng = np.random.default_rng(0)
+    sim.state["uhat"][:, :2] += 1e-9 * rng.standard_normal((sc.rod.nodes, 2))
+    return _tip_diff(reference, sim.run(progress=False))
+
+
 def both_modes(quick: bool) -> list[Check]:
     out = []
     for name in gravitropic_presets(quick):
@@ -61,9 +75,29 @@ def both_modes(quick: bool) -> list[Check]:
         ov = {"time.end": sc.time.end / 5} if quick else {}
         a, ta = _timed(load_scenario(name, ov))
         b, tb = _timed(load_scenario(name, {**ov, **FEM}))
-        out.append(Check(f"{name}: fem vs closed form, max |tip| / L", _tip_diff(a, b), AGREE,
-                         f"closed {ta:.2f} s, fem {tb:.2f} s ({tb / ta:.1f}x)"))
+        # the FEM moments carry a relative error ~1e-8 at every step (the neglected wall
+        # term); a run that amplifies a 1e-9 disturbance by A may amplify that by ~100 A
+        amp = _amplification(load_scenario(name, ov), a)
+        tol = max(AGREE, 100.0 * amp)
+        out.append(Check(f"{name}: fem vs closed form, max |tip| / L", _tip_diff(a, b), tol,
+                         f"closed {ta:.2f} s, fem {tb:.2f} s ({tb / ta:.1f}x); "
+                         f"1e-9 disturbance grows to {amp:.1e}"))
+        # outside the regime: the transport length k/Q = a/4 (half the source-wall distance)
+        out_of = {f"stimulus.{i}.Q": 4.0 / _radius(sc) for i, st in enumerate(sc.stimulus)
+                  if st.type == "gravitropism"}
+        try:
+            c = simulate(load_scenario(name, {**ov, **FEM, **out_of}), progress=False)
+            d, why = _tip_diff(a, c), "auxin reaches the wall"
+        except SimulationError as err:  # a different trajectory may meet a snap-through
+            d, why = math.inf, f"run stopped: {err}"
+        out.append(Check(f"FINDING {name}, k/Q = a/4: fem vs closed form, max |tip| / L",
+                         d, math.inf, why))
     return out
+
+
+def _radius(sc) -> float:
+    sec = sc.rod.section
+    return min(sec.a, sec.b) if sec.shape == "ellipse" else sc.rod.radius
 
 
 def refinement(quick: bool) -> tuple[list[Check], list[str]]:

@@ -28,7 +28,9 @@ from _common import Check, fitted_order, parser, report, write_sections  # noqa:
 
 from coupling import load_scenario, preset_names, simulate  # noqa: E402
 
-FEM = {"transport.model": "fem"}
+# the transported stimuli by FEM; gravity in combined presets keeps its closed form
+FEM = {"transport.model": "fem",
+       "transport.fem": ["phototropism", "nutation", "thigmotropism"]}
 AXIAL = ("phototropism", "nutation", "thigmotropism")
 # Without growth, at the presets' resolution (dt 0.02-0.05, two axial elements per rod
 # segment): second-order errors of the transport ~1e-4 L; 1e-3 L bounds them.
