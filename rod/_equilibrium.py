@@ -332,6 +332,40 @@ class Equilibrium:
         p = self._problem(uhat, gamma, G, g_dir, base_R, base_r)
         return self._evaluate(p, np.asarray(u, dtype=float)).F
 
+    def jacobian(self, u: np.ndarray, uhat: np.ndarray, gamma=1.0, G: float = 0.0,
+                 g_dir=(0.0, 0.0, -1.0), base_R=None, base_r=None, *,
+                 components=(0, 1, 2), eps: float = 1e-6, central: bool = True) -> np.ndarray:
+        """Finite-difference Jacobian ``dF/du`` of :meth:`residual` (no contact).
+
+        ``components`` selects the curvature components differentiated and returned
+        (``(0,)``: the ``u1`` block, ``(n, n)``); all three give ``(3n, 3n)`` in the order
+        of ``u.ravel()``. Central differences (error ~``eps^2``; the residual is smooth)
+        or forward ones (half the evaluations). ``F`` is the gradient of the elastic and
+        gravitational energy in a ``gamma``-weighted metric: an equilibrium is stable when
+        every eigenvalue is positive.
+        """
+        p = self._problem(uhat, gamma, G, g_dir, base_R, base_r)
+        return self._jacobian(p, np.asarray(u, dtype=float), components, eps, central)
+
+    def _jacobian(self, p: _Problem, u: np.ndarray, components=(0, 1, 2), eps: float = 1e-6,
+                  central: bool = True, F0: np.ndarray | None = None) -> np.ndarray:
+        comp = list(components)
+        cols = [(j, c) for j in range(self.n) for c in comp]
+        J = np.empty((self.n * len(comp), len(cols)))
+        if not central and F0 is None:
+            F0 = self._evaluate(p, u).F
+        for k, (j, c) in enumerate(cols):
+            up = u.copy()
+            up[j, c] += eps
+            Fp = self._evaluate(p, up).F[:, comp].ravel()
+            if central:
+                um = u.copy()
+                um[j, c] -= eps
+                J[:, k] = (Fp - self._evaluate(p, um).F[:, comp].ravel()) / (2 * eps)
+            else:
+                J[:, k] = (Fp - F0[:, comp].ravel()) / eps
+        return J
+
     # -- Newton ------------------------------------------------------------------------
 
     def _tangent(self, p: _Problem, ev: _Eval):
@@ -503,11 +537,7 @@ class Equilibrium:
         u0 = ev.u.reshape(-1)
         F0 = ev.F.reshape(-1)
         eps = 1e-7 * max(1.0, float(np.abs(u0).max()))
-        J = np.empty((F0.size, F0.size))
-        for k in range(F0.size):
-            du = np.zeros_like(u0)
-            du[k] = eps
-            J[:, k] = (self._evaluate(p, (u0 + du).reshape(ev.u.shape)).F.reshape(-1) - F0) / eps
+        J = self._jacobian(p, ev.u, eps=eps, central=False, F0=ev.F)
         try:
             step = np.linalg.solve(J, -F0)
         except np.linalg.LinAlgError:

@@ -95,16 +95,8 @@ def _straight_column_eigenvalue(eq, G):
     column (u = uhat = 0), by central differences of the residual (step 1e-6: error
     ~1e-12, the residual is smooth). By the column's axial symmetry the u1, u2, u3
     blocks decouple; the u1 block (bending about d1) carries the buckling mode."""
-    n, eps = eq.n, 1e-6
-    u0 = np.zeros((n, 3))
-    J = np.empty((n, n))
-    for j in range(n):
-        up, um = u0.copy(), u0.copy()
-        up[j, 0] += eps
-        um[j, 0] -= eps
-        J[:, j] = (eq.residual(up, u0, 1.0, G, DOWN)[:, 0]
-                   - eq.residual(um, u0, 1.0, G, DOWN)[:, 0]) / (2 * eps)
-    lam = np.linalg.eigvals(J)
+    u0 = np.zeros((eq.n, 3))
+    lam = np.linalg.eigvals(eq.jacobian(u0, u0, 1.0, G, DOWN, components=(0,)))
     return lam[np.argmin(np.abs(lam))]
 
 
@@ -137,15 +129,7 @@ def _smallest_eigenvalue(eq, u, uhat, gamma, G, base):
     (central differences, step 1e-6). F is the gradient of the energy in a
     gamma-weighted metric (SI Eqs. 8-10 are its Euler-Lagrange equations): an equilibrium
     is stable when every eigenvalue is positive."""
-    n, eps = eq.n, 1e-6
-    J = np.empty((3 * n, 3 * n))
-    for j in range(3 * n):
-        up, um = u.copy(), u.copy()
-        up.flat[j] += eps
-        um.flat[j] -= eps
-        J[:, j] = (eq.residual(up, uhat, gamma, G, DOWN, base)
-                   - eq.residual(um, uhat, gamma, G, DOWN, base)).ravel() / (2 * eps)
-    return np.linalg.eigvals(J).real.min()
+    return np.linalg.eigvals(eq.jacobian(u, uhat, gamma, G, DOWN, base)).real.min()
 
 
 def test_cold_start_past_greenhill_takes_the_stable_buckled_branch():

@@ -109,16 +109,8 @@ def check_3d(quick: bool) -> list[Check]:
 
 def column_eigenvalue(eq: Equilibrium, G: float) -> complex:
     """Eigenvalue nearest zero of dF/du (u1 block) at the straight vertical column."""
-    n, eps = eq.n, 1e-6
-    u0 = np.zeros((n, 3))
-    J = np.empty((n, n))
-    for j in range(n):
-        up, um = u0.copy(), u0.copy()
-        up[j, 0] += eps
-        um[j, 0] -= eps
-        J[:, j] = (eq.residual(up, u0, 1.0, G, DOWN_Z)[:, 0]
-                   - eq.residual(um, u0, 1.0, G, DOWN_Z)[:, 0]) / (2 * eps)
-    lam = np.linalg.eigvals(J)
+    u0 = np.zeros((eq.n, 3))
+    lam = np.linalg.eigvals(eq.jacobian(u0, u0, 1.0, G, DOWN_Z, components=(0,)))
     return lam[np.argmin(np.abs(lam))]
 
 
