@@ -210,30 +210,33 @@ def tables(results) -> list[str]:
     return lines
 
 
+def _panel(ax, series, x_inf, si, xlabel, title):
+    """Response against a Peclet number, one line per series; ``inf`` drawn at ``x_inf``."""
+    for label, xs, ys in series:
+        ax.semilogx([x if math.isfinite(x) else x_inf for x in xs], ys, "o-", label=label)
+    name, value = si
+    ax.axvline(value, color="k", ls=":", label=f"SI estimate {name} = {value:g}")
+    ax.set_xlabel(f"{xlabel}  ({x_inf:g} = D = 0)")
+    ax.set_ylabel("curvature response, fem / closed form")
+    ax.set_title(title)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+
+
 def figure(results, path: Path):
     from coupling._plot import _mpl
 
     plt = _mpl()
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.2))
-    for label, rows in results["gravitropism"].items():
-        pe = [r["Pe"] if math.isfinite(r["Pe"]) else 1e5 for r in rows]
-        a1.semilogx(pe, [r["response"] for r in rows], "o-", label=label)
-    a1.axvline(SI_GRAV["ka/D"], color="k", ls=":", label="SI estimate k a/D = 30")
-    a1.set_xlabel("k a / D  (1e5 = D = 0)")
-    a1.set_ylabel("curvature response, fem / closed form")
-    a1.set_title("gravitropism (section drift)")
-    a1.legend(fontsize=8)
-    a1.grid(alpha=0.3)
+    grav = [(label, [r["Pe"] for r in rows], [r["response"] for r in rows])
+            for label, rows in results["gravitropism"].items()]
+    _panel(a1, grav, 1e5, ("k a/D", SI_GRAV["ka/D"]), "k a / D", "gravitropism (section drift)")
+    axial = []
     for stim in ("phototropism", "nutation", "thigmotropism"):
         rows = [r for r in results[stim] if r["kind"] == "a2U/(Dl)"]
-        v = [r["value"] if math.isfinite(r["value"]) else 1e4 for r in rows]
-        a2.semilogx(v, [r["response"] for r in rows], "o-", label=stim)
-    a2.axvline(SI_AXIAL["a2U/(Dl)"], color="k", ls=":", label="SI estimate a^2U/(Dl) = 3")
-    a2.set_xlabel("a^2 U / (D l)  (1e4 = D = 0)")
-    a2.set_ylabel("curvature response, fem / closed form")
-    a2.set_title("transport along the stem (section diffusion)")
-    a2.legend(fontsize=8)
-    a2.grid(alpha=0.3)
+        axial.append((stim, [r["value"] for r in rows], [r["response"] for r in rows]))
+    _panel(a2, axial, 1e4, ("a^2U/(Dl)", SI_AXIAL["a2U/(Dl)"]), "a^2 U / (D l)",
+           "transport along the stem (section diffusion)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
