@@ -100,7 +100,7 @@ def print_row(r: dict) -> None:
 def phototropism_budget(h: float, tol) -> tuple[float, float, dict]:
     """fig5-Q1-C2.5 in closed form (500 steps) vs the transport a FEM run adds per step:
     one step and two coefficient evaluations at the 101 rod nodes (Heun's two stages)."""
-    from coupling import load_scenario, simulate
+    from tropism import load_scenario, simulate
 
     sc = load_scenario("fig5-Q1-C2.5")
     closed = min(_t(simulate, sc, progress=False)[0] for _ in range(3))

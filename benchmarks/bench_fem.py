@@ -13,7 +13,8 @@ import statistics
 import sys
 import time
 
-from coupling import Simulation, load_scenario, preset_names
+from coupling import Simulation
+from tropism import load_scenario, preset_names
 
 
 def _median(fn, repeat):
@@ -37,8 +38,8 @@ def main(argv=None) -> int:
     for name in names:
         cf = load_scenario(name)
         fe = load_scenario(name, {"transport.model": "fem"})
-        t_cf = _median(lambda cf=cf: Simulation(cf).run(progress=False), args.repeat)
-        t_fe = _median(lambda fe=fe: Simulation(fe).run(progress=False), args.repeat)
+        t_cf = _median(lambda cf=cf: Simulation(cf).run(), args.repeat)
+        t_fe = _median(lambda fe=fe: Simulation(fe).run(), args.repeat)
         t_set = _median(lambda fe=fe: Simulation(fe), args.repeat)
         print(f"{name:<28} {t_cf:10.3f} {t_fe:8.3f} {t_set:9.3f} {t_fe / t_cf:6.2f}",
               flush=True)

@@ -12,7 +12,7 @@ import statistics
 import sys
 import time
 
-from coupling import load_scenario, preset_names, simulate
+from tropism import load_scenario, preset_names, simulate
 
 
 def main(argv=None) -> int:

@@ -1,46 +1,119 @@
-"""coupling: growth laws, moment integrals, closed-form tropism laws, the time loop,
-scenarios, outputs and the ``tropism`` command.
+"""coupling: the model that joins the tissue and the rod.
 
->>> from coupling import run
->>> result = run("fig5-Q1-C2.5")            # doctest: +SKIP
->>> result.tip[-1]                          # doctest: +SKIP
+Specs (the model's parameters, defaults and cross-checks), the signals each stimulus
+presents to the stem, the closed-form laws, the FEM auxin sources, the growth field and
+its moments, the time loop and its :class:`Result`. No files, no command line: those are
+the application's (:mod:`tropism`).
+
+>>> from coupling import Simulation
+>>> import tropism
+>>> result = Simulation(tropism.load_scenario("fig5-Q1-C2.5")).run()   # doctest: +SKIP
 """
-
-from importlib.metadata import PackageNotFoundError, version
 
 from ._errors import ScenarioError as ScenarioError
 from ._errors import SimulationError as SimulationError
 from ._errors import TropismError as TropismError
+from ._events import ContactEvents as ContactEvents
+from ._growth import GrowthField as GrowthField
+from ._growth import SectionMoments as SectionMoments
+from ._laws import Context as Context
+from ._laws import make_law as make_law
 from ._laws import pole_limited_curvature as pole_limited_curvature
-from ._scenario import Scenario as Scenario
-from ._scenario import apply_overrides as apply_overrides
-from ._scenario import load_scenario as load_scenario
-from ._scenario import preset_names as preset_names
-from ._scenario import scenario_table as scenario_table
-from ._scenario import scenario_to_toml as scenario_to_toml
-from ._simulate import Result as Result
-from ._simulate import Simulation as Simulation
-from ._simulate import run as run
-from ._simulate import simulate as simulate
+from ._laws import tip_growth_rate as tip_growth_rate
+from ._loop import Observer as Observer
+from ._loop import Simulation as Simulation
+from ._loop import output_times as output_times
+from ._mechanics import StemMechanics as StemMechanics
+from ._result import Frame as Frame
+from ._result import Result as Result
+from ._signals import DelayLine as DelayLine
+from ._signals import LightSignal as LightSignal
+from ._signals import gravity_in_sections as gravity_in_sections
+from ._signals import oscillator_phase as oscillator_phase
+from ._specs import STIMULI as STIMULI
+from ._specs import Base as Base
+from ._specs import BaseRotation as BaseRotation
+from ._specs import Gravitropism as Gravitropism
+from ._specs import Growth as Growth
+from ._specs import Light as Light
+from ._specs import Mechanics as Mechanics
+from ._specs import Nutation as Nutation
+from ._specs import Obstacle as Obstacle
+from ._specs import Output as Output
+from ._specs import Phototropism as Phototropism
+from ._specs import Rod as Rod
+from ._specs import Scenario as Scenario
+from ._specs import SectionSpec as SectionSpec
+from ._specs import Stimulus as Stimulus
+from ._specs import Thigmotropism as Thigmotropism
+from ._specs import Time as Time
+from ._specs import Transport as Transport
+from ._specs import check_cross as check_cross
+from ._specs import inradius as inradius
+from ._specs import resolve as resolve
+from ._specs import section_defaults as section_defaults
+from ._stem import stem_grid as stem_grid
 
-try:
-    __version__ = version("tropism")
-except PackageNotFoundError:  # pragma: no cover - running from a source tree
-    __version__ = "0+unknown"
+# The FEM sources import scikit-fem (through tissue): loaded on first use only, so that a
+# closed-form run starts fast.
+_LAZY = {"AuxinSource", "AxialSource", "DriftSource", "build_section", "build_sources"}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        from . import _sources
+
+        return getattr(_sources, name)
+    raise AttributeError(f"module 'coupling' has no attribute {name!r}")
+
 
 __all__ = [
+    "STIMULI",
+    "AuxinSource",
+    "AxialSource",
+    "Base",
+    "BaseRotation",
+    "ContactEvents",
+    "Context",
+    "DelayLine",
+    "DriftSource",
+    "Frame",
+    "Gravitropism",
+    "Growth",
+    "GrowthField",
+    "Light",
+    "LightSignal",
+    "Mechanics",
+    "Nutation",
+    "Observer",
+    "Obstacle",
+    "Output",
+    "Phototropism",
     "Result",
+    "Rod",
     "Scenario",
     "ScenarioError",
+    "SectionMoments",
+    "SectionSpec",
     "Simulation",
     "SimulationError",
+    "StemMechanics",
+    "Stimulus",
+    "Thigmotropism",
+    "Time",
+    "Transport",
     "TropismError",
-    "apply_overrides",
-    "load_scenario",
+    "build_section",
+    "build_sources",
+    "check_cross",
+    "gravity_in_sections",
+    "inradius",
+    "make_law",
+    "oscillator_phase",
+    "output_times",
     "pole_limited_curvature",
-    "preset_names",
-    "run",
-    "scenario_table",
-    "scenario_to_toml",
-    "simulate",
+    "resolve",
+    "section_defaults",
+    "stem_grid",
+    "tip_growth_rate",
 ]

@@ -15,8 +15,15 @@ import numpy as np
 
 from rod import RodShape
 
-from ._errors import SimulationError
-from ._scenario import (
+from ._signals import (
+    DelayLine,
+    LightSignal,
+    gravity_in_sections,
+    oscillator_phase,
+    source_arclength,
+    touch_amplitude,
+)
+from ._specs import (
     Gravitropism,
     Growth,
     Nutation,
@@ -27,12 +34,10 @@ from ._scenario import (
 
 __all__ = [
     "Context",
-    "DelayLine",
     "GravitropismLaw",
     "PhototropismLaw",
     "NutationLaw",
     "ThigmotropismLaw",
-    "gravity_in_sections",
     "make_law",
     "pole_limited_curvature",
     "tip_growth_rate",
@@ -49,60 +54,6 @@ class Context:
     uhat: np.ndarray  # (n, 3) intrinsic curvature
     gamma: np.ndarray  # (n,)
     accepted: bool = False  # the accepted state at t (first stage of a step)
-
-
-class DelayLine:
-    """History of a vector signal ``sigma(t)``, sampled at delayed times by linear
-    interpolation (second order, as the time schemes), constant before the first entry.
-    """
-
-    def __init__(self, dim: int, horizon: float):
-        self.dim = dim
-        self.horizon = horizon  # longest delay that will be asked for (grown if needed)
-        self._t = np.empty(256)
-        self._v = np.empty((256, dim))
-        self._n = 0
-
-    def push(self, t: float, value: np.ndarray) -> None:
-        if self._n == self._t.size:
-            keep = self._window_start(t)
-            # drop what no delay can reach any more, else grow
-            if keep > self._n // 2:
-                self._t[: self._n - keep] = self._t[keep : self._n]
-                self._v[: self._n - keep] = self._v[keep : self._n]
-                self._n -= keep
-            else:
-                self._t = np.concatenate([self._t, np.empty(self._t.size)])
-                self._v = np.concatenate([self._v, np.empty_like(self._v)])
-        if self._n and t <= self._t[self._n - 1]:
-            self._n -= 1  # replaced (a re-evaluation at the same time)
-        self._t[self._n] = t
-        self._v[self._n] = value
-        self._n += 1
-
-    def _window_start(self, t_now: float) -> int:
-        i = int(np.searchsorted(self._t[: self._n], t_now - self.horizon)) - 1
-        return max(i, 0)
-
-    def sample(self, tq: np.ndarray, t_now: float, v_now: np.ndarray) -> np.ndarray:
-        """Values ``(m, dim)`` at times ``tq <= t_now``, with ``v_now`` the value at ``t_now``."""
-        n = self._n
-        if n and self._t[n - 1] >= t_now:
-            n -= 1
-        i0 = self._window_start(t_now) if n else 0
-        i0 = min(i0, n)
-        ts = np.empty(n - i0 + 1)
-        ts[:-1] = self._t[i0:n]
-        ts[-1] = t_now
-        vs = np.empty((n - i0 + 1, self.dim))
-        vs[:-1] = self._v[i0:n]
-        vs[-1] = v_now
-        return np.stack([np.interp(tq, ts, vs[:, k]) for k in range(self.dim)], axis=-1)
-
-
-def gravity_in_sections(g: np.ndarray, shape: RodShape) -> np.ndarray:
-    """``f = (g . d1, g . d2)`` at every node, ``(n, 2)`` (SI Sec. 4B)."""
-    return np.einsum("k,nki->ni", g, shape.R[:, :, :2])
 
 
 class GravitropismLaw:
@@ -134,39 +85,15 @@ class PhototropismLaw:
     def __init__(self, spec: Phototropism, sc: Scenario):
         self.spec = spec
         self.C, self.U, self.Q = spec.C, spec.U, spec.Q
-        self.radius = sc.rod.radius
+        self.light = LightSignal(spec, sc.rod.radius)
         # longest delay ever asked for: the current length over U (grown with the rod)
         self.delay = DelayLine(2, horizon=2.0 * sc.rod.length / spec.U)
-
-    def intensity(self, t: float) -> float:
-        if self.spec.intensity == "day-night":
-            return max(0.0, math.sin(self.spec.light.omega * t))
-        return 1.0
-
-    def direction(self, t: float, tip: np.ndarray) -> np.ndarray:
-        """Unit vector from the tip towards the light, ``(3,)``."""
-        light = self.spec.light
-        p = light.position_at(t)
-        if p is None:
-            d = np.asarray(light.direction, float)
-            return d / np.linalg.norm(d)
-        d = p - tip
-        dist = float(np.linalg.norm(d))
-        if dist <= self.radius:
-            raise SimulationError(f"the tip reached the light at t = {t:.6g} "
-                                  f"(distance {dist:.3g} <= stem radius)")
-        return d / dist
-
-    def signal(self, t: float, shape: RodShape) -> np.ndarray:
-        """``sigma(t) = I(t) (e . d1, e . d2)`` at the tip, ``(2,)``."""
-        e = self.direction(t, shape.r[-1])
-        return self.intensity(t) * (e @ shape.R[-1][:, :2])
 
     def rate(self, ctx: Context) -> np.ndarray:
         s = ctx.shape.s
         dist = s[-1] - s
         self.delay.horizon = max(self.delay.horizon, 1.01 * s[-1] / self.U)
-        now = self.signal(ctx.t, ctx.shape)
+        now = self.light.signal(ctx.t, ctx.shape)
         if ctx.accepted:
             self.delay.push(ctx.t, now)
         sig = self.delay.sample(ctx.t - dist / self.U, ctx.t, now)
@@ -175,10 +102,6 @@ class PhototropismLaw:
         out[:, 0] = -amp * sig[:, 1]
         out[:, 1] = amp * sig[:, 0]
         return out
-
-
-def _source_arclength(S: np.ndarray, s: np.ndarray, S_c: float) -> float:
-    return float(np.interp(S_c, S, s))
 
 
 class NutationLaw:
@@ -195,16 +118,11 @@ class NutationLaw:
         self.spec = spec
         self.S_c = sc.rod.length if spec.source is None else spec.source
 
-    def theta(self, t):
-        sp = self.spec
-        t = np.maximum(t, 0.0)
-        return sp.theta0 + sp.omega * t + sp.alpha * np.sin(sp.omega_hat * t)
-
     def rate(self, ctx: Context) -> np.ndarray:
         sp = self.spec
         s = ctx.shape.s
-        dist = np.abs(s - _source_arclength(ctx.shape.S, s, self.S_c))
-        th = self.theta(ctx.t - dist / sp.U)
+        dist = np.abs(s - source_arclength(ctx.shape.S, s, self.S_c))
+        th = oscillator_phase(sp, ctx.t - dist / sp.U)
         amp = sp.C * np.exp(-sp.Q * dist / sp.U)
         out = np.zeros((s.size, 3))
         out[:, 0] = amp * np.sin(th)
@@ -239,9 +157,9 @@ class ThigmotropismLaw:
     def rate(self, ctx: Context) -> np.ndarray:
         sp = self.spec
         s = ctx.shape.s
-        dist = np.abs(s - _source_arclength(ctx.shape.S, s, sp.contact))
+        dist = np.abs(s - source_arclength(ctx.shape.S, s, sp.contact))
         phase = sp.angle + sp.omega * dist / sp.U
-        amp = sp.C * math.exp(-sp.decay * ctx.t) * np.exp(-sp.Q * dist / sp.U)
+        amp = sp.C * touch_amplitude(sp, ctx.t) * np.exp(-sp.Q * dist / sp.U)
         out = np.zeros((s.size, 3))
         out[:, 0] = -amp * np.sin(phase)
         out[:, 1] = amp * np.cos(phase)

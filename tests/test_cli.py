@@ -11,9 +11,9 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from coupling.cli import main
+from tropism.cli import main
 
-TROPISM = [sys.executable, "-m", "coupling.cli"]
+TROPISM = [sys.executable, "-m", "tropism.cli"]
 
 
 def run_cli(*args, cwd=None):
@@ -110,15 +110,15 @@ def test_plot_of_a_folder_that_is_not_a_run(tmp_path):
 
 
 def test_progress_bar_only_when_asked_or_on_a_terminal(capsys):
-    from coupling._outputs import Progress
+    """The bar (tqdm) is silent off a terminal; asked for, it counts the steps of the
+    run (fig4 to t = 0.05 with dt = 0.01: 5 steps) and shows the rate."""
+    from tropism import load_scenario, simulate
 
-    silent = Progress(10.0)  # under pytest stderr is not a terminal
-    silent.update(5.0)
-    silent.close()
+    sc = load_scenario("fig4-s2-C1", {"time.end": 0.05, "time.dt": 0.01})
+    simulate(sc)  # under pytest stderr is not a terminal
     assert capsys.readouterr().err == ""
-    bar = Progress(10.0, enabled=True, after=0.0, label="x")
-    bar._last = -1.0
-    bar.update(5.0)
-    bar.close()
+    from tropism._progress import ProgressBar
+
+    simulate(sc, observers=[ProgressBar(True, delay=0.0, label="x")], progress=False)
     err = capsys.readouterr().err
-    assert "50.0%" in err and err.endswith("\n")
+    assert "x:" in err and "5/5" in err and "step/s" in err

@@ -5,8 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from coupling import Simulation, load_scenario, simulate
-from coupling._vtk import read_pvd
+from coupling import Simulation
+from tropism import load_scenario, simulate
+from tropism._vtk import read_pvd
 
 FEM = {"transport.model": "fem"}
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import tissue
-from coupling._growth import GrowthField
+from coupling import GrowthField
 
 # The moment vectors integrate P1 fields exactly on the polygonal section and 1, x1, x2
 # are in the P1 space: the identities below hold to round-off (relative 1e-12).

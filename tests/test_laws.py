@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from coupling import Simulation, load_scenario, pole_limited_curvature, simulate
-from coupling._laws import DelayLine
+from coupling import DelayLine, Simulation, pole_limited_curvature
 from rod import frenet
+from tropism import load_scenario, simulate
 
 from .analytical import sine_law_steady_angle, thigmotropism_curvature
 

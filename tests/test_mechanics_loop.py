@@ -5,8 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from coupling import ScenarioError, load_scenario, simulate
+from coupling import ScenarioError
 from rod import Pole, proximity
+from tropism import load_scenario, simulate
 
 # The equilibrium solver converges to |F| <= 1e-10 max|m| (rod/_equilibrium.py); a
 # residual above this bound at any accepted step would be a silent failure.
@@ -128,8 +129,8 @@ def test_a_jump_between_equilibria_stops_the_run():
 
     sim = Simulation(load_scenario("fig7-G0.25-Cgrav1", {"time.end": 0.1}))
     uhat, gamma = sim.curvature_and_stretch(0.0, sim.state)
-    sim.configuration(0.0, uhat, gamma)
+    sim.mechanics.configuration(0.0, uhat, gamma)
     far = uhat.copy()
     far[:, 1] = 4.0  # a curl: the equilibrium of this uhat is nowhere near the straight rod
     with pytest.raises(SimulationError, match="jumped"):
-        sim.configuration(0.0, far, gamma)
+        sim.mechanics.configuration(0.0, far, gamma)

@@ -3,9 +3,8 @@
 import numpy as np
 import pytest
 
-from coupling import load_scenario, simulate
-from coupling._outputs import load_run
-from coupling._plot import fig_shapes, plot_run, scene_axes
+from tropism import load_run, load_scenario, simulate
+from tropism.plot import fig_shapes, plot_run, scene_axes
 
 
 @pytest.fixture(scope="module")

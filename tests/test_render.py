@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from coupling import load_scenario, simulate
+from tropism import load_scenario, simulate
 
 pv = pytest.importorskip("pyvista")
 
@@ -14,7 +14,7 @@ def light_run():
 
 
 def test_still_shows_the_stem(light_run, tmp_path):
-    from coupling._render import render_still
+    from tropism.render import render_still
 
     path = render_still(light_run, tmp_path / "still.png", size=(320, 240))
     import matplotlib.image as mpimg
@@ -32,7 +32,7 @@ def test_still_shows_the_stem(light_run, tmp_path):
 
 
 def test_movie_is_written(light_run, tmp_path):
-    from coupling._render import render_movie
+    from tropism.render import render_movie
 
     path = render_movie(light_run, tmp_path / "m.gif", size=(160, 120), max_frames=4)
     assert path.stat().st_size > 2000
@@ -40,8 +40,8 @@ def test_movie_is_written(light_run, tmp_path):
 
 def test_fem_still_coloured_by_auxin(tmp_path):
     """Fem mode: the 3D stem of tissue.pvd, coloured by auxin, is in the picture."""
-    from coupling._outputs import load_run
-    from coupling._render import render_still
+    from tropism import load_run
+    from tropism.render import render_still
 
     simulate(load_scenario("fig5-Q1-C2.5", {"transport.model": "fem", "time.end": 0.5,
                                             "rod.nodes": 21}), tmp_path / "run")

@@ -7,15 +7,9 @@ import sys
 import numpy as np
 import pytest
 
-from coupling import (
-    ScenarioError,
-    apply_overrides,
-    load_scenario,
-    preset_names,
-    scenario_to_toml,
-    simulate,
-)
-from coupling._scenario import tomllib
+from coupling import ScenarioError
+from tropism import apply_overrides, load_scenario, preset_names, scenario_to_toml, simulate
+from tropism._scenario_io import tomllib
 
 
 def base_table():

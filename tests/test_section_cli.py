@@ -8,8 +8,8 @@ import meshio
 import numpy as np
 import pytest
 
-from coupling.cli import main
 from tissue import ellipse
+from tropism.cli import main
 
 BASE = ["--k", "0.05", "--f", "0.0", "1.0", "--Q", "1.0", "--r0", "0.5", "--c-in", "1.0",
         "--c-out", "0.4"]
@@ -85,7 +85,7 @@ def test_bad_input_is_one_line_naming_the_option(capsys, change, option):
 
 
 def test_command_line_exit_status_and_no_traceback():
-    p = subprocess.run([sys.executable, "-m", "coupling.cli", "section", "--radius", "1",
+    p = subprocess.run([sys.executable, "-m", "tropism.cli", "section", "--radius", "1",
                         *BASE[:-2], "--c-out", "0.4", "--D", "-1", "--json"],
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 2 and "Traceback" not in p.stderr and "--D" in p.stderr

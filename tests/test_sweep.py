@@ -6,7 +6,7 @@ import json
 import pytest
 
 from coupling import ScenarioError
-from coupling._sweep import load_sweep, run_sweep
+from tropism.sweep import load_sweep, run_sweep
 
 pytest.importorskip("dask.distributed")
 

@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 import tissue
-from coupling._outputs import stem_grid, write_tissue
+from coupling import stem_grid
 from rod import FrameIntegrator
+from tropism._run_folder import write_tissue
 
 pv = pytest.importorskip("pyvista")
 

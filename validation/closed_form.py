@@ -22,8 +22,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from _common import Check, angle_between, fitted_order, parser, report  # noqa: E402
 from analytical import clothoid, helix, sine_law_steady_angle  # noqa: E402
 
-from coupling import load_scenario, simulate  # noqa: E402
 from rod import FrameIntegrator, frenet  # noqa: E402
+from tropism import load_scenario, simulate  # noqa: E402
 
 
 def check_helix() -> Check:

@@ -59,7 +59,7 @@ C = 1.0
 
 def _sweep(study_dir: Path, name: str, scenario: str, common: dict, points: list[dict],
            workers: int, scheduler: str | None):
-    from coupling._sweep import Sweep, run_sweep
+    from tropism.sweep import Sweep, run_sweep
 
     sw = Sweep(scenario=scenario, output=study_dir / name, common=common,
                points=tuple(points))
@@ -224,7 +224,7 @@ def _panel(ax, series, x_inf, si, xlabel, title):
 
 
 def figure(results, path: Path):
-    from coupling._plot import _mpl
+    from tropism.plot import _mpl
 
     plt = _mpl()
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.2))

@@ -19,8 +19,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _common import Check, parser, report  # noqa: E402
 
-from coupling import load_scenario, preset_names, scenario_to_toml, simulate  # noqa: E402
-from coupling._plot import _mpl, _project, fig_metrics, fig_shapes, scene_axes  # noqa: E402
+from tropism import load_scenario, preset_names, scenario_to_toml, simulate  # noqa: E402
+from tropism.plot import _mpl, _project, fig_metrics, fig_shapes, scene_axes  # noqa: E402
 
 
 def _run(name: str, quick: bool):
@@ -174,7 +174,7 @@ def main(argv=None) -> int:
                       ""]
         index += ["</details>", "", f"_{time.perf_counter() - t0:.1f} s_", ""]
     if not (args.quick or args.no_movies):
-        from coupling._render import render_movie
+        from tropism.render import render_movie
 
         index += ["## Movies", ""]
         for movie, n in MOVIES.items():

@@ -29,7 +29,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _common import Check, parser, report, write_sections  # noqa: E402
 
-from coupling import SimulationError, load_scenario, preset_names, simulate  # noqa: E402
+from coupling import SimulationError  # noqa: E402
+from tropism import load_scenario, preset_names, simulate  # noqa: E402
 
 # gravitropism by FEM; other stimuli of combined presets keep their closed-form laws
 FEM = {"transport.model": "fem", "transport.fem": ["gravitropism"]}
@@ -65,7 +66,7 @@ def _amplification(sc, reference) -> float:
     sim = Simulation(sc)
     rng = np.random.default_rng(0)
     sim.state["uhat"][:, :2] += 1e-9 * rng.standard_normal((sc.rod.nodes, 2))
-    return _tip_diff(reference, sim.run(progress=False))
+    return _tip_diff(reference, sim.run())
 
 
 def both_modes(quick: bool) -> list[Check]:

@@ -26,7 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _common import Check, fitted_order, parser, report, write_sections  # noqa: E402
 
-from coupling import load_scenario, preset_names, simulate  # noqa: E402
+from tropism import load_scenario, preset_names, simulate  # noqa: E402
 
 # the transported stimuli by FEM; gravity in combined presets keeps its closed form
 FEM = {"transport.model": "fem",

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._scenario import Phototropism
+from coupling import Phototropism
 
 __all__ = [
     "scene_axes",

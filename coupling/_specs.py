@@ -1,32 +1,27 @@
-"""Scenarios: TOML files or presets -> validated, typed, frozen specs (the contract's keys).
+"""The model's parameters: typed, validated, frozen specs with their defaults.
 
-``load_scenario`` accepts a path, a preset name or a table, applies ``--set`` overrides
-(dotted keys, list indices as numbers: ``stimulus.0.C=2.5``) and returns a
-:class:`Scenario` with every default filled in. ``scenario_to_toml`` writes it back so
-that the resolved file reproduces the run.
+One frozen dataclass per table of a scenario (``Rod``, ``Time``, ``Growth``,
+``Mechanics``, ``Transport``, one per stimulus, ``Obstacle``, ``Output``) and the whole
+:class:`Scenario`. Each field declares its default, check and doc
+(:mod:`coupling._fields`); cross-field checks sit in ``__post_init__`` and
+:func:`check_cross` (those involving several tables), and :func:`resolve` fills in the
+defaults that depend on other tables (a gravitropic source ring at half the inradius, a
+nutation source at the tip, ...), so that a resolved scenario states every value a run
+uses. Reading and writing scenario files is the application's (``tropism``).
 """
 
 from __future__ import annotations
 
-import copy
 import dataclasses
-import json
 import math
-import os
-import sys
 from dataclasses import dataclass
-from importlib import resources
-from pathlib import Path
 
 import numpy as np
 
-from ._errors import ScenarioError
-from ._schema import at_least, build, nonnegative, one_of, positive, spec_field, to_table
+from rod import rotation_about
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
+from ._errors import ScenarioError
+from ._fields import at_least, nonnegative, one_of, positive, spec_field
 
 __all__ = [
     "Base",
@@ -45,14 +40,12 @@ __all__ = [
     "Obstacle",
     "Output",
     "Scenario",
-    "load_scenario",
-    "scenario_from_table",
-    "scenario_table",
-    "scenario_to_toml",
-    "apply_overrides",
-    "preset_names",
-    "preset_text",
-    "preset_description",
+    "Stimulus",
+    "STIMULI",
+    "check_cross",
+    "inradius",
+    "resolve",
+    "section_defaults",
 ]
 
 Vec3 = tuple[float, ...]
@@ -153,8 +146,6 @@ class Rod:
         """
         R = at_zero
         if R is None:
-            from rod import rotation_about
-
             R = self.base.frame()
             if self.base_rotation.tilt:
                 R = rotation_about((0.0, 1.0, 0.0), self.base_rotation.tilt) @ R
@@ -401,7 +392,7 @@ class Thigmotropism:
 
 
 Stimulus = Gravitropism | Phototropism | Nutation | Thigmotropism
-_STIMULI = {
+STIMULI = {
     "gravitropism": Gravitropism,
     "phototropism": Phototropism,
     "nutation": Nutation,
@@ -460,36 +451,8 @@ class Scenario:
         return dataclasses.replace(self, **changes)
 
 
-def _build_list(items, key: str, factory) -> tuple:
-    if not isinstance(items, list):
-        raise ScenarioError(key, f"must be an array of tables ([[{key}]])")
-    return tuple(factory(item, f"{key}.{i}") for i, item in enumerate(items))
-
-
-def _build_stimulus(item, where: str):
-    if not isinstance(item, dict):
-        raise ScenarioError(where, "must be a table")
-    kind = item.get("type")
-    if kind not in _STIMULI:
-        raise ScenarioError(f"{where}.type", f"must be one of {', '.join(map(repr, _STIMULI))}; "
-                                             f"got {kind!r}")
-    return build(_STIMULI[kind], item, where)
-
-
-def scenario_from_table(table: dict) -> Scenario:
-    """Validate a whole scenario table (as read from TOML) and build the :class:`Scenario`."""
-    table = dict(table)
-    stimuli = _build_list(table.pop("stimulus", []), "stimulus", _build_stimulus)
-    obstacles = _build_list(table.pop("obstacle", []), "obstacle",
-                            lambda item, where: build(Obstacle, item, where))
-    sc = build(Scenario, table)
-    sc = dataclasses.replace(sc, stimulus=stimuli, obstacle=obstacles)
-    _check_cross(sc)
-    return sc
-
-
-def _check_cross(sc: Scenario) -> None:
-    """Checks that involve several tables."""
+def check_cross(sc: Scenario) -> None:
+    """Checks that involve several tables (:class:`ScenarioError` naming the key)."""
     L = sc.rod.length
     g_end = 1.0 + sc.growth.rate * sc.time.end
     if sc.growth.model == "uniform" and g_end <= 0:
@@ -539,183 +502,44 @@ def _check_cross(sc: Scenario) -> None:
                                         f"omega (a + c)/U = {ratio:.3g} > 1 (SI Sec. 8F)")
 
 
-# ---------------------------------------------------------------------------------------
-# files, presets and overrides
 
 
-def preset_names() -> list[str]:
-    """Names of the presets shipped with the package, sorted."""
-    root = resources.files("coupling") / "presets"
-    return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".toml"))
+def inradius(sc: Scenario) -> float:
+    """Radius of the largest disk inside a disk or ellipse section (the section's scale)."""
+    sec = sc.rod.section
+    if sec.shape == "ellipse":
+        return min(sec.a, sec.b)
+    return sc.rod.radius
 
 
-def preset_text(name: str) -> str:
-    root = resources.files("coupling") / "presets"
-    f = root / f"{name}.toml"
-    if not f.is_file():
-        near = difflib_close(name, preset_names())
-        raise ScenarioError("", f"no scenario file or preset named {name!r}{near}")
-    return f.read_text()
+def section_defaults(sc: Scenario, spec: Gravitropism, inradius_: float | None = None):
+    """``(r0, Q)`` of a gravitropism spec with its defaults filled in: the source ring at
+    half the inradius ``a``, the turnover ``Q = 40 k / a`` (see :class:`Gravitropism`)."""
+    a = inradius(sc) if inradius_ is None else inradius_
+    r0 = 0.5 * a if spec.r0 is None else spec.r0
+    Q = 40.0 * spec.k / a if spec.Q is None else spec.Q
+    return r0, Q
 
 
-def preset_description(name: str) -> str:
-    return tomllib.loads(preset_text(name)).get("description", "")
+def resolve(sc: Scenario) -> Scenario:
+    """The scenario with every default that depends on other tables filled in.
 
+    - ``time.output_every``: ``time.end / 100``;
+    - gravitropism ``r0`` and ``Q`` (:func:`section_defaults`; on a meshed section they
+      wait for the mesh, whose inradius is known only once it is read);
+    - nutation ``source``: the tip, ``rod.length``.
 
-def difflib_close(name: str, names: list[str]) -> str:
-    import difflib
-
-    near = difflib.get_close_matches(name, names, n=1)
-    return f" (did you mean {near[0]!r}?)" if near else "; 'tropism presets' lists them"
-
-
-def _parse_value(text: str):
-    """A ``--set`` value as TOML (numbers, lists, booleans, quoted strings), else a string."""
-    try:
-        return tomllib.loads(f"v = {text}")["v"]
-    except tomllib.TOMLDecodeError:
-        return text
-
-
-def apply_overrides(table: dict, overrides: list[str] | dict | None) -> dict:
-    """Return a copy of ``table`` with ``KEY=VALUE`` overrides applied (dotted keys)."""
-    table = copy.deepcopy(table)
-    if not overrides:
-        return table
-    items = overrides.items() if isinstance(overrides, dict) else None
-    if items is None:
-        items = []
-        for ov in overrides:
-            if "=" not in ov:
-                raise ScenarioError(ov, "an override is KEY=VALUE (e.g. stimulus.0.C=2.5)")
-            k, v = ov.split("=", 1)
-            items.append((k.strip(), _parse_value(v.strip())))
-    for key, value in items:
-        parts = key.split(".")
-        node = table
-        for j, part in enumerate(parts[:-1]):
-            where = ".".join(parts[: j + 1])
-            if isinstance(node, list):
-                if not part.isdigit() or int(part) >= len(node):
-                    raise ScenarioError(where, f"no entry {part!r} (the list has {len(node)})")
-                node = node[int(part)]
-            else:
-                nxt = node.get(part)
-                if nxt is None:
-                    nxt = node[part] = {}
-                if not isinstance(nxt, (dict, list)):
-                    raise ScenarioError(where, "is a value, not a table")
-                node = nxt
-        last = parts[-1]
-        if isinstance(node, list):
-            raise ScenarioError(key, "cannot replace a whole list entry; set its keys")
-        node[last] = value
-    return table
-
-
-def load_scenario(source: str | os.PathLike | dict | Scenario,
-                  overrides: list[str] | dict | None = None) -> Scenario:
-    """Load a scenario from a TOML path, a preset name, a table or a :class:`Scenario`.
-
-    Parameters
-    ----------
-    source
-        Path to a ``.toml`` file, the name of a preset (``tropism presets``), a table as
-        read from TOML, or a scenario (overrides then apply to its resolved table).
-    overrides
-        ``["stimulus.0.C=2.5", ...]`` or ``{"stimulus.0.C": 2.5}``.
+    Idempotent; the values are those a run uses, so a resolved scenario runs the same.
     """
-    if isinstance(source, Scenario):
-        table = scenario_table(source)
-    elif isinstance(source, dict):
-        table = source
-    else:
-        path = Path(source)
-        if path.is_file():
-            text = path.read_text()
-            origin = str(path)
-        elif path.suffix == ".toml" or os.sep in str(source):
-            raise ScenarioError("", f"no scenario file {str(source)!r}")
-        else:
-            text = preset_text(str(source))
-            origin = f"preset {source}"
-        try:
-            table = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as err:
-            raise ScenarioError("", f"{origin}: not valid TOML ({err})") from None
-    return scenario_from_table(apply_overrides(table, overrides))
-
-
-def scenario_table(sc: Scenario) -> dict:
-    """The resolved table of a scenario: every key with its value, defaults included."""
-    table = to_table(sc)
-    # defaults that depend on other tables, filled in
     stimuli = []
     for st in sc.stimulus:
         if isinstance(st, Gravitropism) and sc.rod.section.shape != "mesh":
-            from ._fem import section_defaults
-
             r0, Q = section_defaults(sc, st)
             st = dataclasses.replace(st, r0=r0, Q=Q)
+        elif isinstance(st, Nutation) and st.source is None:
+            st = dataclasses.replace(st, source=sc.rod.length)
         stimuli.append(st)
-    # the discriminating "type" first, for the reader
-    table["stimulus"] = [{"type": st.type, **to_table(st)} for st in stimuli]
-    table["obstacle"] = [to_table(ob) for ob in sc.obstacle]
-    if table["time"].get("output_every") is None:
-        table["time"]["output_every"] = sc.time.output_interval
-    for i, st in enumerate(sc.stimulus):
-        if isinstance(st, Nutation) and st.source is None:
-            table["stimulus"][i]["source"] = sc.rod.length
-
-    if not table["obstacle"]:
-        del table["obstacle"]
-    if not table["stimulus"]:
-        del table["stimulus"]
-    return table
-
-
-def scenario_to_toml(sc: Scenario) -> str:
-    """TOML text of the resolved scenario (loading it gives an equal :class:`Scenario`)."""
-    return dumps_toml(scenario_table(sc))
-
-
-def _toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, str):
-        return json.dumps(v)  # JSON string escapes are valid TOML basic strings
-    if isinstance(v, (int, float)):
-        return repr(v)
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
-    raise TypeError(f"cannot write {v!r} as TOML")
-
-
-def dumps_toml(table: dict) -> str:
-    """Compact TOML: scalars and lists inline, tables as ``[a.b]``, ``[[stimulus]]`` arrays."""
-    lines: list[str] = []
-
-    def is_table_array(v):
-        return isinstance(v, list) and bool(v) and all(isinstance(x, dict) for x in v)
-
-    def body(tab: dict, path: str):
-        for k, v in tab.items():
-            if not isinstance(v, dict) and not is_table_array(v):
-                lines.append(f"{k} = {_toml_value(v)}")
-        for k, v in tab.items():
-            if isinstance(v, dict):
-                sub = f"{path}.{k}" if path else k
-                lines.extend(["", f"[{sub}]"])
-                body(v, sub)
-        for k, v in tab.items():
-            if is_table_array(v):
-                if path:
-                    raise TypeError("nested arrays of tables are not written")
-                for item in v:
-                    lines.extend(["", f"[[{k}]]"])
-                    body(item, k)
-
-    body(table, "")
-    return "\n".join(lines) + "\n"
+    time = sc.time
+    if time.output_every is None:
+        time = dataclasses.replace(time, output_every=time.output_interval)
+    return dataclasses.replace(sc, stimulus=tuple(stimuli), time=time)

@@ -12,8 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ._errors import ScenarioError
-from ._scenario import Phototropism
+from coupling import Phototropism, ScenarioError
+
+from ._vtk import read_pvd
 
 __all__ = ["render_still", "render_movie"]
 
@@ -91,8 +92,6 @@ _TISSUE = ("auxin", "g")
 
 def _tissue_frames(res):
     """``(times, files)`` of the run's tissue.pvd (fem mode), or ``None``."""
-    from ._vtk import read_pvd
-
     if res.outdir is None or not (Path(res.outdir) / "tissue.pvd").is_file():
         return None
     entries = read_pvd(Path(res.outdir) / "tissue.pvd")

@@ -8,50 +8,84 @@ its growth sensitivity is derived from ``C``, ``beta = C I1 Q^2 / (k (C_in - C_o
 (SI Sec. 4B), so that ``C`` means the same in both modes and the closed form
 ``d uhat1/dt = C f2`` is recovered wherever ``M2 = k f2 (C_in - C_out)/Q^2`` holds.
 
-Each source has ``stimulus_type``, ``fields`` ``(K, n_dofs)``, ``beta``, ``A_star``,
-``coefficients(ctx) -> (n, K)`` (the auxin at every rod node as a combination of
-``fields``), ``field(ctx) -> (n, n_dofs)`` for output, and the step hooks
-``advance(t, dt)`` / ``accept()``.
+Every source follows the :class:`AuxinSource` protocol: the time loop reads the auxin at
+every rod node as a combination of the source's fixed section fields, drives its
+transport state through the step hooks and tells it of contact events.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Protocol
 
 import numpy as np
 
+import tissue
+
 from ._errors import ScenarioError
 from ._growth import GrowthField
-from ._scenario import Gravitropism, Nutation, Phototropism, Scenario, Thigmotropism
+from ._laws import Context
+from ._signals import LightSignal, gravity_in_sections, oscillator_phase, touch_amplitude
+from ._specs import (
+    Gravitropism,
+    Nutation,
+    Phototropism,
+    Scenario,
+    Thigmotropism,
+    inradius,
+    section_defaults,
+)
 
-__all__ = ["build_section", "build_sources", "DriftSource", "AxialSource", "section_defaults"]
+__all__ = ["AuxinSource", "AxialSource", "DriftSource", "build_section", "build_sources"]
 
 
-def _inradius(sc: Scenario) -> float:
-    sec = sc.rod.section
-    if sec.shape == "ellipse":
-        return min(sec.a, sec.b)
-    return sc.rod.radius
+class AuxinSource(Protocol):
+    """An auxin field solved by finite elements, as the time loop sees it.
 
+    Attributes
+    ----------
+    stimulus_type
+        The stimulus it carries (``"gravitropism"``, ...).
+    fields
+        The fixed section fields ``Phi`` ``(K, n_dofs)`` the auxin is a combination of.
+    beta, A_star
+        Growth sensitivity and threshold: ``dg/dt = beta (A - A_star)`` (SI Eq. 18).
+    waiting
+        Whether the source waits for a contact event (switched on or off by it).
+    """
 
-def section_defaults(sc: Scenario, spec: Gravitropism, inradius: float | None = None):
-    """``(r0, Q)`` of a gravitropism spec with its defaults filled in."""
-    a = _inradius(sc) if inradius is None else inradius
-    r0 = 0.5 * a if spec.r0 is None else spec.r0
-    Q = 40.0 * spec.k / a if spec.Q is None else spec.Q
-    return r0, Q
+    stimulus_type: str
+    fields: np.ndarray
+    beta: float
+    A_star: float
+
+    @property
+    def waiting(self) -> bool: ...
+
+    def coefficients(self, ctx: Context) -> np.ndarray:
+        """The auxin at every rod node, ``(n, K)`` coefficients over ``fields``."""
+
+    def field(self, ctx: Context, nodes=slice(None)) -> np.ndarray:
+        """Nodal auxin on the sections of the rod ``nodes``, ``(k, n_dofs)``."""
+
+    def advance(self, t: float, dt: float) -> None:
+        """A step from ``t`` to ``t + dt`` begins."""
+
+    def accept(self) -> None:
+        """The step is accepted: commit the transport state."""
+
+    def on_contact(self, S_c: float, psi: float, t: float, ctx: Context) -> None:
+        """The stem first touched a pole at ``S_c``, contact angle ``psi`` (SI Sec. 8G)."""
 
 
 def build_section(sc: Scenario):
     """The cross-section mesh of a fem run: mesh-aligned ring at the gravitropic source
     radius and layers graded towards the wall (where the drift layer of width D/k sits)."""
-    import tissue
-
     spec = sc.rod.section
     grav = [st for st in sc.stimulus if isinstance(st, Gravitropism)
             and "gravitropism" in sc.transport.fem]
-    a = _inradius(sc)
+    a = inradius(sc)
     # a/12: 513 dofs on a plain disk (the transport modes' dense eigen-decomposition
     # 0.06 s; with 2 axial elements per rod segment 103k unknowns per field), 1357 on the
     # graded drift mesh (1 s); the drift moments are exact there by the Galerkin identities
@@ -78,9 +112,9 @@ class DriftSource:
 
     stimulus_type = "gravitropism"
 
-    def __init__(self, spec: Gravitropism, sc: Scenario, section):
-        import tissue
+    waiting = False
 
+    def __init__(self, spec: Gravitropism, sc: Scenario, section):
         r0, Q = section_defaults(sc, spec, section.inradius)
         dC = spec.C_in - spec.C_out
         try:
@@ -96,8 +130,6 @@ class DriftSource:
         self.g = sc.mechanics.g
 
     def _f(self, ctx) -> np.ndarray:
-        from ._laws import gravity_in_sections
-
         return gravity_in_sections(self.g, ctx.shape)
 
     def coefficients(self, ctx) -> np.ndarray:
@@ -111,6 +143,9 @@ class DriftSource:
         pass
 
     def accept(self) -> None:
+        pass
+
+    def on_contact(self, S_c: float, psi: float, t: float, ctx) -> None:
         pass
 
 
@@ -143,16 +178,11 @@ class AxialSource:
         self.A_star = 0.0  # linear profiles carry no mean auxin
         self.fields = modes.fields
         self.active = not getattr(spec, "from_contact", False)
-        self._law = None
+        self._light = None
         if isinstance(spec, Phototropism):
-            from ._laws import PhototropismLaw
-
-            self._law = PhototropismLaw(spec, sc)  # light direction and intensity
+            self._light = LightSignal(spec, sc.rod.radius)  # light direction and intensity
             self._build(S_c=float(S[-1]))
         elif isinstance(spec, Nutation):
-            from ._laws import NutationLaw
-
-            self._law = NutationLaw(spec, sc)  # the oscillator theta(t)
             self._build(S_c=float(S[-1]) if spec.source is None else spec.source)
         else:
             self._build(S_c=spec.contact)
@@ -161,8 +191,6 @@ class AxialSource:
         self._started = False
 
     def _build(self, S_c: float) -> None:
-        import tissue
-
         sc, sp = self.sc, self.spec
         L = float(self.S[-1])
         omega = sp.omega if isinstance(sp, Thigmotropism) else 0.0
@@ -175,6 +203,17 @@ class AxialSource:
         except tissue.TissueError as err:
             raise ScenarioError(f"transport.{err.key}", err.detail) from None
         self.S_c = S_c
+
+    @property
+    def waiting(self) -> bool:
+        return getattr(self.spec, "until", None) == "contact" or not self.active
+
+    def on_contact(self, S_c: float, psi: float, t: float, ctx) -> None:
+        """``until = "contact"``: the source data stop; ``from_contact``: it starts."""
+        if getattr(self.spec, "until", None) == "contact":
+            self.deactivate()
+        elif not self.active:
+            self.activate(S_c, psi, t, ctx)
 
     def activate(self, S_c: float, psi: float, t: float, ctx) -> None:
         """Switch a ``from_contact`` touch on at a contact event (SI Sec. 8G)."""
@@ -195,13 +234,13 @@ class AxialSource:
         if not self.active:
             return np.zeros(self.transport.K)
         if isinstance(sp, Phototropism):
-            sig = self._law.signal(t, ctx.shape)  # I(t) (e.d1, e.d2) at the tip
+            sig = self._light.signal(t, ctx.shape)  # I(t) (e.d1, e.d2) at the tip
             a1, a2 = -sig[0], -sig[1]
         elif isinstance(sp, Nutation):
-            th = float(self._law.theta(t))
+            th = float(oscillator_phase(sp, t))
             a1, a2 = math.cos(th), math.sin(th)
         else:
-            amp = -math.exp(-sp.decay * t)  # as the closed form: SI Eq. 61
+            amp = -touch_amplitude(sp, t)  # as the closed form: SI Eq. 61
             a1, a2 = amp * math.cos(sp.angle), amp * math.sin(sp.angle)
         return self.transport.profile(a1, a2)
 
@@ -243,7 +282,6 @@ def build_sources(sc: Scenario, S: np.ndarray):
     Stimuli without a FEM model here are left to their closed-form laws (the time loop
     runs both side by side; SI Eq. 50: the rates add).
     """
-    import tissue
 
     section = build_section(sc)
     sources = []

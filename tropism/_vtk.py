@@ -1,23 +1,23 @@
-"""Minimal VTK XML writers (PolyData ``.vtp``, UnstructuredGrid ``.vtu``, collection ``.pvd``).
+"""VTK XML files: a minimal PolyData ``.vtp`` and collection ``.pvd`` writer, and the
+UnstructuredGrid ``.vtu`` through meshio.
 
-Binary inline data (base64, UInt64 headers): compact, read by ParaView, VTK and pyvista,
-and needs no VTK installation to write. Every file is written atomically (temporary file
-then rename), so a killed run never leaves a half-written file behind.
+The ``.vtp`` is binary inline data (base64, UInt64 headers): compact, read by ParaView,
+VTK and pyvista, and needs no VTK installation to write. Every file is written
+atomically (temporary file then rename), so a killed run never leaves a half-written
+file behind.
 """
 
 from __future__ import annotations
 
 import base64
 import os
-import zlib
 from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 
 __all__ = ["write_vtp_polyline", "write_vtu", "write_pvd", "read_vtk_arrays", "read_pvd",
-           "atomic_write_text",
-           "atomic_write_bytes"]
+           "atomic_write_text", "atomic_write_bytes"]
 
 _VTK_TYPES = {
     np.dtype(np.float64): "Float64",
@@ -42,37 +42,29 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> None:
     atomic_write_bytes(path, text.encode())
 
 
-def _array(name: str | None, values: np.ndarray, indent: str = "        ",
-           compress: bool = False) -> str:
+def _array(name: str | None, values: np.ndarray, indent: str = "        ") -> str:
     a = np.ascontiguousarray(values)
     if a.dtype not in _VTK_TYPES:
         a = a.astype(np.float64)
     ncomp = 1 if a.ndim == 1 else int(np.prod(a.shape[1:]))
     raw = a.tobytes()
-    if compress:
-        # vtkZLibDataCompressor, one block: header [1, size, size, compressed size]
-        packed = zlib.compress(raw, 1)
-        head = np.array([1, len(raw), len(raw), len(packed)], dtype=np.uint64).tobytes()
-        payload = base64.b64encode(head).decode() + base64.b64encode(packed).decode()
-    else:
-        payload = base64.b64encode(np.uint64(len(raw)).tobytes() + raw).decode()
+    payload = base64.b64encode(np.uint64(len(raw)).tobytes() + raw).decode()
     nm = f' Name="{name}"' if name else ""
     return (f'{indent}<DataArray type="{_VTK_TYPES[a.dtype]}"{nm} '
             f'NumberOfComponents="{ncomp}" format="binary">{payload}</DataArray>\n')
 
 
-def _point_data(point_data: Mapping[str, np.ndarray], compress: bool = False) -> str:
+def _point_data(point_data: Mapping[str, np.ndarray]) -> str:
     out = "      <PointData>\n"
     for name, v in point_data.items():
-        out += _array(name, np.asarray(v), compress=compress)
+        out += _array(name, np.asarray(v))
     return out + "      </PointData>\n"
 
 
-def _header(kind: str, compress: bool = False) -> str:
-    comp = ' compressor="vtkZLibDataCompressor"' if compress else ""
+def _header(kind: str) -> str:
     return ('<?xml version="1.0"?>\n'
             f'<VTKFile type="{kind}" version="1.0" byte_order="LittleEndian" '
-            f'header_type="UInt64"{comp}>\n')
+            'header_type="UInt64">\n')
 
 
 def write_vtp_polyline(path, points: np.ndarray, point_data: Mapping[str, np.ndarray],
@@ -96,33 +88,35 @@ def write_vtp_polyline(path, points: np.ndarray, point_data: Mapping[str, np.nda
     atomic_write_text(path, text)
 
 
-# VTK cell type ids
-VTK_CELL = {"triangle": 5, "quad": 9, "tetra": 10, "wedge": 13, "hexahedron": 12}
-
-
 def write_vtu(path, points: np.ndarray, cells: np.ndarray, cell_type: str,
-              point_data: Mapping[str, np.ndarray], compact: bool = False) -> None:
-    """An unstructured grid of one cell type, ``cells`` ``(m, k)`` point indices.
+              point_data: Mapping[str, np.ndarray], field_data: Mapping[str, float] | None = None,
+              compact: bool = False) -> None:
+    """An unstructured grid of one cell type (meshio's writer, zlib-compressed),
+    ``cells`` ``(m, k)`` point indices in VTK's node order, written atomically.
 
-    ``compact``: single precision point data and coordinates, 32-bit indices and zlib
-    compression (for large 3D fields written many times).
+    ``compact``: single precision point data and coordinates and 32-bit indices (for
+    large 3D fields written many times). ``field_data``: e.g. ``{"TimeValue": t}``.
     """
+    import meshio
+
     fdt = np.float32 if compact else np.float64
     idt = np.int32 if compact else np.int64
-    points = np.asarray(points, dtype=fdt)
     cells = np.asarray(cells, dtype=idt)
-    m, k = cells.shape
-    z = compact
-    text = _header("UnstructuredGrid", z) + "  <UnstructuredGrid>\n"
-    text += f'    <Piece NumberOfPoints="{points.shape[0]}" NumberOfCells="{m}">\n'
-    text += _point_data({n: np.asarray(v, dtype=fdt) for n, v in point_data.items()}, z)
-    text += "      <Points>\n" + _array(None, points, compress=z) + "      </Points>\n"
-    text += "      <Cells>\n"
-    text += _array("connectivity", cells.ravel(), compress=z)
-    text += _array("offsets", (np.arange(1, m + 1) * k).astype(idt), compress=z)
-    text += _array("types", np.full(m, VTK_CELL[cell_type], dtype=np.uint8), compress=z)
-    text += "      </Cells>\n    </Piece>\n  </UnstructuredGrid>\n</VTKFile>\n"
-    atomic_write_text(path, text)
+    if cell_type == "wedge":
+        # meshio orders a wedge as gmsh does (first triangle turned the other way) and
+        # permutes it into VTK's order on writing: hand it gmsh's order
+        cells = cells[:, [0, 2, 1, 3, 5, 4]]
+    mesh = meshio.Mesh(
+        np.asarray(points, dtype=fdt),
+        [(cell_type, cells)],
+        point_data={n: np.asarray(v, dtype=fdt) for n, v in point_data.items()},
+        field_data={k: np.atleast_1d(np.asarray(v, dtype=np.float64))
+                    for k, v in (field_data or {}).items()},
+    )
+    path = Path(path)
+    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}.vtu")
+    meshio.write(tmp, mesh, file_format="vtu", compression="zlib")
+    os.replace(tmp, path)
 
 
 def write_pvd(path, entries: list[tuple[float, str]]) -> None:
@@ -147,8 +141,15 @@ def _decode(node) -> np.ndarray:
 
 
 def read_vtk_arrays(path) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """Points ``(n, 3)`` and point data of a ``.vtp``/``.vtu`` written by this module."""
+    """Points ``(n, 3)`` and point data of a ``.vtp`` written by this module, or of any
+    ``.vtu`` (read by meshio, compressed or not)."""
     import xml.etree.ElementTree as ET
+
+    if Path(path).suffix == ".vtu":
+        import meshio
+
+        mesh = meshio.read(path)
+        return mesh.points, dict(mesh.point_data)
 
     root = ET.parse(path).getroot()
     piece = root.find(".//Piece")

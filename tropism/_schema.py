@@ -1,10 +1,10 @@
 """A small typed-schema engine: TOML tables -> frozen dataclasses, with errors naming the key.
 
 Each field of a spec dataclass declares its type in the annotation and, in its metadata,
-an optional check (``positive``, ``at_least(3)``, ``one_of(...)``). ``build`` walks a
-table, refuses unknown keys (suggesting the nearest known one), missing required keys,
-wrong types, NaN and infinities, and returns the dataclass; ``to_table`` writes it back
-with every default filled in.
+an optional check (``positive``, ``at_least(3)``, ``one_of(...)``; see
+:mod:`coupling._fields`). ``build`` walks a table, refuses unknown keys (suggesting the
+nearest known one), missing required keys, wrong types, NaN and infinities, and returns
+the dataclass; ``to_table`` writes it back with every default filled in.
 """
 
 from __future__ import annotations
@@ -14,55 +14,12 @@ import difflib
 import math
 import types
 import typing
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from typing import Any
 
-from ._errors import ScenarioError
+from coupling import ScenarioError
 
-__all__ = [
-    "spec_field",
-    "positive",
-    "nonnegative",
-    "at_least",
-    "one_of",
-    "build",
-    "to_table",
-]
-
-Check = Callable[[Any], "str | None"]
-
-
-def spec_field(default: Any = dataclasses.MISSING, *, check: Check | None = None,
-               length: int | None = None, doc: str = "", key: str | None = None):
-    """A dataclass field with its check, fixed length (for vectors) and TOML key."""
-    meta = {"check": check, "length": length, "doc": doc, "key": key}
-    if isinstance(default, (list, dict)):
-        raise TypeError("use tuples for defaults")
-    return dataclasses.field(default=default, metadata=meta)
-
-
-def positive(v) -> str | None:
-    return None if v > 0 else f"must be > 0, got {v!r}"
-
-
-def nonnegative(v) -> str | None:
-    return None if v >= 0 else f"must be >= 0, got {v!r}"
-
-
-def at_least(lo) -> Check:
-    def check(v):
-        return None if v >= lo else f"must be >= {lo}, got {v!r}"
-
-    return check
-
-
-def one_of(*choices) -> Check:
-    def check(v):
-        if v in choices:
-            return None
-        return f"must be one of {', '.join(repr(c) for c in choices)}; got {v!r}"
-
-    return check
+__all__ = ["build", "to_table"]
 
 
 def _key(f: dataclasses.Field) -> str:

@@ -17,7 +17,7 @@ from __future__ import annotations
 import json
 import math
 
-from ._errors import ScenarioError
+from coupling import ScenarioError
 
 __all__ = ["register"]
 

@@ -12,8 +12,9 @@ import argparse
 import sys
 from pathlib import Path
 
+from coupling import ScenarioError, SimulationError, TropismError
+
 from ._cmd_section import register as register_section
-from ._errors import ScenarioError, SimulationError, TropismError
 
 __all__ = ["main"]
 
@@ -24,8 +25,8 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _cmd_run(args) -> int:
-    from ._scenario import load_scenario
-    from ._simulate import simulate
+    from ._api import simulate
+    from ._scenario_io import load_scenario
 
     sc = load_scenario(args.scenario, args.set)
     out = Path(args.output) if args.output else Path("runs") / sc.name
@@ -39,7 +40,7 @@ def _cmd_run(args) -> int:
 
 
 def _cmd_presets(args) -> int:
-    from ._scenario import preset_description, preset_names
+    from ._scenario_io import preset_description, preset_names
 
     names = preset_names()
     width = max(map(len, names))
@@ -49,7 +50,7 @@ def _cmd_presets(args) -> int:
 
 
 def _cmd_show(args) -> int:
-    from ._scenario import load_scenario, preset_text, scenario_to_toml
+    from ._scenario_io import load_scenario, preset_text, scenario_to_toml
 
     if args.resolved:
         sys.stdout.write(scenario_to_toml(load_scenario(args.preset)))
@@ -59,8 +60,8 @@ def _cmd_show(args) -> int:
 
 
 def _cmd_plot(args) -> int:
-    from ._outputs import load_run
-    from ._plot import plot_run
+    from ._run_folder import load_run
+    from .plot import plot_run
 
     res = load_run(args.run)
     out = Path(args.output) if args.output else Path(args.run) / "plots"
@@ -70,8 +71,8 @@ def _cmd_plot(args) -> int:
 
 
 def _cmd_render(args) -> int:
-    from ._outputs import load_run
-    from ._render import render_movie, render_still
+    from ._run_folder import load_run
+    from .render import render_movie, render_still
 
     res = load_run(args.run)
     out = Path(args.output) if args.output else Path(args.run) / "render"
@@ -87,7 +88,7 @@ def _cmd_render(args) -> int:
 
 
 def _cmd_sweep(args) -> int:
-    from ._sweep import load_sweep, run_sweep
+    from .sweep import load_sweep, run_sweep
 
     sweep = load_sweep(args.sweep, args.output)
     table = run_sweep(sweep, scheduler=args.scheduler, workers=args.workers,

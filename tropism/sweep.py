@@ -31,8 +31,10 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ._errors import ScenarioError
-from ._scenario import load_scenario, tomllib
+from coupling import ScenarioError
+
+from ._api import simulate
+from ._scenario_io import load_scenario, tomllib
 from ._vtk import atomic_write_text
 
 __all__ = ["Sweep", "load_sweep", "run_sweep", "run_point"]
@@ -109,8 +111,6 @@ def _label(point: dict) -> str:
 
 def run_point(scenario: str, overrides: dict, folder: str) -> dict:
     """Run one point into ``folder``; never raises: the status says what happened."""
-    from ._simulate import simulate
-
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()

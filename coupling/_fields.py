@@ -1,0 +1,50 @@
+"""Declaring the fields of the model's spec dataclasses: default, check, length, doc.
+
+Each field of a spec (:mod:`coupling._specs`) declares its type in the annotation and, in
+its metadata, an optional check (``positive``, ``at_least(3)``, ``one_of(...)``), a fixed
+length for vectors and a one-line doc. The application reads these declarations to
+validate scenario files (``tropism._schema``); the model only declares them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from typing import Any
+
+__all__ = ["spec_field", "positive", "nonnegative", "at_least", "one_of", "Check"]
+
+Check = Callable[[Any], "str | None"]
+
+
+def spec_field(default: Any = dataclasses.MISSING, *, check: Check | None = None,
+               length: int | None = None, doc: str = "", key: str | None = None):
+    """A dataclass field with its check, fixed length (for vectors) and TOML key."""
+    meta = {"check": check, "length": length, "doc": doc, "key": key}
+    if isinstance(default, (list, dict)):
+        raise TypeError("use tuples for defaults")
+    return dataclasses.field(default=default, metadata=meta)
+
+
+def positive(v) -> str | None:
+    return None if v > 0 else f"must be > 0, got {v!r}"
+
+
+def nonnegative(v) -> str | None:
+    return None if v >= 0 else f"must be >= 0, got {v!r}"
+
+
+def at_least(lo) -> Check:
+    def check(v):
+        return None if v >= lo else f"must be >= {lo}, got {v!r}"
+
+    return check
+
+
+def one_of(*choices) -> Check:
+    def check(v):
+        if v in choices:
+            return None
+        return f"must be one of {', '.join(repr(c) for c in choices)}; got {v!r}"
+
+    return check

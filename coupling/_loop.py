@@ -1,0 +1,280 @@
+"""The time loop: quasi-static rod, intrinsic curvature and stretch advanced in time.
+
+At every time the rod is in equilibrium (SI Sec. 1: the elastic time scale is far shorter
+than growth), so the state is just ``uhat(S, t)`` (and ``gamma(S, t)`` under the tip
+growth law, and the growth fields' coefficients in fem mode). The curvature laws (SI Eq.
+50: stimuli add; SI Eq. 22: autotropism ``- xi u``) are advanced by forward Euler (as in
+the SI) or by Heun's second-order scheme (the default).
+
+The loop writes nothing: it reports to *observers* (the run-folder writer, a progress
+bar, anything with the :class:`Observer` methods), as diffrax takes a progress meter and
+py-pde trackers.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+
+from rod import frenet, metrics
+
+from ._errors import SimulationError
+from ._events import ContactEvents
+from ._laws import Context, tip_growth_rate
+from ._mechanics import StemMechanics
+from ._result import Frame, Result, collect
+from ._specs import Scenario, resolve
+
+__all__ = ["Observer", "Simulation", "output_times"]
+
+
+class Observer(Protocol):
+    """What the time loop reports, in order: ``start``, then ``output`` at every output
+    time and ``step`` after every accepted step, and ``close`` at the end (also when the
+    run stops with an error, with ``result = None``). Any method may be left out."""
+
+    def start(self, sim: Simulation) -> None: ...
+
+    def output(self, sim: Simulation, frame: Frame) -> None: ...
+
+    def step(self, sim: Simulation) -> None: ...
+
+    def close(self, sim: Simulation, result: Result | None) -> None: ...
+
+
+def _notify(observers, name: str, *args) -> None:
+    for ob in observers:
+        f = getattr(ob, name, None)
+        if f is not None:
+            f(*args)
+
+
+class Simulation:
+    """One run of a scenario, step by step.
+
+    The state is a dict of arrays advanced together by the time scheme:
+
+    - ``"uhat"`` ``(n, 3)``: intrinsic curvature carried by the closed-form laws;
+    - ``"B"`` ``(n, K)``: coefficients of the growth fields ``g`` (FEM auxin sources,
+      :class:`~coupling.GrowthField`), whose moments add to ``uhat`` and ``gamma``;
+    - ``"gamma"`` ``(n,)``: the stretch under the tip growth law (SI Eq. 42).
+
+    Parameters
+    ----------
+    scenario
+        The scenario to run (its context-dependent defaults are resolved here).
+    sources
+        Auxin sources solved by finite elements (:class:`~coupling.AuxinSource`), with
+        ``growth_field`` the :class:`~coupling.GrowthField` over their fields. Built from
+        the scenario when ``transport.model = "fem"``.
+    """
+
+    def __init__(self, scenario: Scenario, sources=None, growth_field=None):
+        sc = resolve(scenario)
+        self.sc = sc
+        n = sc.rod.nodes
+        self.S = np.linspace(0.0, sc.rod.length, n)
+        self.mechanics = StemMechanics(sc, self.S)
+        if sources is None and sc.transport.model == "fem":
+            # imported here: the FEM stack (scikit-fem) loads only for fem runs
+            from ._sources import build_sources
+
+            sources, growth_field = build_sources(sc, self.S)
+        self.sources = list(sources or [])
+        fem_types = {src.stimulus_type for src in self.sources}
+        specs = [st for st in sc.stimulus if st.type not in fem_types]
+        self.contact = ContactEvents(sc, self.S, specs)
+        self.laws = self.contact.initial_laws(specs)
+        self.growth_field = growth_field
+        self.xi = sc.growth.autotropism
+        self.vertical = -sc.mechanics.g
+        self.tip_growth = sc.growth.model == "tip"
+        self.t = 0.0
+        self.state = self.initial_state()
+
+    @property
+    def events(self) -> list[dict]:
+        """Contact events so far (see :class:`~coupling.ContactEvents`)."""
+        return self.contact.events
+
+    def initial_state(self) -> dict[str, np.ndarray]:
+        n = self.S.size
+        uhat0 = np.zeros((n, 3))
+        y = {"uhat": uhat0}
+        if self.growth_field is not None:
+            # the initial curvature is carried by g = uhat1 x2 - uhat2 x1 (SI Eq. 16)
+            y["B"] = self.growth_field.initial(n, self.sc.rod.initial_curvature)
+        else:
+            uhat0[:, :2] = self.sc.rod.initial_curvature
+        if self.tip_growth:
+            y["gamma"] = np.ones(n)
+        return y
+
+    # -- configuration ------------------------------------------------------------------
+
+    def curvature_and_stretch(self, t: float, y: dict) -> tuple[np.ndarray, np.ndarray]:
+        """Total ``uhat`` ``(n, 3)`` and ``gamma`` ``(n,)`` of a state at time ``t``."""
+        uhat = y["uhat"]
+        gamma = y["gamma"] if self.tip_growth else np.full(self.S.size,
+                                                            1.0 + self.sc.growth.rate * t)
+        if "B" in y:
+            uh, gbar = self.growth_field.curvature(y["B"])
+            uhat = uhat + uh
+            gamma = gamma + gbar
+        return uhat, gamma
+
+    @property
+    def uhat(self) -> np.ndarray:
+        return self.curvature_and_stretch(self.t, self.state)[0]
+
+    @property
+    def gamma(self) -> np.ndarray:
+        return self.curvature_and_stretch(self.t, self.state)[1]
+
+    def rates(self, t: float, y: dict, accepted: bool = False) -> dict[str, np.ndarray]:
+        """Time derivative of the state at time ``t`` (SI Eqs. 18, 21-22, 42, 50).
+
+        ``accepted``: ``y`` is the accepted state at ``t`` (the first stage of a step), so
+        delayed signals record it in their history and contact events are looked for.
+        """
+        uhat, gamma = self.curvature_and_stretch(t, y)
+        u, shape = self.mechanics.configuration(t, uhat, gamma)
+        ctx = Context(t=t, shape=shape, u=u, uhat=uhat, gamma=gamma, accepted=accepted)
+        if accepted:
+            if self.mechanics.loaded:
+                self.mechanics.record(t)
+            self.laws = self.contact.check(ctx, self.laws, self.sources)
+        du = np.zeros_like(uhat)
+        for law in self.laws:
+            du += law.rate(ctx)
+        d = {"uhat": du}
+        if "B" in y:
+            sources = [(src.beta, src.coefficients(ctx), src.A_star) for src in self.sources]
+            d["B"] = self.growth_field.rate(y["B"], sources, self.xi)
+            if self.xi:
+                # SI Eq. 22: the growth fields relax their own curvature (SI Eq. 21); the
+                # closed-form part takes the rest of - xi u
+                du[:, :2] -= self.xi * (u[:, :2] - (uhat[:, :2] - y["uhat"][:, :2]))
+        elif self.xi:
+            du[:, :2] -= self.xi * u[:, :2]
+        if self.contact.khat is not None:
+            for v in d.values():
+                v[self.contact.frozen] = 0.0
+        if self.tip_growth:
+            d["gamma"] = tip_growth_rate(self.sc.growth, shape)
+        return d
+
+    def _project(self) -> None:
+        """Pole-limited curvature (SI Sec. 8F): freeze each node that reaches ``khat``,
+        its curvature scaled back onto ``khat`` (in fem mode by adding a linear field to
+        its growth field, which changes the curvature and not the stretch)."""
+        khat, frozen = self.contact.khat, self.contact.frozen
+        if khat is None:
+            return
+        uh, _ = self.curvature_and_stretch(self.t, self.state)
+        k = np.hypot(uh[:, 0], uh[:, 1])
+        hit = (k >= khat) & ~frozen
+        if hit.any():
+            excess = uh[hit, :2] * (khat / k[hit] - 1.0)[:, None]
+            if "B" in self.state:
+                self.state["B"][hit] += self.growth_field.linear(excess)
+            else:
+                self.state["uhat"][hit, :2] += excess
+            frozen |= hit
+
+    def step(self, dt: float) -> None:
+        """Advance the state by ``dt`` (Heun or forward Euler, ``time.scheme``)."""
+        t, y = self.t, self.state
+        for src in self.sources:
+            src.advance(t, dt)
+        k1 = self.rates(t, y, accepted=True)
+        if self.sc.time.scheme == "euler":
+            new = {key: y[key] + dt * k1[key] for key in y}
+        else:
+            y1 = {key: y[key] + dt * k1[key] for key in y}
+            k2 = self.rates(t + dt, y1)
+            new = {key: y[key] + 0.5 * dt * (k1[key] + k2[key]) for key in y}
+        for key, v in new.items():
+            if not np.all(np.isfinite(v)):
+                raise SimulationError(f"the state ({key}) became non-finite at "
+                                      f"t = {t + dt:.6g}; reduce time.dt")
+        if self.tip_growth and np.any(new["gamma"] <= 0):
+            raise SimulationError(f"the growth stretch reached zero at t = {t + dt:.6g} "
+                                  "(SI Eq. 42 gives negative growth here)")
+        for src in self.sources:
+            src.accept()
+        self.t, self.state = t + dt, new
+        self._project()
+
+    # -- observation --------------------------------------------------------------------
+
+    def tissue_fields(self, frame: Frame, stations) -> dict[str, np.ndarray]:
+        """Nodal fields on the sections of the rod nodes ``stations``, ``(k, n_dofs)``
+        each: ``g`` and one ``auxin_<type>`` per FEM stimulus."""
+        ctx = Context(t=frame.t, shape=frame.shape, u=frame.u, uhat=frame.uhat,
+                      gamma=frame.gamma)
+        out = {"g": self.growth_field.field(self.state["B"][stations])}
+        for src in self.sources:
+            key = f"auxin_{src.stimulus_type}"
+            out[key] = out.get(key, 0.0) + src.field(ctx, stations)
+        return out
+
+    def observe(self) -> Frame:
+        """The stem now: shape, curvatures, Frenet curvature and torsion, metrics."""
+        uhat, gamma = self.curvature_and_stretch(self.t, self.state)
+        u, shape = self.mechanics.configuration(self.t, uhat, gamma)
+        kappa, tau = frenet(self.S, u, gamma)
+        m = metrics(shape, u, gamma, vertical=self.vertical)
+        return Frame(t=self.t, shape=shape, u=u.copy(), uhat=uhat.copy(), gamma=gamma.copy(),
+                     kappa=kappa, tau=tau, metrics=m)
+
+    def run(self, observers: Sequence[Observer] = (), outdir: str | Path | None = None
+            ) -> Result:
+        """Run to ``time.end``, reporting to ``observers``; return the :class:`Result`
+        (``outdir``: recorded in it, where the observers write)."""
+        sc = self.sc
+        times = output_times(sc.time.end, sc.time.output_interval)
+        frames: list[Frame] = []
+        result = None
+        _notify(observers, "start", self)
+        self._project()
+        try:
+            frame = self.observe()
+            frames.append(frame)
+            _notify(observers, "output", self, frame)
+            for t_next in times[1:]:
+                # equal sub-steps no longer than time.dt that land on the output time
+                n_sub = max(1, math.ceil((t_next - self.t) / sc.time.dt - 1e-9))
+                h = (t_next - self.t) / n_sub
+                for _ in range(n_sub):
+                    self.step(h)
+                    _notify(observers, "step", self)
+                self.t = float(t_next)
+                frame = self.observe()
+                frames.append(frame)
+                _notify(observers, "output", self, frame)
+            result = collect(sc, self.S, frames, Path(outdir) if outdir is not None else None)
+            if self.mechanics.loaded:
+                self.mechanics.configuration(self.t, *self.curvature_and_stretch(self.t,
+                                                                                 self.state))
+                self.mechanics.record(self.t)
+                result.equilibrium = self.mechanics.log_table()
+            result.events = list(self.events)
+        finally:
+            _notify(observers, "close", self, result)
+        return result
+
+
+def output_times(end: float, every: float) -> np.ndarray:
+    """``0, every, 2 every, ...`` up to ``end``, with ``end`` itself always included."""
+    k = int(math.floor(end / every * (1 + 1e-12)))
+    t = every * np.arange(k + 1)
+    if end - t[-1] > 1e-9 * every:
+        t = np.append(t, end)
+    else:
+        t[-1] = end
+    return t

@@ -1,0 +1,107 @@
+"""The stem's shape at a time, from its intrinsic curvature and stretch (SI Secs. 1, 6).
+
+At every time the rod is in equilibrium (the elastic time scale is far shorter than
+growth). Without loads ``u = uhat`` and the shape follows by integrating SI Eqs. 3-4 from
+the clamped base; with self-weight (SI Eq. 56) or a corner obstacle (SI Sec. 6, Eq. 51)
+the Kirchhoff equilibrium is solved (:class:`rod.Equilibrium`), warm-started from the
+previous solve. The base may rotate (SI Eqs. 53-55).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from rod import Corner, Equilibrium, FrameIntegrator, RodError, RodShape, disk_stiffness
+
+from ._errors import SimulationError
+from ._specs import Scenario
+
+__all__ = ["StemMechanics", "EQUILIBRIUM_LOG"]
+
+# Largest move of any rod point between two equilibrium solves, relative to the length,
+# before the run stops: a quasi-static step at the presets' dt moves the tip < 2 %.
+_JUMP = 0.25
+
+EQUILIBRIUM_LOG = ("t", "residual", "iterations", "contact_S", "contact_force")
+
+
+class StemMechanics:
+    """Curvature and shape of the stem for given ``uhat`` and ``gamma`` at a time.
+
+    Parameters
+    ----------
+    scenario
+        The scenario: rod (grid, base and its rotation), mechanics (self-weight,
+        gravity, stiffness) and the corner obstacles.
+    S
+        Material grid ``(n,)``.
+    """
+
+    def __init__(self, scenario: Scenario, S: np.ndarray):
+        sc = scenario
+        self.sc = sc
+        self.frames = FrameIntegrator(S, order=sc.rod.magnus_order)
+        self.base_r = np.asarray(sc.rod.base.position, float)
+        self._base_R0 = sc.rod.base_frame(0.0)
+        mech = sc.mechanics
+        self.G = mech.self_weight
+        self.g = mech.g
+        self.corners = [Corner(point=tuple(ob.point)) for ob in sc.obstacle
+                        if ob.type == "corner"]
+        self.equilibrium = None
+        if self.G > 0 or self.corners:
+            self.equilibrium = Equilibrium(S, K=disk_stiffness(mech.poisson),
+                                           radius=sc.rod.radius)
+        self._guess = None
+        self.last = None  # the last equilibrium state
+        self.log: list[tuple] = []
+
+    @property
+    def loaded(self) -> bool:
+        """Whether the equilibrium is solved (self-weight or a corner), else ``u = uhat``."""
+        return self.equilibrium is not None
+
+    def base_frame(self, t: float) -> np.ndarray:
+        """The clamped base frame at time ``t`` (SI Eqs. 53-55), ``(3, 3)``."""
+        if self.sc.rod.base_moves:
+            return self.sc.rod.base_frame(t, self._base_R0)
+        return self._base_R0
+
+    def configuration(self, t: float, uhat: np.ndarray,
+                      gamma: np.ndarray) -> tuple[np.ndarray, RodShape]:
+        """Equilibrium curvature ``(n, 3)`` and shape at time ``t``: without loads
+        ``u = uhat``; with self-weight or a corner, the Kirchhoff equilibrium (SI Eqs.
+        8-13, 51, 56), warm started from the previous solve."""
+        R0 = self.base_frame(t)
+        if self.equilibrium is None:
+            return uhat, self.frames(uhat, gamma, base_R=R0, base_r=self.base_r)
+        try:
+            st = self.equilibrium.solve(uhat, gamma, self.G, self.g, R0, self.base_r,
+                                        self.corners, guess=self._guess)
+        except RodError as err:
+            raise SimulationError(f"equilibrium failed at t = {t:.6g}: {err}") from None
+        if self._guess is not None:
+            # quasi-static: a step moves the rod a little; a jump means a snap-through or
+            # a solver that changed branch, which must not pass silently
+            jump = float(np.abs(st.shape.r - self._guess.shape.r).max())
+            if jump > _JUMP * st.shape.length:
+                raise SimulationError(f"the equilibrium jumped by {jump:.3g} at t = {t:.6g} "
+                                      "(a snap-through, or another branch): reduce time.dt "
+                                      "to follow it")
+        self._guess = st
+        self.last = st
+        return st.u, st.shape
+
+    def record(self, t: float) -> None:
+        """Log the last equilibrium (residual, iterations, contact) at time ``t``."""
+        st = self.last
+        c = st.contact
+        self.log.append((t, st.residual, st.iterations, c.S if c else math.nan,
+                         c.force if c else math.nan))
+
+    def log_table(self) -> dict[str, np.ndarray]:
+        """The log as columns :data:`EQUILIBRIUM_LOG`, each ``(entries,)``."""
+        log = np.array(self.log, dtype=float).reshape(-1, len(EQUILIBRIUM_LOG))
+        return {k: log[:, i] for i, k in enumerate(EQUILIBRIUM_LOG)}
