@@ -1,6 +1,5 @@
 """FEM mode for gravitropism: the drift problem on the section drives the rod (issue 3)."""
 
-import math
 
 import numpy as np
 import pytest
@@ -127,4 +126,3 @@ def test_fem_bad_input():
         load_scenario("fig4-s2-C1", {**FEM, "stimulus.0.C_out": 2.0})
     with pytest.raises(ScenarioError, match=r"rod\.section\.a"):
         load_scenario("fig4-s2-C1", {**FEM, "rod.section.shape": "ellipse"})
-    assert math.isfinite(1.0)

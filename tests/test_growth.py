@@ -23,7 +23,7 @@ def test_uniform_growth_gives_no_curvature(section, rng):
     uhat, gbar = gf.curvature(B)
     scale = 1.0 / section.I1 * section.area * 0.02  # size of uhat for a unit O(1) gradient
     assert np.abs(uhat).max() < ROUND_OFF * scale
-    assert np.allclose(gbar, B[:, gf.i_one], rtol=ROUND_OFF)
+    assert np.allclose(gbar, B[:, gf.i_one], rtol=ROUND_OFF, atol=0.0)
 
 
 def test_linear_growth_gives_the_curvature_exactly(section):
@@ -34,18 +34,18 @@ def test_linear_growth_gives_the_curvature_exactly(section):
     B[0, gf.i_x2] = 3.0
     B[1, gf.i_x1] = 3.0
     uhat, gbar = gf.curvature(B)
-    assert np.allclose(uhat, [[3.0, 0, 0], [0, -3.0, 0]], atol=ROUND_OFF * 3)
+    assert np.allclose(uhat, [[3.0, 0, 0], [0, -3.0, 0]], rtol=0.0, atol=ROUND_OFF * 3)
     assert np.abs(gbar).max() < ROUND_OFF
     # the same through the nodal field and the section's own moment vectors
     g = gf.field(B)
-    assert np.allclose(g[0] @ section.w2 / section.I1, 3.0, rtol=ROUND_OFF)
+    assert np.allclose(g[0] @ section.w2 / section.I1, 3.0, rtol=ROUND_OFF, atol=0.0)
 
 
 def test_initial_curvature(section):
     gf = GrowthField(section)
     B = gf.initial(4, (0.7, -1.2))
     uhat, gbar = gf.curvature(B)
-    assert np.allclose(uhat[:, :2], [0.7, -1.2], rtol=ROUND_OFF)
+    assert np.allclose(uhat[:, :2], [0.7, -1.2], rtol=ROUND_OFF, atol=0.0)
     assert np.abs(gbar).max() < ROUND_OFF
 
 
@@ -64,5 +64,5 @@ def test_growth_law_rates(section, rng):
     uhat, _ = gf.curvature(B)
     exp_u1 = beta * c[:, 0] * (phi @ section.w2) / section.I1 - xi * uhat[:, 0]
     exp_g = beta * (c[:, 0] * (phi @ section.w0) / section.area - a_star)
-    assert np.allclose(duhat[:, 0], exp_u1, rtol=1e-10)
-    assert np.allclose(dgbar, exp_g, rtol=1e-10)
+    assert np.allclose(duhat[:, 0], exp_u1, rtol=ROUND_OFF, atol=0.0)
+    assert np.allclose(dgbar, exp_g, rtol=ROUND_OFF, atol=0.0)

@@ -1,6 +1,5 @@
 """Self-weight and contact inside the time loop (SI Secs. 6, 8D, 8G)."""
 
-import math
 
 import numpy as np
 import pytest
@@ -107,7 +106,6 @@ def test_heun_order_with_self_weight():
     errs = [np.linalg.norm(simulate(load_scenario(name, {**ov, "time.dt": dt})).tip[-1] - ref)
             for dt in dts]
     assert abs(np.polyfit(np.log(dts), np.log(errs), 1)[0] - 2) < 0.2
-    assert math.isfinite(errs[-1])
 
 
 def test_mechanics_outputs(tmp_path):

@@ -30,7 +30,7 @@ def _cmd_run(args) -> int:
 
     sc = load_scenario(args.scenario, args.set)
     out = Path(args.output) if args.output else Path("runs") / sc.name
-    progress = False if args.quiet else None
+    progress = False if args.quiet else args.progress
     res = simulate(sc, out, progress=progress)
     if not args.quiet:
         tip = res.tip[-1]
@@ -111,6 +111,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a key, e.g. --set stimulus.0.C=2.5 (repeatable)")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress, no summary")
+    r.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="a progress bar (steps, rate, time left); default: on a terminal, "
+                        "for runs longer than 2 s")
     r.set_defaults(func=_cmd_run)
 
     ps = sub.add_parser("presets", help="list the presets (one per SI figure panel / movie)")
