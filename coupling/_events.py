@@ -99,7 +99,7 @@ class ContactEvents:
         for st in self.pending:
             spec = dataclasses.replace(st, contact=float(p.S), angle=float(p.psi),
                                        from_contact=False)
-            laws.append(make_law(spec, self.sc))
+            laws.append(make_law(spec, self.sc, t0=t))
         self.pending = []
         for src in sources:
             src.on_contact(float(p.S), float(p.psi), t, ctx)

@@ -1,7 +1,9 @@
 """Closed-form (D = 0) curvature laws of SI Sec. 4 and Eqs. 57-62.
 
 Each law turns the current configuration into the rate ``d uhat / dt`` at every node,
-``(n, 3)``; several stimuli add (SI Eq. 50). Laws carried by axial auxin transport use
+``(n, 3)``; several stimuli add (SI Eq. 50). A stimulus with a ``latency`` responds from
+``t0 + latency`` on, to the stimulus as it was ``latency`` earlier
+(:class:`~coupling.Latency`; ``t0`` its start). Laws carried by axial auxin transport use
 the delay ``(l - s)/U`` or ``|s - s_c|/U`` in *current* arc length, with the signal held
 at its ``t = 0`` value for earlier times (constant history, SI Sec. 8C).
 """
@@ -16,7 +18,9 @@ import numpy as np
 from rod import RodShape
 
 from ._signals import (
+    BREAKPOINT_SNAP,
     DelayLine,
+    Latency,
     LightSignal,
     gravity_in_sections,
     oscillator_phase,
@@ -54,17 +58,28 @@ class Context:
     uhat: np.ndarray  # (n, 3) intrinsic curvature
     gamma: np.ndarray  # (n,)
     accepted: bool = False  # the accepted state at t (first stage of a step)
+    left: bool = False  # a stage at the end of a step: rates that jump at t read t^-
 
 
 class GravitropismLaw:
     """SI Eqs. 33-34: ``d uhat1/dt = C f2``, ``d uhat2/dt = -C f1``, ``f_i = g . d_i``."""
 
-    def __init__(self, spec: Gravitropism, sc: Scenario):
+    def __init__(self, spec: Gravitropism, sc: Scenario, t0: float = 0.0):
+        self.spec = spec
         self.C = spec.C
         self.g = sc.mechanics.g
+        self.lag = Latency(spec.latency, t0, BREAKPOINT_SNAP * sc.time.dt)
+        # with a latency, f at every node is read ``latency`` back: its history
+        self.history = DelayLine(2 * sc.rod.nodes, 1.5 * spec.latency) if self.lag else None
 
     def rate(self, ctx: Context) -> np.ndarray:
         f = gravity_in_sections(self.g, ctx.shape)
+        if self.lag:
+            if ctx.accepted:
+                self.history.push(ctx.t, f.ravel())
+            if not self.lag.responding(ctx.t, ctx.left):
+                return np.zeros((f.shape[0], 3))
+            f = self.history.sample_at(self.lag.time(ctx.t), ctx.t, f.ravel()).reshape(f.shape)
         out = np.zeros((f.shape[0], 3))
         out[:, 0] = self.C * f[:, 1]
         out[:, 1] = -self.C * f[:, 0]
@@ -82,21 +97,25 @@ class PhototropismLaw:
     (``1``, or ``max(0, sin omega t)`` for the day-night cycle, SI Sec. 8C).
     """
 
-    def __init__(self, spec: Phototropism, sc: Scenario):
+    def __init__(self, spec: Phototropism, sc: Scenario, t0: float = 0.0):
         self.spec = spec
         self.C, self.U, self.Q = spec.C, spec.U, spec.Q
         self.light = LightSignal(spec, sc.rod.radius)
-        # longest delay ever asked for: the current length over U (grown with the rod)
-        self.delay = DelayLine(2, horizon=2.0 * sc.rod.length / spec.U)
+        self.lag = Latency(spec.latency, t0, BREAKPOINT_SNAP * sc.time.dt)
+        # longest delay ever asked for: the current length over U (grown with the rod),
+        # plus the latency
+        self.delay = DelayLine(2, horizon=2.0 * sc.rod.length / spec.U + spec.latency)
 
     def rate(self, ctx: Context) -> np.ndarray:
         s = ctx.shape.s
         dist = s[-1] - s
-        self.delay.horizon = max(self.delay.horizon, 1.01 * s[-1] / self.U)
+        self.delay.horizon = max(self.delay.horizon, 1.01 * s[-1] / self.U + self.lag.latency)
         now = self.light.signal(ctx.t, ctx.shape)
         if ctx.accepted:
             self.delay.push(ctx.t, now)
-        sig = self.delay.sample(ctx.t - dist / self.U, ctx.t, now)
+        if self.lag and not self.lag.responding(ctx.t, ctx.left):
+            return np.zeros((s.size, 3))
+        sig = self.delay.sample(self.lag.time(ctx.t) - dist / self.U, ctx.t, now)
         amp = self.C * np.exp(-self.Q * dist / self.U)
         out = np.zeros((s.size, 3))
         out[:, 0] = -amp * sig[:, 1]
@@ -114,15 +133,18 @@ class NutationLaw:
     is held at ``theta(0)`` for negative times (constant history).
     """
 
-    def __init__(self, spec: Nutation, sc: Scenario):
+    def __init__(self, spec: Nutation, sc: Scenario, t0: float = 0.0):
         self.spec = spec
         self.S_c = sc.rod.length if spec.source is None else spec.source
+        self.lag = Latency(spec.latency, t0, BREAKPOINT_SNAP * sc.time.dt)
 
     def rate(self, ctx: Context) -> np.ndarray:
         sp = self.spec
         s = ctx.shape.s
         dist = np.abs(s - source_arclength(ctx.shape.S, s, self.S_c))
-        th = oscillator_phase(sp, ctx.t - dist / sp.U)
+        if self.lag and not self.lag.responding(ctx.t, ctx.left):
+            return np.zeros((s.size, 3))
+        th = oscillator_phase(sp, self.lag.time(ctx.t) - dist / sp.U)
         amp = sp.C * np.exp(-sp.Q * dist / sp.U)
         out = np.zeros((s.size, 3))
         out[:, 0] = amp * np.sin(th)
@@ -147,8 +169,9 @@ class ThigmotropismLaw:
     node, when it reaches the pole-limited ``khat`` (SI Sec. 8F).
     """
 
-    def __init__(self, spec: Thigmotropism, sc: Scenario):
+    def __init__(self, spec: Thigmotropism, sc: Scenario, t0: float = 0.0):
         self.spec = spec
+        self.lag = Latency(spec.latency, t0, BREAKPOINT_SNAP * sc.time.dt)
         self.khat = None
         if spec.pole_radius is not None:
             self.khat = pole_limited_curvature(sc.rod.radius, spec.pole_radius, spec.omega,
@@ -158,8 +181,10 @@ class ThigmotropismLaw:
         sp = self.spec
         s = ctx.shape.s
         dist = np.abs(s - source_arclength(ctx.shape.S, s, sp.contact))
+        if self.lag and not self.lag.responding(ctx.t, ctx.left):
+            return np.zeros((s.size, 3))
         phase = sp.angle + sp.omega * dist / sp.U
-        amp = sp.C * touch_amplitude(sp, ctx.t) * np.exp(-sp.Q * dist / sp.U)
+        amp = sp.C * touch_amplitude(sp, self.lag.time(ctx.t)) * np.exp(-sp.Q * dist / sp.U)
         out = np.zeros((s.size, 3))
         out[:, 0] = -amp * np.sin(phase)
         out[:, 1] = amp * np.cos(phase)
@@ -185,6 +210,6 @@ _LAWS = {
 }
 
 
-def make_law(spec, sc: Scenario):
-    """The closed-form law of one stimulus spec."""
-    return _LAWS[type(spec)](spec, sc)
+def make_law(spec, sc: Scenario, t0: float = 0.0):
+    """The closed-form law of one stimulus spec, the stimulus starting at ``t0``."""
+    return _LAWS[type(spec)](spec, sc, t0)

@@ -27,6 +27,7 @@ from ._events import ContactEvents
 from ._laws import Context, tip_growth_rate
 from ._mechanics import StemMechanics
 from ._result import Frame, Result, collect
+from ._signals import BREAKPOINT_SNAP
 from ._specs import Scenario, resolve
 
 __all__ = ["Observer", "Simulation", "output_times"]
@@ -135,15 +136,19 @@ class Simulation:
     def gamma(self) -> np.ndarray:
         return self.curvature_and_stretch(self.t, self.state)[1]
 
-    def rates(self, t: float, y: dict, accepted: bool = False) -> dict[str, np.ndarray]:
+    def rates(self, t: float, y: dict, accepted: bool = False,
+              left: bool = False) -> dict[str, np.ndarray]:
         """Time derivative of the state at time ``t`` (SI Eqs. 18, 21-22, 42, 50).
 
         ``accepted``: ``y`` is the accepted state at ``t`` (the first stage of a step), so
         delayed signals record it in their history and contact events are looked for.
+        ``left``: a stage at the end of a step, where rates that switch on at ``t`` (a
+        latency ending) take their value just before ``t``.
         """
         uhat, gamma = self.curvature_and_stretch(t, y)
         u, shape = self.mechanics.configuration(t, uhat, gamma)
-        ctx = Context(t=t, shape=shape, u=u, uhat=uhat, gamma=gamma, accepted=accepted)
+        ctx = Context(t=t, shape=shape, u=u, uhat=uhat, gamma=gamma, accepted=accepted,
+                      left=left)
         if accepted:
             if self.mechanics.loaded:
                 self.mechanics.record(t)
@@ -153,8 +158,13 @@ class Simulation:
             du += law.rate(ctx)
         d = {"uhat": du}
         if "B" in y:
-            sources = [(src.beta, src.coefficients(ctx), src.A_star) for src in self.sources]
-            d["B"] = self.growth_field.rate(y["B"], sources, self.xi)
+            terms = []
+            for src in self.sources:
+                c = src.coefficients(ctx)
+                # before its latency a source drives no growth
+                on = src.responding(t, left)
+                terms.append((src.beta, c, src.A_star) if on else (0.0, c, 0.0))
+            d["B"] = self.growth_field.rate(y["B"], terms, self.xi)
             if self.xi:
                 # SI Eq. 22: the growth fields relax their own curvature (SI Eq. 21); the
                 # closed-form part takes the rest of - xi u
@@ -196,7 +206,7 @@ class Simulation:
             new = {key: y[key] + dt * k1[key] for key in y}
         else:
             y1 = {key: y[key] + dt * k1[key] for key in y}
-            k2 = self.rates(t + dt, y1)
+            k2 = self.rates(t + dt, y1, left=True)
             new = {key: y[key] + 0.5 * dt * (k1[key] + k2[key]) for key in y}
         for key, v in new.items():
             if not np.all(np.isfinite(v)):
@@ -209,6 +219,36 @@ class Simulation:
             src.accept()
         self.t, self.state = t + dt, new
         self._project()
+
+    def breakpoints(self) -> list[float]:
+        """Times after now where a rate switches on (a latency ending), sorted: the loop
+        lands a step on each, so that the time scheme keeps its order across the jump.
+        (The kinks such a jump leaves at later multiples of the latency in a delayed
+        response cost a second-order scheme nothing.)"""
+        starts = [law.lag.start for law in self.laws if getattr(law, "lag", None)]
+        starts += [src.lag.start for src in self.sources if getattr(src, "lag", None)]
+        return sorted(t for t in starts if t > self.t and math.isfinite(t))
+
+    def advance_to(self, target: float, observers: Sequence[Observer] = ()) -> None:
+        """Step to ``target`` in equal steps no longer than ``time.dt``, landing on every
+        breakpoint on the way (:meth:`breakpoints`; an event may add one as it goes)."""
+        dt = self.sc.time.dt
+        snap = BREAKPOINT_SNAP * dt
+        first = True  # at least one step, however short the stretch
+        while first or self.t < target - snap:
+            first = False
+            known = self.breakpoints()
+            stop = next((b for b in known if b < target - snap), target)
+            n_sub = max(1, math.ceil((stop - self.t) / dt - 1e-9))
+            h = (stop - self.t) / n_sub
+            for _ in range(n_sub):
+                self.step(h)
+                _notify(observers, "step", self)
+                if any(b < stop - snap and b not in known for b in self.breakpoints()):
+                    break  # an event made a breakpoint inside this stretch: plan again
+            else:
+                self.t = float(stop)
+        self.t = float(target)
 
     # -- observation --------------------------------------------------------------------
 
@@ -247,13 +287,7 @@ class Simulation:
             frames.append(frame)
             _notify(observers, "output", self, frame)
             for t_next in times[1:]:
-                # equal sub-steps no longer than time.dt that land on the output time
-                n_sub = max(1, math.ceil((t_next - self.t) / sc.time.dt - 1e-9))
-                h = (t_next - self.t) / n_sub
-                for _ in range(n_sub):
-                    self.step(h)
-                    _notify(observers, "step", self)
-                self.t = float(t_next)
+                self.advance_to(float(t_next), observers)
                 frame = self.observe()
                 frames.append(frame)
                 _notify(observers, "output", self, frame)

@@ -11,6 +11,13 @@
 
 A signal carried along the stem reaches a point after the transport delay; the
 :class:`DelayLine` keeps its history (constant before ``t = 0``, SI Sec. 8C).
+
+Every stimulus may also have a *latency* (perception and signalling take time, which no
+SI law has; :class:`Latency`): a stimulus that starts at ``t0`` (``0``, or the contact
+time of a touch that waits for one) gets no response before ``t0 + latency``, and after
+that the response is to the stimulus as it was ``latency`` earlier. Before its start
+there was no stimulus, so nothing responds (unlike the transport delay's constant
+history, which describes auxin already on its way at ``t = 0``).
 """
 
 from __future__ import annotations
@@ -25,7 +32,9 @@ from ._errors import SimulationError
 from ._specs import Nutation, Phototropism, Thigmotropism
 
 __all__ = [
+    "BREAKPOINT_SNAP",
     "DelayLine",
+    "Latency",
     "LightSignal",
     "gravity_in_sections",
     "oscillator_phase",
@@ -81,6 +90,68 @@ class DelayLine:
         vs[:-1] = self._v[i0:n]
         vs[-1] = v_now
         return np.stack([np.interp(tq, ts, vs[:, k]) for k in range(self.dim)], axis=-1)
+
+    def sample_at(self, tq: float, t_now: float, v_now: np.ndarray) -> np.ndarray:
+        """The value ``(dim,)`` at one time ``tq <= t_now`` (as :meth:`sample`, for a
+        signal with many components, e.g. one per node, read at a single delayed time)."""
+        n = self._n
+        if n and self._t[n - 1] >= t_now:
+            n -= 1
+        if n == 0 or tq >= t_now:
+            return np.array(v_now, dtype=float)
+        ts = self._t[:n]
+        if tq <= ts[0]:
+            return self._v[0].copy()
+        i = int(np.searchsorted(ts, tq, side="right"))  # ts[i-1] <= tq < ts[i] (or t_now)
+        t1, v1 = (ts[i], self._v[i]) if i < n else (t_now, v_now)
+        w = (tq - ts[i - 1]) / (t1 - ts[i - 1])
+        return (1.0 - w) * self._v[i - 1] + w * np.asarray(v1, dtype=float)
+
+
+# A rate that switches on within this fraction of time.dt of a step's end counts as
+# switching on there (the loop lands steps on switch times; float times carry round-off).
+BREAKPOINT_SNAP = 1e-6
+
+
+class Latency:
+    """The perception lag of one stimulus.
+
+    Parameters
+    ----------
+    latency
+        Lag ``>= 0`` between a stimulus and the start of the response to it.
+    t0
+        When the stimulus starts (``0``; the contact time of a touch that waits for one).
+    tol
+        Times within ``tol`` of the start count as the start (``BREAKPOINT_SNAP dt``).
+
+    The response at ``t`` is to the stimulus at :meth:`time` ``= t - latency``, and there
+    is none while :meth:`responding` is false (``t < t0 + latency``). The response jumps
+    on at :attr:`start`: the time loop lands a step there, and a stage at the end of a
+    step reads the rate's left limit (``left = True``), one at its start the right one, so
+    that the time scheme keeps its order.
+    """
+
+    def __init__(self, latency: float, t0: float = 0.0, tol: float = 0.0):
+        self.latency = float(latency)
+        self.t0 = float(t0)
+        self.tol = float(tol)
+
+    def __bool__(self) -> bool:
+        return self.latency > 0.0
+
+    @property
+    def start(self) -> float:
+        """When the response starts, ``t0 + latency``."""
+        return self.t0 + self.latency
+
+    def responding(self, t: float, left: bool = False) -> bool:
+        """Whether the response has started at time ``t`` (``left``: just before ``t``)."""
+        return t > self.start + self.tol if left else t >= self.start - self.tol
+
+    def time(self, t):
+        """The time of the stimulus a response at ``t`` answers, ``t - latency``."""
+        return t - self.latency
 
 
 def gravity_in_sections(g: np.ndarray, shape: RodShape) -> np.ndarray:

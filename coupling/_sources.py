@@ -26,7 +26,15 @@ import tissue
 from ._errors import ScenarioError
 from ._growth import GrowthField
 from ._laws import Context
-from ._signals import LightSignal, gravity_in_sections, oscillator_phase, touch_amplitude
+from ._signals import (
+    BREAKPOINT_SNAP,
+    DelayLine,
+    Latency,
+    LightSignal,
+    gravity_in_sections,
+    oscillator_phase,
+    touch_amplitude,
+)
 from ._specs import (
     Gravitropism,
     Nutation,
@@ -53,6 +61,9 @@ class AuxinSource(Protocol):
         Growth sensitivity and threshold: ``dg/dt = beta (A - A_star)`` (SI Eq. 18).
     waiting
         Whether the source waits for a contact event (switched on or off by it).
+
+    Before :meth:`responding` turns true (the stimulus' latency), the source drives no
+    growth: the loop gives it ``beta = A_star = 0``.
     """
 
     stimulus_type: str
@@ -62,6 +73,10 @@ class AuxinSource(Protocol):
 
     @property
     def waiting(self) -> bool: ...
+
+    def responding(self, t: float, left: bool = False) -> bool:
+        """Whether growth responds to this source at time ``t`` (after its latency;
+        ``left``: just before ``t``)."""
 
     def coefficients(self, ctx: Context) -> np.ndarray:
         """The auxin at every rod node, ``(n, K)`` coefficients over ``fields``."""
@@ -128,9 +143,21 @@ class DriftSource:
         self.beta = spec.C * section.I1 * Q**2 / (spec.k * dC)
         self.A_star = dC / (Q * section.area) if spec.A_star is None else spec.A_star
         self.g = sc.mechanics.g
+        self.lag = Latency(spec.latency, 0.0, BREAKPOINT_SNAP * sc.time.dt)
+        # with a latency, f at every node is read ``latency`` back: its history
+        self._hist = DelayLine(2 * sc.rod.nodes, 1.5 * spec.latency) if self.lag else None
+
+    def responding(self, t: float, left: bool = False) -> bool:
+        return self.lag.responding(t, left)
 
     def _f(self, ctx) -> np.ndarray:
-        return gravity_in_sections(self.g, ctx.shape)
+        f = gravity_in_sections(self.g, ctx.shape)
+        if not self.lag:
+            return f
+        if ctx.accepted:
+            self._hist.push(ctx.t, f.ravel())
+        tq = max(self.lag.time(ctx.t), 0.0)
+        return self._hist.sample_at(tq, ctx.t, f.ravel()).reshape(f.shape)
 
     def coefficients(self, ctx) -> np.ndarray:
         return self.response.weights(self._f(ctx))
@@ -178,9 +205,15 @@ class AxialSource:
         self.A_star = 0.0  # linear profiles carry no mean auxin
         self.fields = modes.fields
         self.active = not getattr(spec, "from_contact", False)
+        # a touch waiting for its contact starts when it happens
+        self.lag = Latency(spec.latency, 0.0 if self.active else math.inf,
+                           BREAKPOINT_SNAP * sc.time.dt)
         self._light = None
+        self._hist = None
         if isinstance(spec, Phototropism):
             self._light = LightSignal(spec, sc.rod.radius)  # light direction and intensity
+            if self.lag:
+                self._hist = DelayLine(2, 1.5 * spec.latency)  # the tip signal's history
             self._build(S_c=float(S[-1]))
         elif isinstance(spec, Nutation):
             self._build(S_c=float(S[-1]) if spec.source is None else spec.source)
@@ -208,6 +241,9 @@ class AxialSource:
     def waiting(self) -> bool:
         return getattr(self.spec, "until", None) == "contact" or not self.active
 
+    def responding(self, t: float, left: bool = False) -> bool:
+        return self.lag.responding(t, left)
+
     def on_contact(self, S_c: float, psi: float, t: float, ctx) -> None:
         """``until = "contact"``: the source data stop; ``from_contact``: it starts."""
         if getattr(self.spec, "until", None) == "contact":
@@ -220,6 +256,7 @@ class AxialSource:
         self.spec = dataclasses.replace(self.spec, contact=S_c, angle=psi, from_contact=False)
         self._build(S_c)
         self.active = True
+        self.lag = Latency(self.spec.latency, t, self.lag.tol)
         self.transport.steady(self._profile(t, ctx))
         self._started = True
 
@@ -235,12 +272,15 @@ class AxialSource:
             return np.zeros(self.transport.K)
         if isinstance(sp, Phototropism):
             sig = self._light.signal(t, ctx.shape)  # I(t) (e.d1, e.d2) at the tip
+            if self._hist is not None:  # as it was ``latency`` earlier
+                sig = self._hist.sample_at(max(self.lag.time(t), 0.0), t, sig)
             a1, a2 = -sig[0], -sig[1]
         elif isinstance(sp, Nutation):
-            th = float(oscillator_phase(sp, t))
+            th = float(oscillator_phase(sp, self.lag.time(t)))
             a1, a2 = math.cos(th), math.sin(th)
         else:
-            amp = -touch_amplitude(sp, t)  # as the closed form: SI Eq. 61
+            # as the closed form: SI Eq. 61, the touch as it was ``latency`` earlier
+            amp = -touch_amplitude(sp, max(self.lag.time(t), self.lag.t0))
             a1, a2 = amp * math.cos(sp.angle), amp * math.sin(sp.angle)
         return self.transport.profile(a1, a2)
 
@@ -252,6 +292,8 @@ class AxialSource:
         self._pending = None
 
     def coefficients(self, ctx) -> np.ndarray:
+        if self._hist is not None and ctx.accepted:
+            self._hist.push(ctx.t, self._light.signal(ctx.t, ctx.shape))
         if not self._started:
             if self.active:
                 self.transport.steady(self._profile(ctx.t, ctx))

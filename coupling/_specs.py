@@ -328,6 +328,9 @@ class Gravitropism:
     C_out: float = spec_field(0.5, check=nonnegative, doc="fem: central sink per section")
     r0: float | None = spec_field(None, check=positive, doc="fem: ring radius (default a/2)")
     A_star: float | None = spec_field(None, doc="fem: growth threshold (default mean auxin)")
+    latency: float = spec_field(0.0, check=nonnegative, doc="lag before the response starts: "
+                                "none before t = latency (counted from the stimulus' start), "
+                                "then the response to the stimulus as it was latency earlier")
     type: str = spec_field("gravitropism")
 
     def __post_init__(self):
@@ -345,6 +348,9 @@ class Phototropism:
     light: Light = spec_field()
     Q: float = spec_field(0.0, check=nonnegative, doc="turnover")
     intensity: str = spec_field("constant", check=one_of("constant", "day-night"))
+    latency: float = spec_field(0.0, check=nonnegative, doc="lag before the response starts: "
+                                "none before t = latency (counted from the stimulus' start), "
+                                "then the response to the stimulus as it was latency earlier")
     type: str = spec_field("phototropism")
 
     def __post_init__(self):
@@ -368,6 +374,9 @@ class Nutation:
     omega_hat: float = spec_field(0.0)
     until: str | None = spec_field(None, check=one_of("contact"),
                                    doc="'contact': switched off at the first pole contact")
+    latency: float = spec_field(0.0, check=nonnegative, doc="lag before the response starts: "
+                                "none before t = latency (counted from the stimulus' start), "
+                                "then the response to the stimulus as it was latency earlier")
     type: str = spec_field("nutation")
 
 
@@ -388,6 +397,9 @@ class Thigmotropism:
     from_contact: bool = spec_field(False, doc="switched on at the first pole contact, with "
                                     "contact and angle taken from it; the stem below S_c "
                                     "then holds its shape (SI Sec. 8G)")
+    latency: float = spec_field(0.0, check=nonnegative, doc="lag before the response starts: "
+                                "none before t = latency (counted from the stimulus' start), "
+                                "then the response to the stimulus as it was latency earlier")
     type: str = spec_field("thigmotropism")
 
 
