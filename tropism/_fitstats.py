@@ -699,38 +699,68 @@ def fit_least_squares(
         raise FitError(sorted(bad)[0], "is set by the fit itself, not through options")
     mapper = map if map is not None else builtins.map
     n, p = y.size, len(params)
-    dof = n - p
     pr = _Problem(model, y, sg, params, loss, float(f_scale), options or {})
-    keys = [q.key for q in params]
 
-    z0s = _start_points(params, starts, sampler, seed)
-    outs = list(mapper(_run_start, [_StartTask(pr, z0) for z0 in z0s]))
-    reports = [StartReport(start=pr.values(z0), value=pr.values(o["z"]), cost=o["cost"],
-                           converged=o["status"] > 0, status=o["status"],
-                           message=o["message"], nfev=o["nfev"])
-               for z0, o in zip(z0s, outs, strict=True)]
-    ok = [i for i, o in enumerate(outs) if o["res"] is not None]
-    if not ok:
-        raise FitError("fit", "every start failed: " + "; ".join(
-            sorted({o["message"] for o in outs})))
-    ib = min(ok, key=lambda i: outs[i]["cost"])
-    best = outs[ib]
-    res = best["res"]
-    zhat = best["z"]
-    nfev_total = sum(o["nfev"] for o in outs)
-    warns = []
-
+    reports, best, nfev_total = _multistart(pr, starts, sampler, seed, mapper)
+    res, zhat = best["res"], best["z"]
     r = res.fun  # weighted residuals (model - y)/sigma at the optimum
     if loss == "linear":
         J = res.jac
-    else:
+    else:  # scipy's jac is then rescaled by the loss: the raw one is needed
         pr.calls = 0
         rel = (options or {}).get("diff_step") or math.sqrt(np.finfo(float).eps)
         J = _fd_jacobian(pr.residuals, zhat, r, pr.lo, pr.hi, rel)
         nfev_total += pr.calls
     J = np.asarray(J.todense() if hasattr(J, "todense") else J, float)
-    cov_i, rank, sv, null, kind = _covariance(J, r, loss, float(f_scale), n, p, sg is not None)
+    un = _uncertainty(pr, zhat, J, r, corr_max, confidence)
+    warns = un["warnings"]
+    ci, traces = list(un["wald"]), [None] * p
+    if profile:
+        prof = _profiles(pr, zhat, un["se_internal"], r, float(res.cost), profile_test,
+                         confidence, profile_steps, profile_refine, mapper)
+        nfev_total += prof["nfev"]
+        for i in range(p):
+            ci[i], traces[i] = prof["ci"][i], prof["traces"][i]
+            un["reasons"][i].extend(prof["reasons"][i])
+        warns.extend(prof["warnings"])
+    local = profile and prof["lower_cost"]
+    estimates = {}
+    for i, q in enumerate(params):
+        rs = list(dict.fromkeys(un["reasons"][i]))
+        estimates[q.key] = ParamEstimate(
+            key=q.key, value=float(q.from_internal(zhat[i])), stderr=float(un["se"][i]),
+            ci95=ci[i], wald95=un["wald"][i], identifiable=not rs, reason="; ".join(rs),
+            profile=traces[i])
+    gof = _goodness(y, r, sg, p)
+    return FitStats(
+        keys=[q.key for q in params], x=pr.values(zhat), params=estimates, cov=un["cov"],
+        cov_internal=un["cov_internal"], correlation=un["corr"], covariance=un["kind"],
+        rank=un["rank"], singular_values=un["sv"], n=n, p=p, dof=n - p, **gof,
+        cost=float(res.cost), loss=loss, f_scale=float(f_scale),
+        converged=bool(res.status > 0) and not local, status=int(res.status),
+        message=str(res.message) + (" (a profile found a lower cost)" if local else ""),
+        nfev=int(best["nfev"]), nfev_total=int(nfev_total), data=y,
+        sigma=sg, starts=reports, warnings=warns)
 
+
+def _multistart(pr: _Problem, starts: int, sampler: str, seed: int, mapper):
+    """Run every start; the reports, the best outcome and the model evaluations."""
+    z0s = _start_points(pr.params, starts, sampler, seed)
+    outs = list(mapper(_run_start, [_StartTask(pr, z0) for z0 in z0s]))
+    reports = [StartReport(start=pr.values(z0), value=pr.values(o["z"]), cost=o["cost"],
+                           converged=o["status"] > 0, status=o["status"],
+                           message=o["message"], nfev=o["nfev"])
+               for z0, o in zip(z0s, outs, strict=True)]
+    ok = [o for o in outs if o["res"] is not None]
+    if not ok:
+        raise FitError("fit", "every start failed: " + "; ".join(
+            sorted({o["message"] for o in outs})))
+    return reports, min(ok, key=lambda o: o["cost"]), sum(o["nfev"] for o in outs)
+
+
+def _goodness(y, r, sg, p) -> dict:
+    """SSR, chi2, R^2, RMSE, AIC, BIC (the formulas are in :class:`FitStats`)."""
+    n = y.size
     mhat = y + (r if sg is None else r * sg)
     resid = y - mhat
     ssr = float(resid @ resid)
@@ -741,8 +771,19 @@ def fit_least_squares(
         aic, bic = ll + 2 * (p + 1), ll + (p + 1) * math.log(n)
     else:
         aic, bic = chi2 + 2 * p, chi2 + p * math.log(n)
+    return dict(ssr=ssr, chi2=chi2, reduced_chi2=chi2 / (n - p) if chi2 is not None else None,
+                sigma_hat=math.sqrt(ssr / (n - p)), r2=1.0 - ssr / sst if sst > 0 else math.nan,
+                rmse=math.sqrt(ssr / n), aic=aic, bic=bic, model=mhat, residuals=resid)
 
-    # values' covariance (delta method), parameters in null directions unresolved
+
+def _uncertainty(pr: _Problem, zhat, J, r, corr_max: float, confidence: float) -> dict:
+    """Covariance, standard errors, correlations and Wald intervals at the optimum, and
+    the Jacobian's reasons for non-identifiability."""
+    params, n, p = pr.params, r.size, len(pr.params)
+    keys = [q.key for q in params]
+    sigma_known = pr.sigma is not None
+    cov_i, rank, sv, null, kind = _covariance(J, r, pr.loss, pr.f_scale, n, p, sigma_known)
+    # values' covariance (delta method); parameters in null directions unresolved
     dz = np.array([q.dvalue_dz(z) for q, z in zip(params, zhat, strict=True)], float)
     cov = cov_i * np.outer(dz, dz)
     in_null = np.zeros(p, bool)
@@ -768,97 +809,84 @@ def fit_least_squares(
             if k != i and np.isfinite(corr[i, k]) and abs(corr[i, k]) > corr_max:
                 reasons[i].append(f"|correlation| with {keys[k]} = {abs(corr[i, k]):.4f} "
                                   f"> {corr_max:g}")
+    warns = []
     for i, q in enumerate(params):
         tol = _AT_BOUND * (pr.hi[i] - pr.lo[i])
         if zhat[i] <= pr.lo[i] + tol or zhat[i] >= pr.hi[i] - tol:
             side = "lower" if zhat[i] <= pr.lo[i] + tol else "upper"
             warns.append(f"{q.key} is at its {side} bound: its standard error assumes an "
                          "interior optimum")
-
-    sigma_known = sg is not None
-    qw = (stats.norm.ppf(0.5 + confidence / 2) if sigma_known or loss != "linear"
-          else stats.t.ppf(0.5 + confidence / 2, dof))
+    qw = (stats.norm.ppf(0.5 + confidence / 2) if sigma_known or pr.loss != "linear"
+          else stats.t.ppf(0.5 + confidence / 2, n - p))
     wald = [(float(q.from_internal(zhat[i] - qw * se_i[i])),
              float(q.from_internal(zhat[i] + qw * se_i[i]))) if np.isfinite(se_i[i])
             else (q.lower, q.upper) for i, q in enumerate(params)]
+    return dict(cov=cov, cov_internal=cov_i, corr=corr, kind=kind, rank=rank, sv=sv,
+                se=se, se_internal=se_i, reasons=reasons, warnings=warns, wald=wald)
 
-    ci = list(wald)
-    traces: list[ProfileTrace | None] = [None] * p
-    if profile:
-        scale = 1.0
-        if loss != "linear":
-            zsq = (r / f_scale) ** 2
-            _, d1, d2 = _rho(zsq, loss)
-            psi, psi_prime = d1 * r, np.maximum(d1 + 2.0 * d2 * zsq, 0.0)
-            scale = float(psi_prime.sum() / (psi @ psi)) * dof / n
-            dev_kind, thr = "robust", float(stats.chi2.ppf(confidence, 1))
-        elif sigma_known:
-            dev_kind, thr = "chi2", float(stats.chi2.ppf(confidence, 1))
-        elif profile_test == "f":
-            dev_kind, thr = "f", float(stats.f.ppf(confidence, 1, dof))
-        else:
-            dev_kind, thr = "lr", float(stats.chi2.ppf(confidence, 1))
-        tasks = []
-        for i in range(p):
-            span = pr.hi[i] - pr.lo[i]
-            h0 = _PROFILE_DRHO * se_i[i] if np.isfinite(se_i[i]) and se_i[i] > 0 else span / 20
-            h0 = min(h0, span / 4)
-            for d in (-1, 1):
-                tasks.append(_ProfileTask(pr, i, d, zhat.copy(), h0, float(res.cost),
-                                          dev_kind, n, thr, profile_steps, profile_refine,
-                                          scale))
-        sides = list(mapper(_run_profile_side, tasks))
-        for i, q in enumerate(params):
-            lo_s, hi_s = sides[2 * i], sides[2 * i + 1]
-            bounds_ci = []
-            for sd, d in ((lo_s, -1), (hi_s, 1)):
-                nfev_total += sd["nfev"]
-                name = "upper" if d > 0 else "lower"
-                bval = q.upper if d > 0 else q.lower
-                if sd["status"] == "closed":
-                    bounds_ci.append(float(q.from_internal(sd["z_cross"])))
-                    continue
-                bounds_ci.append(bval)
-                dev_b = float(sd["deviance"][-1])
-                if sd["status"] == "at-bound":
-                    reasons[i].append(f"estimate at the {name} bound {bval:g}: the interval "
-                                      "is one-sided")
-                elif sd["status"] == "failed":
-                    reasons[i].append(f"profile towards the {name} bound failed: "
-                                      f"{sd['message']}")
-                elif sd["status"] == "bound" and dev_b < _FLAT_SHARE * thr:
-                    reasons[i].append(f"profile flat: deviance {dev_b:.3g} at the {name} "
-                                      f"bound {bval:g} ({thr:.3g} needed)")
-                elif sd["status"] == "bound":
-                    word = "below" if d > 0 else "above"
-                    reasons[i].append(f"profile does not close {word} the {name} bound "
-                                      f"{bval:g}: deviance {dev_b:.3g} < {thr:.3g}")
-                else:
-                    reasons[i].append(f"profile not closed after {profile_steps} steps "
-                                      f"towards the {name} bound (deviance {dev_b:.3g})")
-            ci[i] = (bounds_ci[0], bounds_ci[1])
-            zz = np.concatenate([lo_s["z"][::-1], hi_s["z"][1:]])
-            dd = np.concatenate([lo_s["deviance"][::-1], hi_s["deviance"][1:]])
-            o = np.argsort(zz)
-            traces[i] = ProfileTrace(value=q.from_internal(zz[o]), deviance=dd[o], threshold=thr)
-            if min(float(np.min(lo_s["deviance"])), float(np.min(hi_s["deviance"]))) < -_DEV_TOL:
-                warns.append(f"the profile of {q.key} found a lower cost than the optimum "
-                             "(a local one): use more starts")
 
-    estimates = {}
+def _profiles(pr: _Problem, zhat, se_i, r, cost_min: float, profile_test: str,
+              confidence: float, max_steps: int, refine: int, mapper) -> dict:
+    """Profile-likelihood intervals: both sides of every parameter as independent tasks."""
+    params, n, p = pr.params, r.size, len(pr.params)
+    dof = n - p
+    thr = float(stats.chi2.ppf(confidence, 1))
+    scale = 1.0
+    if pr.loss != "linear":
+        zsq = (r / pr.f_scale) ** 2
+        _, d1, d2 = _rho(zsq, pr.loss)
+        psi, psi_prime = d1 * r, np.maximum(d1 + 2.0 * d2 * zsq, 0.0)
+        scale = float(psi_prime.sum() / (psi @ psi)) * dof / n
+        dev_kind = "robust"
+    elif pr.sigma is not None:
+        dev_kind = "chi2"
+    elif profile_test == "f":
+        dev_kind, thr = "f", float(stats.f.ppf(confidence, 1, dof))
+    else:
+        dev_kind = "lr"
+    tasks = []
+    for i in range(p):
+        span = pr.hi[i] - pr.lo[i]
+        h0 = _PROFILE_DRHO * se_i[i] if np.isfinite(se_i[i]) and se_i[i] > 0 else span / 20
+        for d in (-1, 1):
+            tasks.append(_ProfileTask(pr, i, d, zhat.copy(), min(h0, span / 4), cost_min,
+                                      dev_kind, n, thr, max_steps, refine, scale))
+    sides = list(mapper(_run_profile_side, tasks))
+    out = {"ci": [], "traces": [], "reasons": [[] for _ in range(p)], "warnings": [],
+           "nfev": sum(sd["nfev"] for sd in sides), "lower_cost": False}
     for i, q in enumerate(params):
-        rs = list(dict.fromkeys(reasons[i]))
-        estimates[q.key] = ParamEstimate(
-            key=q.key, value=float(q.from_internal(zhat[i])), stderr=float(se[i]),
-            ci95=ci[i], wald95=wald[i], identifiable=not rs, reason="; ".join(rs),
-            profile=traces[i])
-    return FitStats(
-        keys=keys, x=pr.values(zhat), params=estimates, cov=cov, cov_internal=cov_i,
-        correlation=corr, covariance=kind, rank=rank, singular_values=sv, n=n, p=p,
-        dof=dof, ssr=ssr, chi2=chi2, reduced_chi2=chi2 / dof if chi2 is not None else None,
-        sigma_hat=math.sqrt(ssr / dof), r2=1.0 - ssr / sst if sst > 0 else math.nan,
-        rmse=math.sqrt(ssr / n), aic=aic, bic=bic, cost=float(res.cost), loss=loss,
-        f_scale=float(f_scale), converged=bool(res.status > 0), status=int(res.status),
-        message=str(res.message), nfev=int(best["nfev"]), nfev_total=int(nfev_total),
-        data=y, model=mhat, residuals=resid, sigma=sg, starts=reports, warnings=warns)
-
+        lo_s, hi_s = sides[2 * i], sides[2 * i + 1]
+        ends = []
+        for sd, d in ((lo_s, -1), (hi_s, 1)):
+            name = "upper" if d > 0 else "lower"
+            bval = q.upper if d > 0 else q.lower
+            if sd["status"] == "closed":
+                ends.append(float(q.from_internal(sd["z_cross"])))
+                continue
+            ends.append(bval)
+            dev_b = float(sd["deviance"][-1])
+            if sd["status"] == "at-bound":
+                why = f"estimate at the {name} bound {bval:g}: the interval is one-sided"
+            elif sd["status"] == "failed":
+                why = f"profile towards the {name} bound failed: {sd['message']}"
+            elif sd["status"] == "bound" and dev_b < _FLAT_SHARE * thr:
+                why = (f"profile flat: deviance {dev_b:.3g} at the {name} bound {bval:g} "
+                       f"({thr:.3g} needed)")
+            elif sd["status"] == "bound":
+                why = (f"profile does not close {'below' if d > 0 else 'above'} the {name} "
+                       f"bound {bval:g}: deviance {dev_b:.3g} < {thr:.3g}")
+            else:
+                why = (f"profile not closed after {max_steps} steps towards the {name} "
+                       f"bound (deviance {dev_b:.3g})")
+            out["reasons"][i].append(why)
+        out["ci"].append((ends[0], ends[1]))
+        zz = np.concatenate([lo_s["z"][::-1], hi_s["z"][1:]])
+        dd = np.concatenate([lo_s["deviance"][::-1], hi_s["deviance"][1:]])
+        o = np.argsort(zz)
+        out["traces"].append(ProfileTrace(value=q.from_internal(zz[o]), deviance=dd[o],
+                                          threshold=thr))
+        if float(dd.min()) < -_DEV_TOL:
+            out["lower_cost"] = True
+            out["warnings"].append(f"the profile of {q.key} found a lower cost than the "
+                                   "optimum (a local one): use more starts")
+    return out
