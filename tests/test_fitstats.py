@@ -458,3 +458,25 @@ def test_bad_fit_input_is_refused_naming_the_key(change, key):
     with pytest.raises(FitError) as err:
         fit_least_squares(model, data, params, **args)
     assert err.value.key == key
+
+
+def test_profile_of_a_linear_model_is_the_exact_t_interval(rng):
+    """For ``y = a + b t`` (linear in the parameters) the profile deviances are exact
+    functions of the t statistic: the ``"f"`` interval, ``(n-p)(SSR/SSR_min - 1) =
+    F(1, n-p)_0.95``, is the Student-t (Wald) interval; the ``"lr"`` one,
+    ``n log(SSR/SSR_min) = chi2(1)_0.95``, is it scaled by
+    ``sqrt((n-p)(exp(q/n) - 1)) / t_0.975`` (slightly narrower: 0.937 coverage at n = 25).
+    Tolerance: the crossing's interpolation, 1e-4 of the width."""
+    t = np.linspace(0.0, 5.0, 25)
+    y = 1.0 + 0.5 * t + rng.normal(0.0, 0.3, t.size)
+    ps = [Parameter("a", -10, 10), Parameter("b", -10, 10)]
+    f = fit_least_squares(lambda x: x[0] + x[1] * t, y, ps, profile_test="f")
+    lr = fit_least_squares(lambda x: x[0] + x[1] * t, y, ps, profile_test="lr")
+    dof, q = t.size - 2, stats.chi2.ppf(0.95, 1)
+    shrink = math.sqrt(dof * (math.exp(q / t.size) - 1.0)) / stats.t.ppf(0.975, dof)
+    for k in ("a", "b"):
+        pe = f.params[k]
+        width = pe.wald95[1] - pe.wald95[0]
+        assert pe.ci95 == pytest.approx(pe.wald95, abs=1e-4 * width)
+        half = np.array(lr.params[k].ci95) - pe.value
+        assert half == pytest.approx((np.array(pe.wald95) - pe.value) * shrink, rel=1e-4)
