@@ -480,3 +480,22 @@ def test_profile_of_a_linear_model_is_the_exact_t_interval(rng):
         assert pe.ci95 == pytest.approx(pe.wald95, abs=1e-4 * width)
         half = np.array(lr.params[k].ci95) - pe.value
         assert half == pytest.approx((np.array(pe.wald95) - pe.value) * shrink, rel=1e-4)
+
+
+def test_autocorrelated_residuals_are_flagged(rng):
+    """AR(1) noise (rho = 0.9) on a time series: the lag-1 autocorrelation of the
+    residuals is estimated (within 0.2 of 0.9: its scatter at n = 200 is ~0.03, plus the
+    fit's own bias) and the fit warns that its uncertainties are too narrow; white noise
+    gives |lag-1| < 0.2 (~3/sqrt(n)) and no warning."""
+    t = np.linspace(0.1, 8.0, 200)
+    e = np.empty(t.size)
+    e[0] = rng.normal()
+    for i in range(1, t.size):
+        e[i] = 0.9 * e[i - 1] + math.sqrt(1 - 0.81) * rng.normal()
+    red = fit_least_squares(rise(t), rise(t)([2.0, 1.5]) + 0.05 * e, rise_params(),
+                            profile=False)
+    assert abs(red.autocorr - 0.9) < 0.2
+    assert any("autocorrelated" in w for w in red.warnings)
+    white = fit_least_squares(rise(t), noisy(rng, t), rise_params(), profile=False)
+    assert abs(white.autocorr) < 0.2
+    assert not any("autocorrelated" in w for w in white.warnings)

@@ -56,6 +56,10 @@ _DEV_TOL = 1e-2
 # the threshold: one refinement does it on a smooth profile; a kinked one (another
 # parameter reaching its bound) needs a few.
 _CROSS_TOL = 1e-3
+# Lag-1 autocorrelation of the residuals above which the fit warns that its independent-
+# error uncertainties are too narrow: for n ~ 25-250 independent residuals the lag-1
+# estimate scatters by ~1/sqrt(n) < 0.2, so 0.5 is far outside chance.
+_AUTOCORR = 0.5
 # An estimate this close to a bound (relative to the internal range) is on it: the
 # trust-region reflective iterates stay strictly inside, ~1e-10 from an active bound.
 _AT_BOUND = 1e-6
@@ -215,6 +219,7 @@ class FitStats:
     chi2: float | None
     reduced_chi2: float | None
     sigma_hat: float  # sqrt(SSR/dof) (unweighted residual scale)
+    autocorr: float  # lag-1 autocorrelation of the weighted residuals, in the data's order
     r2: float
     rmse: float
     aic: float
@@ -266,7 +271,8 @@ class FitStats:
         if detail:
             out.update(
                 reduced_chi2=_num(self.reduced_chi2), chi2=_num(self.chi2),
-                ssr=_num(self.ssr), sigma_hat=_num(self.sigma_hat), loss=self.loss,
+                ssr=_num(self.ssr), sigma_hat=_num(self.sigma_hat),
+                autocorr=_num(self.autocorr), loss=self.loss,
                 f_scale=self.f_scale, covariance=self.covariance, rank=self.rank,
                 nfev_total=self.nfev_total, message=self.message,
                 warnings=list(self.warnings),
@@ -732,6 +738,13 @@ def fit_least_squares(
             ci95=ci[i], wald95=un["wald"][i], identifiable=not rs, reason="; ".join(rs),
             profile=traces[i])
     gof = _goodness(y, r, sg, p)
+    rho = gof["autocorr"]
+    if rho > _AUTOCORR:
+        warns.append(f"the residuals are autocorrelated (lag-1 {rho:.2f}, in the data's order): "
+                     "the standard errors and intervals assume independent errors and are "
+                     f"too narrow, by ~sqrt((1 + rho)/(1 - rho)) = "
+                     f"{math.sqrt((1 + rho) / (1 - rho)):.1f}x for AR(1) errors, more for a "
+                     "systematic misfit")
     return FitStats(
         keys=[q.key for q in params], x=pr.values(zhat), params=estimates, cov=un["cov"],
         cov_internal=un["cov_internal"], correlation=un["corr"], covariance=un["kind"],
@@ -771,7 +784,11 @@ def _goodness(y, r, sg, p) -> dict:
         aic, bic = ll + 2 * (p + 1), ll + (p + 1) * math.log(n)
     else:
         aic, bic = chi2 + 2 * p, chi2 + p * math.log(n)
-    return dict(ssr=ssr, chi2=chi2, reduced_chi2=chi2 / (n - p) if chi2 is not None else None,
+    rc = r - r.mean()
+    den = float(rc @ rc)
+    autocorr = float(rc[1:] @ rc[:-1]) / den if den > 0 and n > 2 else math.nan
+    return dict(autocorr=autocorr, ssr=ssr, chi2=chi2,
+                reduced_chi2=chi2 / (n - p) if chi2 is not None else None,
                 sigma_hat=math.sqrt(ssr / (n - p)), r2=1.0 - ssr / sst if sst > 0 else math.nan,
                 rmse=math.sqrt(ssr / n), aic=aic, bic=bic, model=mhat, residuals=resid)
 
