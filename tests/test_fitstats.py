@@ -148,7 +148,8 @@ def test_coverage_of_95_intervals(known_sigma):
     profile-likelihood and Wald intervals of A and tau each cover the truth 90-99% of the
     time; with the noise estimated, the deviance is n log(SSR/SSR_min) and Wald uses
     Student's t(n - p), with it known chi2 - chi2_min and the normal quantile. The seed is
-    the suite's (conftest, 20201)."""
+    the suite's (conftest, 20201). ~2 s on a free core: the time is printed, not
+    asserted (a wall-clock bound fails on a loaded machine, not on slow code)."""
     t0 = time.perf_counter()
     rates = _coverage(known_sigma, 20201, N_REPLICATES)
     elapsed = time.perf_counter() - t0
@@ -157,7 +158,6 @@ def test_coverage_of_95_intervals(known_sigma):
         for k, rate in zip(("A", "tau"), rates[kind], strict=True):
             assert COVERAGE_RANGE[0] <= rate <= COVERAGE_RANGE[1], \
                 f"{kind} interval of {k} covers {rate:.2f} (oracle {rates['oracle']})"
-    assert elapsed < 20.0
 
 
 @pytest.mark.slow
