@@ -22,7 +22,7 @@ import time
 
 import numpy as np
 
-from tissue import DriftOperator, DriftParams, DriftResponse, disk
+from tissue import DriftOperator, DriftParams, DriftResponse, disk, wall_layer
 
 
 def timed(fn, repeat: int) -> float:
@@ -52,7 +52,7 @@ def main(argv=None) -> int:
     print(f"{'h':>7} {'dofs':>7} {'assemble':>9} {'solve':>8} {'resp(rot)':>10} "
           f"{'resp(grid)':>10} {'moments200':>10} {'weights200':>10}")
     for h in hs:
-        s = disk(1.0, h, ring=0.8, wall_layer=min(h, max(D, k * h / 40) / (2 * k)))
+        s = disk(1.0, h, ring=0.8, wall_layer=wall_layer(D, k, h))
         t_asm = timed(lambda s=s: DriftOperator(s, params), args.repeat)
         op = DriftOperator(s, params, cache=1)
         dirs = iter(rng.uniform(-0.7, 0.7, (10 * args.repeat, 2)))

@@ -15,6 +15,7 @@ from tissue import (
     ellipse,
     from_triangles,
     solve_drift,
+    wall_layer,
 )
 
 from .analytical_tissue import drift_disk_f0, drift_disk_limit_D0, manufactured_drift
@@ -146,7 +147,7 @@ def test_closed_form_holds_when_the_auxin_decays_before_the_wall():
     a, r0, k, Q = 1.0, 0.5, 0.05, 1.0
     f = np.array([0.0, 1.0])
     for D in (1e-3, 0.0):
-        s = disk(a, 0.05, ring=r0, wall_layer=max(D, k * 0.05 / 40) / (2 * k))
+        s = disk(a, 0.05, ring=r0, wall_layer=wall_layer(D, k, 0.05))
         sol = solve_drift(s, DriftParams(k=k, Q=Q, r0=r0, C_in=1.0, C_out=0.4, D=D), f)
         closed = k * f[1] * 0.6 / Q**2
         assert abs(sol.M2 / closed - 1) < 1e-3
@@ -233,3 +234,27 @@ def test_ring_outside_the_section_names_r0():
     with pytest.raises(TissueError) as err:
         solve_drift(disk(1.0, 0.1), DriftParams(1.0, 1.0, 0.5, 1.0, 0.5), (0, 1, 2))
     assert err.value.key == "f"
+
+
+@pytest.mark.parametrize("D, k, h", [(0.1, 1.0, 0.05), (1e-3, 1.0, 0.05), (0.0, 1.0, 0.05),
+                                     (0.01, 0.3, 0.1)])
+def test_wall_layer_makes_a_mesh_that_resolves_max_D_and_kh_over_40(D, k, h):
+    """``wall_layer(D, k, h) = min(h, max(D, k h/40)/(2 k))`` is the inverse of
+    ``D_res = k max(2 t_w, h_w/40)``: a disk graded with it resolves ``max(D, k h/40)``,
+    up to the height of a wall triangle over its edge, ``t cos(pi/n)`` (a relative
+    ``O(h^2)`` below the layer's radial thickness ``t``)."""
+    t = wall_layer(D, k, h)
+    assert t == min(h, max(D, k * h / 40) / (2 * k))
+    op = DriftOperator(disk(1.0, h, ring=0.5, wall_layer=t),
+                       DriftParams(k=k, Q=1.0, r0=0.5, C_in=1.0, C_out=0.0, D=D))
+    target = max(D, k * h / 40)
+    assert target * (1 - h**2) <= op.D_res <= target * (1 + 1e-12)
+
+
+def test_wall_layer_without_drift_and_bad_values():
+    assert wall_layer(0.1, 0.0, 0.05) is None
+    for args, key in (((-1.0, 1.0, 0.1), "D"), ((0.1, float("nan"), 0.1), "k"),
+                      ((0.1, 1.0, 0.0), "h")):
+        with pytest.raises(TissueError) as err:
+            wall_layer(*args)
+        assert err.value.key == key

@@ -189,3 +189,16 @@ def test_from_mesh_errors(tmp_path):
                               [("triangle", [[0, 1, 2]])])
     with pytest.raises(TissueError, match="planar"):
         from_mesh(path)
+
+
+def test_vectorised_zipper_makes_the_loops_triangles_in_the_same_order(rng):
+    """``tissue._meshing._zipper`` (a merge by ``searchsorted``) against the reference loop
+    on random closed layers, ties included (shared angles, inner first)."""
+    from tissue._meshing import _zipper, _zipper_loop
+
+    for na, nb in ((8, 8), (8, 12), (40, 44), (13, 7)):
+        ta = np.sort(rng.uniform(0, 2 * np.pi, na))
+        tb = np.sort(np.concatenate([rng.uniform(0, 2 * np.pi, nb - 2), ta[[1, 3]]]))
+        ta[0] = tb[0] = 0.0
+        ia, ib = np.arange(na), na + np.arange(nb)
+        assert np.array_equal(_zipper(ia, ta, ib, tb), _zipper_loop(ia, ta, ib, tb))

@@ -9,15 +9,16 @@ from ._drift import DriftOperator as DriftOperator
 from ._drift import DriftParams as DriftParams
 from ._drift import DriftSolution as DriftSolution
 from ._drift import solve_drift as solve_drift
+from ._drift import wall_layer as wall_layer
 from ._errors import TissueError as TissueError
+from ._meshing import disk as disk
+from ._meshing import ellipse as ellipse
 from ._modes import SectionModes as SectionModes
 from ._modes import SectionOperators as SectionOperators
 from ._modes import section_modes as section_modes
 from ._modes import section_operators as section_operators
 from ._response import DriftResponse as DriftResponse
 from ._section import Section as Section
-from ._section import disk as disk
-from ._section import ellipse as ellipse
 from ._section import from_mesh as from_mesh
 from ._section import from_triangles as from_triangles
 from ._tube import TubeTransport as TubeTransport
@@ -43,4 +44,5 @@ __all__ = [
     "from_mesh",
     "from_triangles",
     "solve_drift",
+    "wall_layer",
 ]

@@ -16,9 +16,10 @@ splits into a section part and an axial part. The section part, on the P1 space 
   of a disk only; on other sections it crosses the epidermis (meant for discs, as SI Eq.
   46).
 
-The generalised eigenproblem ``K phi = lambda M phi`` (dense; Cholesky reduction of the
-pencil, fine for a few thousand dofs) gives M-orthonormal modes ``Phi`` ``(n_dofs, n)``
-with ``Phi^T M Phi = I``; mode 0 is the constant ``1/sqrt(area)``.
+The generalised eigenproblem ``K phi = lambda M phi`` (dense, ``scipy.linalg.eigh(K, M)``;
+fine for a few thousand dofs, refused up front by :func:`check_dense_size` when it would
+not fit in memory) gives M-orthonormal modes ``Phi`` ``(n_dofs, n)`` with
+``Phi^T M Phi = I``; mode 0 is the constant ``1/sqrt(area)``.
 
 Truncation. A field ``f`` enters the axial problem only through its projection
 ``p_k = Phi_k^T M f``, and the moments ``int A, int x1 A, int x2 A`` of a state
@@ -37,6 +38,7 @@ symmetric, so the discrete ``x1`` spreads a little weight over many modes: measu
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -48,7 +50,51 @@ from skfem.helpers import dot, grad
 
 from ._errors import TissueError
 
-__all__ = ["SectionOperators", "SectionModes", "section_operators", "section_modes"]
+__all__ = ["SectionOperators", "SectionModes", "section_operators", "section_modes",
+           "check_dense_size"]
+
+#: Fixed cap of the dense section problems, bytes (the limit is the smaller of this and half
+#: the memory available when the check runs).
+DENSE_LIMIT_BYTES = 2 * 1024**3
+# Peak of the dense mode solve in n^2 doubles: K and M (overwritten by LAPACK), the
+# divide-and-conquer workspace (2 n^2), the kept eigenvectors and their weights.
+_DENSE_COPIES = 6
+
+
+def _available_bytes() -> float:
+    """``MemAvailable`` of ``/proc/meminfo`` (Linux), else ``inf`` (only the fixed cap)."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return float(line.split()[1]) * 1024.0
+    except OSError:
+        pass
+    return float("inf")
+
+
+def check_dense_size(n_dofs: int, copies: int = _DENSE_COPIES, what: str = "dense section "
+                     "eigenproblem") -> None:
+    """Refuse a dense ``(n_dofs, n_dofs)`` section problem that would not fit in memory.
+
+    The estimate is ``copies * n_dofs^2 * 8`` bytes; the limit is the smaller of
+    :data:`DENSE_LIMIT_BYTES` (2 GiB) and half of the memory available now.
+
+    Raises
+    ------
+    TissueError
+        (key ``h``: the mesh size set ``n_dofs``) with the estimate and the limit.
+    """
+    need = float(copies) * float(n_dofs) ** 2 * 8.0
+    avail = 0.5 * _available_bytes()
+    limit = min(float(DENSE_LIMIT_BYTES), avail)
+    if need > limit:
+        which = ("half the available memory" if avail < DENSE_LIMIT_BYTES
+                 else "the fixed cap tissue._modes.DENSE_LIMIT_BYTES")
+        raise TissueError("h", f"the section has {n_dofs:,} dofs: the {what} needs about "
+                               f"{need / 1e9:.3g} GB ({copies} n^2 doubles), above the limit "
+                               f"of {limit / 1e9:.3g} GB ({which}); use a coarser h "
+                               f"(at most ~{int(math.sqrt(limit / (8.0 * copies))):,} dofs)")
 
 
 @dataclass(frozen=True, eq=False)
@@ -182,15 +228,13 @@ class SectionModes:
 
 
 def _dense_modes(section, ops: SectionOperators) -> tuple[np.ndarray, np.ndarray]:
-    """All modes by Cholesky reduction ``L^-1 K L^-T y = lambda y``, ``phi = L^-T y``."""
-    M = ops.M.toarray()
-    Kd = ops.K.toarray()
-    L = np.linalg.cholesky(M)
-    Li = sla.solve_triangular(L, np.eye(M.shape[0]), lower=True)
-    A = Li @ Kd @ Li.T
-    lam, Y = np.linalg.eigh(0.5 * (A + A.T))
-    Phi = Li.T @ Y
-    # sign convention: the constant mode positive
+    """All modes of the pencil ``K phi = lambda M phi`` by LAPACK's divide-and-conquer
+    generalised symmetric solver (``scipy.linalg.eigh(K, M)``, driver ``gvd``), which
+    returns ``Phi^T M Phi = I``. The sign of each mode is LAPACK's, except the constant
+    mode, made positive."""
+    check_dense_size(section.n_dofs)
+    lam, Phi = sla.eigh(ops.K.toarray(), ops.M.toarray(), driver="gvd",
+                        overwrite_a=True, overwrite_b=True, check_finite=False)
     if Phi[:, 0].sum() < 0:
         Phi[:, 0] *= -1
     lam[0] = max(lam[0], 0.0)

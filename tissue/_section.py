@@ -15,18 +15,9 @@ and the moment vectors ``w0, w1, w2`` of the P1 space, with which ``int A = w0 @
 The only geometric error is the polygonal boundary: nodes lie on the exact curve, so the
 area and second moments of a disk or ellipse have a relative error ``O(h^2)``
 (``pi a^2 - (n/2) a^2 sin(2 pi/n) ~ pi a^2 (2 pi/n)^2/6`` for the inscribed ``n``-gon).
-
-Meshes of disks and ellipses are layered: closed curves around the centre joined by
-strips of triangles, optionally with
-
-- ``ring=r0``: a layer exactly on the circle ``r = r0``, so that a ring source sits on mesh
-  facets (its kink in the solution is then resolved and P1 converges at ``O(h^2)``, instead
-  of ``O(h^1.5)`` when the ring cuts through elements);
-- ``wall_layer=t``: layers graded geometrically from thickness ``t`` at the wall up to ``h``
-  (thin quads split in two, largest angle about 90 degrees), for wall layers of width
-  ``D/k`` in advection-dominated transport.
-
-Any other shape comes from a triangle mesh file read by meshio (:func:`from_mesh`).
+Disks and ellipses are meshed by :mod:`tissue._meshing` (layered, optionally with a ring
+of facets and wall-graded layers); any other shape comes from a triangle mesh file read by
+meshio (:func:`from_mesh`) or from arrays (:func:`from_triangles`).
 """
 
 from __future__ import annotations
@@ -41,7 +32,7 @@ from skfem import Basis, ElementTriP1, MeshTri
 
 from ._errors import TissueError
 
-__all__ = ["Section", "disk", "ellipse", "from_mesh", "from_triangles"]
+__all__ = ["Section", "from_mesh", "from_triangles"]
 
 # Gauss-Legendre rule on [0, 1] for arcs of a circle (smooth integrand on each arc).
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(4)
@@ -82,6 +73,10 @@ class Section:
     layers
         For layered disks and ellipses: node indices of each closed layer (centre node
         excluded), from the centre out, each in increasing polar angle; else ``None``.
+    wall_curve
+        For disks and ellipses: the wall ``r = wall_curve(theta)`` in the principal frame
+        (vectorised in ``theta``), on which the curved P2 elements of the drift problem put
+        their wall nodes (:mod:`tissue._quadratic`); ``None`` for meshes from files.
     """
 
     mesh: MeshTri
@@ -102,6 +97,7 @@ class Section:
     rotation: np.ndarray
     h: float
     layers: tuple[np.ndarray, ...] | None = None
+    wall_curve: object = None
 
     @property
     def n_dofs(self) -> int:
@@ -141,13 +137,10 @@ class Section:
         TissueError
             If ``x`` is outside the section.
         """
-        x = np.asarray(x, dtype=float).reshape(2, 1)
-        elem, lam = self._barycentric(x)
-        if elem is None:
+        x = _as_point(x)
+        if self._locate(x) is None:
             raise TissueError("point", f"the point {x.ravel().tolist()} is outside the section")
-        out = np.zeros(self.n_dofs)
-        np.add.at(out, self.mesh.t[:, elem[0]], lam[:, 0])
-        return out
+        return self.basis.point_source(x[:, 0])
 
     def ring_load(self, r0: float) -> np.ndarray:
         """Load vector ``(n_dofs,)`` of the unit ring measure on the circle ``r = r0``.
@@ -163,7 +156,10 @@ class Section:
         TissueError
             (key ``"r0"``) if ``r0 <= 0`` or the circle leaves the section.
         """
-        r0 = float(r0)
+        try:
+            r0 = float(r0)
+        except (TypeError, ValueError):
+            raise TissueError("r0", f"must be a positive number, got {r0!r}") from None
         if not math.isfinite(r0) or r0 <= 0.0:
             raise TissueError("r0", f"must be positive, got {r0}")
         out = np.zeros(self.n_dofs)
@@ -183,14 +179,15 @@ class Section:
         ta, dt = ta[keep], (tb - ta)[keep]
         th = ta[:, None] + dt[:, None] * _GL_X[None, :]  # (n_arcs, 4)
         mid = r0 * np.stack([np.cos(ta + 0.5 * dt), np.sin(ta + 0.5 * dt)])
-        elem, _ = self._barycentric(mid)
-        if elem is None:
+        if self._locate(mid) is None:
             raise TissueError("r0", f"the ring r0 = {r0} leaves the section")
         pts = r0 * np.stack([np.cos(th.ravel()), np.sin(th.ravel())])
-        e_rep = np.repeat(elem, _GL_X.size)
-        lam = self._barycentric_in(pts, e_rep)
         wq = (r0 * dt[:, None] * _GL_W[None, :]).ravel()
-        np.add.at(out, self.mesh.t[:, e_rep], lam * wq)
+        # each arc lies in one element, where the P1 field is smooth: skfem's probes give
+        # phi_i at the Gauss points, (n_points, n_dofs), in chunks (a point its element
+        # finder misses among the 5 nearest centroids is searched for in every element)
+        for i in range(0, wq.size, 256):
+            out += self.basis.probes(pts[:, i:i + 256]).T @ wq[i:i + 256]
         return out / (2 * np.pi * r0)
 
     def _circle_cuts(self, r0: float) -> np.ndarray:
@@ -214,28 +211,26 @@ class Section:
     def _finder(self):
         return self.mesh.element_finder()
 
-    def _barycentric(self, x: np.ndarray):
-        """Element ``(m,)`` containing each point of ``x`` ``(2, m)`` and the barycentric
-        coordinates ``(3, m)``; ``(None, None)`` if a point is outside."""
+    def _locate(self, x: np.ndarray) -> np.ndarray | None:
+        """Elements ``(m,)`` containing the points ``x`` ``(2, m)``, or ``None`` if one is
+        outside the section (skfem's element finder raises ``ValueError`` then)."""
         try:
             elem = np.asarray(self._finder(x[0], x[1]), dtype=int)
         except ValueError:
-            return None, None
+            return None
         if elem.size != x.shape[1] or np.any(elem < 0):
-            return None, None
-        lam = self._barycentric_in(x, elem)
-        if np.any(lam < -1e-9):
-            return None, None
-        return elem, lam
+            return None
+        return elem
 
-    def _barycentric_in(self, x: np.ndarray, elem: np.ndarray) -> np.ndarray:
-        p, t = self.mesh.p, self.mesh.t[:, elem]
-        p0, p1, p2 = p[:, t[0]], p[:, t[1]], p[:, t[2]]
-        u, v, r = p1 - p0, p2 - p0, x - p0
-        det = u[0] * v[1] - u[1] * v[0]
-        l1 = (r[0] * v[1] - r[1] * v[0]) / det
-        l2 = (u[0] * r[1] - u[1] * r[0]) / det
-        return np.stack([1.0 - l1 - l2, l1, l2])
+
+def _as_point(x) -> np.ndarray:
+    try:
+        x = np.asarray(x, dtype=float)
+    except (TypeError, ValueError):
+        raise TissueError("point", f"need two finite coordinates, got {x!r}") from None
+    if x.size != 2 or not np.all(np.isfinite(x)):
+        raise TissueError("point", f"need two finite coordinates, got {x.tolist()}")
+    return x.reshape(2, 1)
 
 
 # --------------------------------------------------------------------------- geometry
@@ -299,7 +294,7 @@ def _principal_rotation(J: np.ndarray) -> np.ndarray:
 
 def from_triangles(points: np.ndarray, triangles: np.ndarray, *, kind: str = "mesh",
                    ring: float | None = None, ring_nodes: np.ndarray | None = None,
-                   layers: list[np.ndarray] | None = None) -> Section:
+                   layers: list[np.ndarray] | None = None, wall_curve=None) -> Section:
     """A section from nodes ``(n, 2)`` and triangles ``(m, 3)`` (any orientation).
 
     The nodes are moved to the centroid and rotated to principal axes (SI Eq. 14); nodes
@@ -308,10 +303,14 @@ def from_triangles(points: np.ndarray, triangles: np.ndarray, *, kind: str = "me
     Raises
     ------
     TissueError
-        (key ``"mesh"``) for non-finite nodes, bad indices or degenerate triangles.
+        (key ``"mesh"``) for non-finite nodes, a size outside ``[1e-30, 1e30]`` (its fourth
+        power in ``I1, I2`` would over- or underflow), bad indices or degenerate triangles.
     """
-    p = np.asarray(points, dtype=float)
-    t = np.asarray(triangles)
+    try:
+        p = np.asarray(points, dtype=float)
+        t = np.asarray(triangles)
+    except (TypeError, ValueError) as err:
+        raise TissueError("mesh", f"nodes and triangles must be numeric arrays: {err}") from None
     if p.ndim != 2 or p.shape[1] != 2 or t.ndim != 2 or t.shape[1] != 3 or t.shape[0] == 0:
         raise TissueError("mesh", f"need nodes (n, 2) and triangles (m, 3), got {p.shape}, "
                                   f"{t.shape}")
@@ -319,6 +318,11 @@ def from_triangles(points: np.ndarray, triangles: np.ndarray, *, kind: str = "me
         raise TissueError("mesh", "non-finite node coordinates")
     if not np.issubdtype(t.dtype, np.integer) or t.min() < 0 or t.max() >= p.shape[0]:
         raise TissueError("mesh", "triangle node indices out of range")
+    extent = float(np.ptp(p[np.unique(t)], axis=0).max())
+    if not 1e-30 <= extent <= 1e30:
+        raise TissueError("mesh", f"the mesh spans {extent:g}, outside [1e-30, 1e30]")
+    if np.abs(p).max() > 1e30:
+        raise TissueError("mesh", "node coordinates above 1e30")
     used = np.unique(t)
     renum = np.full(p.shape[0], -1)
     renum[used] = np.arange(used.size)
@@ -350,7 +354,7 @@ def from_triangles(points: np.ndarray, triangles: np.ndarray, *, kind: str = "me
     return Section(mesh=MeshTri(p, t), kind=kind, x1=p[0].copy(), x2=p[1].copy(),
                    w0=w0, w1=w1, w2=w2, wall_n1=n1, wall_n2=n2, area=float(area_t.sum()),
                    I1=float(J[1, 1]), I2=float(J[0, 0]), ring=ring, ring_edges=ring_edges,
-                   offset=offset, rotation=R, h=h, layers=layers)
+                   offset=offset, rotation=R, h=h, layers=layers, wall_curve=wall_curve)
 
 
 def from_mesh(path: str | Path) -> Section:
@@ -379,168 +383,3 @@ def from_mesh(path: str | Path) -> Section:
             raise TissueError("mesh", f"{path} is not planar (z varies)")
         p = p[:, :2]
     return from_triangles(p, np.vstack(tri).astype(np.int64), kind="mesh")
-
-
-# --------------------------------------------------------------------------- layered meshes
-
-
-def _check_positive(key: str, value: float) -> float:
-    value = float(value)
-    if not math.isfinite(value) or value <= 0.0:
-        raise TissueError(key, f"must be a positive number, got {value}")
-    return value
-
-
-def _even4(x: float, minimum: int = 8) -> int:
-    """The multiple of 4 at least ``x`` (and ``minimum``): layers symmetric in both axes."""
-    return max(minimum, 4 * math.ceil(x / 4 - 1e-9))
-
-
-def _curve_points(radius, n: int) -> np.ndarray:
-    """``n`` points (a multiple of 4) equally spaced in arc length on the star-shaped curve
-    ``r = radius(theta)``, from ``theta = 0``, mirror-symmetric in both axes: ``(2, n)``."""
-    q = n // 4
-    th = np.linspace(0.0, np.pi / 2, 2049)
-    xy = radius(th) * np.stack([np.cos(th), np.sin(th)])
-    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(xy, axis=1), axis=0))])
-    tq = np.interp(np.linspace(0.0, s[-1], q + 1)[:-1], s, th)  # 0 = tq[0] < ... < pi/2
-    back = tq[1:][::-1]
-    t_all = np.concatenate([tq, [np.pi / 2], np.pi - back, np.pi + tq, [1.5 * np.pi],
-                            2 * np.pi - back])
-    return radius(t_all) * np.stack([np.cos(t_all), np.sin(t_all)])
-
-
-def _zipper(ia: np.ndarray, ta: np.ndarray, ib: np.ndarray, tb: np.ndarray) -> list:
-    """Triangles joining two closed layers ``ia`` (inner) and ``ib`` (outer), each ordered
-    by increasing angle ``ta``, ``tb`` from the same start."""
-    na, nb = ia.size, ib.size
-    ta = np.append(ta, ta[0] + 2 * np.pi)
-    tb = np.append(tb, tb[0] + 2 * np.pi)
-    tris, i, j = [], 0, 0
-    while i < na or j < nb:
-        if j == nb or (i < na and ta[i + 1] <= tb[j + 1] + 1e-12):
-            tris.append((ia[i], ia[(i + 1) % na], ib[j % nb]))
-            i += 1
-        else:
-            tris.append((ia[i % na], ib[(j + 1) % nb], ib[j]))
-            j += 1
-    return tris
-
-
-def _layered(radius, r_wall_min: float, r_wall_max: float, perimeter: float, h: float,
-             ring: float | None, wall_layer: float | None, wall_ratio: float, kind: str):
-    """Layered mesh of the star-shaped region ``r < radius(theta)``."""
-    h = _check_positive("h", h)
-    if ring is not None:
-        ring = _check_positive("ring", ring)
-        if ring >= r_wall_min:
-            raise TissueError("ring", f"the ring r0 = {ring} must lie inside the section "
-                                      f"(nearest wall at {r_wall_min:.6g})")
-    if wall_layer is not None:
-        wall_layer = _check_positive("wall_layer", wall_layer)
-        if not wall_ratio > 1.0:
-            raise TissueError("wall_ratio", f"must be > 1, got {wall_ratio}")
-    if h > r_wall_min:
-        raise TissueError("h", f"mesh size {h} larger than the section ({r_wall_min:.6g})")
-    r_in = 0.0 if ring is None else ring
-    span = r_wall_max - r_in  # longest radial segment of the outer zone
-    # distances from the wall of the outer-zone layers, wall first
-    dist = [0.0]
-    if wall_layer is not None:
-        step = min(wall_layer, h)
-        while step < h and dist[-1] + step < 0.5 * span:
-            dist.append(dist[-1] + step)
-            step *= wall_ratio
-    n_graded = len(dist)
-    rest = span - dist[-1]
-    n_u = max(1, math.ceil(rest / h - 1e-9))
-    dist += list(dist[-1] + rest * np.arange(1, n_u + 1) / n_u)
-    t_out = 1.0 - np.array(dist[::-1]) / span  # levels from the ring (0) to the wall (1)
-    layers = []  # (2, n_j) point arrays, from the centre outwards
-    if ring is not None:
-        n_in = max(1, math.ceil(ring / h - 1e-9))
-        for rho in ring * np.arange(1, n_in + 1) / n_in:
-            n = _even4(2 * np.pi * rho / h)
-            th = 2 * np.pi * np.arange(n) / n
-            layers.append(rho * np.stack([np.cos(th), np.sin(th)]))
-    ring_layer = len(layers) - 1 if ring is not None else None
-    n_wall = _even4(perimeter / h)
-    wall_pts = _curve_points(radius, n_wall)
-    th_wall = np.arctan2(wall_pts[1], wall_pts[0])
-    for lvl, tl in enumerate(t_out[1:], start=1):
-        graded = lvl >= t_out.size - n_graded
-        if graded:
-            th = th_wall
-        else:
-            rr = lambda x, tl=tl: (1 - tl) * r_in + tl * radius(x)  # noqa: E731
-            per = perimeter * tl + 2 * np.pi * r_in * (1 - tl)
-            pts = _curve_points(rr, _even4(per / h))
-            layers.append(pts)
-            continue
-        rr_th = (1 - tl) * r_in + tl * radius(th)
-        layers.append(rr_th * np.stack([np.cos(th), np.sin(th)]))
-    pts = [np.zeros((2, 1))]
-    index = [np.array([0])]
-    start = 1
-    for L in layers:
-        pts.append(L)
-        index.append(np.arange(start, start + L.shape[1]))
-        start += L.shape[1]
-    p = np.concatenate(pts, axis=1)
-    angles = [np.mod(np.arctan2(L[1], L[0]), 2 * np.pi) for L in layers]
-    tris = [(0, index[1][k], index[1][(k + 1) % index[1].size]) for k in range(index[1].size)]
-    for a in range(1, len(layers)):
-        tris += _zipper(index[a], angles[a - 1], index[a + 1], angles[a])
-    ring_nodes = index[ring_layer + 1] if ring_layer is not None else None
-    return from_triangles(p.T, np.array(tris), kind=kind, ring=ring, ring_nodes=ring_nodes,
-                          layers=index[1:])
-
-
-def disk(radius: float, h: float, *, ring: float | None = None,
-         wall_layer: float | None = None, wall_ratio: float = 1.5) -> Section:
-    """The disk ``r < radius`` with mesh size ``h``.
-
-    Parameters
-    ----------
-    radius
-        Radius ``a``.
-    h
-        Target edge length (nodes per layer ``~ 2 pi r / h``, layers ``h`` apart).
-    ring
-        Radius ``r0`` of a layer of nodes on the circle ``r = r0`` (mesh-aligned ring source).
-    wall_layer
-        Thickness of the first layer at the wall; layers grow by ``wall_ratio`` up to ``h``.
-    wall_ratio
-        Growth factor of the graded layers, ``> 1``.
-
-    Notes
-    -----
-    Exact values: ``area = pi a^2``, ``I1 = I2 = pi a^4/4``.
-    """
-    a = _check_positive("radius", radius)
-    return _layered(lambda th: a * np.ones_like(th), a, a, 2 * np.pi * a, h, ring, wall_layer,
-                    wall_ratio, "disk")
-
-
-def ellipse(a: float, b: float, h: float, *, ring: float | None = None,
-            wall_layer: float | None = None, wall_ratio: float = 1.5) -> Section:
-    """The ellipse ``(x1/a)^2 + (x2/b)^2 < 1`` with mesh size ``h``.
-
-    Semi-axis ``a`` lies along ``x1`` (``d1``), ``b`` along ``x2``; other parameters as for
-    :func:`disk`.
-
-    Notes
-    -----
-    Exact values: ``area = pi a b``, ``I1 = int x2^2 = pi a b^3/4``, ``I2 = pi a^3 b/4``.
-    """
-    a = _check_positive("a", a)
-    b = _check_positive("b", b)
-
-    def radius(th):
-        return a * b / np.sqrt((b * np.cos(th)) ** 2 + (a * np.sin(th)) ** 2)
-
-    th = np.linspace(0, 2 * np.pi, 8193)
-    xy = radius(th) * np.stack([np.cos(th), np.sin(th)])
-    per = float(np.linalg.norm(np.diff(xy, axis=1), axis=0).sum())
-    return _layered(radius, min(a, b), max(a, b), per, h, ring, wall_layer, wall_ratio,
-                    "ellipse")

@@ -43,14 +43,10 @@ from tissue import (  # noqa: E402
     ellipse,
     from_triangles,
     solve_drift,
+    wall_layer,
 )
 
 RATE_TOL = 0.2
-
-
-def graded(D: float, k: float, h: float) -> float | None:
-    """First wall-layer thickness resolving D (or the D_res the D = 0 limit uses)."""
-    return None if k == 0 else min(h, max(D, k * h / 40) / (2 * k))
 
 
 def l2_error(s, A, exact) -> float:
@@ -194,7 +190,7 @@ def check_D0_limit(quick: bool) -> tuple[list[Check], list[str]]:
 def check_closed_form_regime() -> Check:
     worst = 0.0
     for D in (1e-3, 0.0):
-        s = disk(1.0, 0.05, ring=0.5, wall_layer=graded(D, 0.05, 0.05))
+        s = disk(1.0, 0.05, ring=0.5, wall_layer=wall_layer(D, 0.05, 0.05))
         sol = solve_drift(s, DriftParams(0.05, 1.0, 0.5, 1.0, 0.4, D=D), (0.0, 1.0))
         worst = max(worst, abs(sol.M2 / (0.05 * 0.6) - 1))
     return Check("closed form M2 = k f2 dC/Q^2 at k/Q = 0.05, a - r0 = 0.5 (rel.)", worst, 1e-3,
@@ -211,7 +207,7 @@ def regime_map(quick: bool, outdir: Path | None):
     for i, k in enumerate(ks):
         for j, pe in enumerate(pes):
             D = 0.0 if np.isinf(pe) else k * a / pe
-            s = disk(a, h, ring=r0, wall_layer=graded(D, k, h))
+            s = disk(a, h, ring=r0, wall_layer=wall_layer(D, k, h))
             sol = solve_drift(s, DriftParams(k, Q, r0, cin, cout, D=D), (0.0, 1.0))
             err[i, j] = k * (cin - cout) / Q**2 / sol.M2 - 1
     lines = ["Regime map: closed form M2 = k f2 (C_in - C_out)/Q^2 over FEM M2, minus 1 "
@@ -270,7 +266,7 @@ def check_response(quick: bool) -> tuple[list[Check], list[str]]:
                            ("ellipse", lambda wl: ellipse(1.0, 0.7, h, ring=0.5, wall_layer=wl),
                             0.5)):
         for D in (0.1, 0.01, 0.0):
-            s = make(graded(D, 1.0, h))
+            s = make(wall_layer(D, 1.0, h))
             prm = DriftParams(1.0, 1.0, r0, 1.0, 0.5, D=D)
             t0 = time.perf_counter()
             R = DriftResponse(s, prm)
