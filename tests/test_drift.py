@@ -24,6 +24,11 @@ from .analytical_tissue import drift_disk_f0, drift_disk_limit_D0, manufactured_
 # amplified by the conditioning of K (measured 1e-14 here; 3e-11 at k a/D = 1e4).
 IDENTITY_TOL = 1e-10
 RATE_TOL = 0.2  # house rule for fitted orders
+# The layered disk maps onto itself under x -> -x up to the round-off of cos/sin(2 pi j/n)
+# (6e-16 in the node positions), so M(-f) = -M(f) holds to round-off amplified by the
+# conditioning of K: measured 5e-15 relative; any asymmetry of the mesh or of the
+# discretisation shows at O(h^2) = 1e-3.
+SYMMETRY_TOL = 1e-12
 
 
 def fitted_rate(h, err):
@@ -212,7 +217,8 @@ def test_drift_reverses_with_f():
     s = disk(1.0, 0.08, ring=0.6)
     p = DriftParams(k=0.7, Q=1.0, r0=0.6, C_in=1.0, C_out=0.2, D=0.05)
     a, b = solve_drift(s, p, (0.3, 0.5)), solve_drift(s, p, (-0.3, -0.5))
-    assert abs(a.M1 + b.M1) < 1e-6 * abs(a.M1) and abs(a.M2 + b.M2) < 1e-6 * abs(a.M2)
+    assert abs(a.M1 + b.M1) < SYMMETRY_TOL * abs(a.M1)
+    assert abs(a.M2 + b.M2) < SYMMETRY_TOL * abs(a.M2)
 
 
 @pytest.mark.parametrize("kw, key", [

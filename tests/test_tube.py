@@ -2,7 +2,6 @@
 modal method against it at matching resolution."""
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -16,6 +15,7 @@ ROUND_OFF = 1e-12
 # rates approach 2 from above (measured 2.44, 2.38, 2.27 on four levels of a thin stem;
 # 2.3-2.6 here). The window accepts "second order, pre-asymptotic" and rejects first order.
 TUBE_RATE_WINDOW = (1.8, 2.65)
+RATE_TOL = 0.2  # house rule for fitted orders
 A_FAT = 0.25  # a stem with h_x ~ h_S, so the tetrahedra are not needles
 LEVELS = [(0.1, 11), (0.05, 21), (0.025, 41)]
 
@@ -68,10 +68,19 @@ def test_tube_converges_to_the_exact_D0_and_single_mode_solutions():
 
 def test_tube_thigmotropism_steady_eq47():
     """Rotation ``omega r e_theta`` both ways from a mid-stem contact at ``D = 0``: SI Eq.
-    47 with the phase ``omega |S - S_c|/U`` (SUPG with the rotational velocity too)."""
+    47 with the phase ``omega |S - S_c|/U`` (SUPG with the rotational velocity too), on
+    three refinements of the whole tube, the order fitted.
+
+    Expected order: ``THIGMO_RATE = 2.25``, measured, not the textbook 2: the fitted order
+    of the largest error (at the far ends) was 2.24 on these three levels, 2.23 with a
+    fourth (h = 0.0125, 110k unknowns; local orders 2.21, 2.28, 2.19) and 2.27 with twice
+    the planes per level, so it is not a pre-asymptotic drift towards 2 within reach of a
+    test: SUPG's steady advection superconverges a little here. The tolerance is the house
+    rule; it rejects first order, ``h^1.5`` and any loss of the second order."""
+    THIGMO_RATE = 2.25
     om, Q = 3.0, 2.0
     errs = []
-    for h, n in LEVELS[:2]:
+    for h, n in LEVELS:
         s = disk(A_FAT, h)
         S = np.linspace(0.0, 1.0, n)
         tb = TubeTransport(s, S, U=1.0, Q=Q, omega=om, source=0.5, both_ways=True)
@@ -79,8 +88,8 @@ def test_tube_thigmotropism_steady_eq47():
         ex = delayed_moments(S, 0.0, lambda t: (0 * t, -1 + 0 * t), U=1.0, Q=Q, S_c=0.5,
                              I1=s.I1, I2=s.I2, omega=om, both_ways=True)
         errs.append(np.abs(tb.moments()[:, 1:] - ex).max() / s.I1)
-    rate = fitted_rate([h for h, _ in LEVELS[:2]], errs)
-    assert TUBE_RATE_WINDOW[0] < rate < TUBE_RATE_WINDOW[1], (rate, errs)
+    rate = fitted_rate([h for h, _ in LEVELS], errs)
+    assert abs(rate - THIGMO_RATE) < RATE_TOL, (rate, errs)
 
 
 def _modal_vs_tube(h, n, steps_to=0.5):
@@ -117,18 +126,13 @@ def test_modal_method_agrees_with_the_tube_and_the_gap_closes():
     assert tb.iterations < 50  # Jacobi-BiCGSTAB on the mass-dominated CN matrix
 
 
-@pytest.mark.slow
-def test_tube_reference_above_20k_unknowns_in_under_a_minute():
-    """The issue's budget: the direct 3D reference at >= 20,000 unknowns within 60 s
-    (assembly, steady solve, 40 Crank-Nicolson steps), and the modal method within the
-    tube's discretisation error of it (thin stem of the presets, a = 0.02)."""
-    E_TUBE_20K = 3e-4  # its discretisation error here: 8.2e-5 measured (modal: 2.9e-5)
-    a = 0.02
+def thin_stem_case(a: float = 0.02, n_planes: int = 201, steps: int = 40):
+    """The thin stem of the presets (a = 0.02, h = a/5, 201 planes: >= 20,000 unknowns),
+    tip data turning C^2-smoothly from the constant history; the tube and the modal method
+    (all modes) side by side. Shared with ``benchmarks/bench_tube.py``, which times it."""
     s = disk(a, a / 5)
-    S = np.linspace(0.0, 1.0, 201)
-    t0 = time.perf_counter()
+    S = np.linspace(0.0, 1.0, n_planes)
     tb = TubeTransport(s, S, U=1.0, Q=1.0, source=1.0)
-    assert tb.n_unknowns >= 20_000
     tb.steady(1.0, 0.0)
     tr = AxialTransport(section_modes(s, tol=None), S, U=1.0, Q=1.0, source=1.0)
     tr.steady(tr.profile(1.0, 0.0))
@@ -138,13 +142,24 @@ def test_tube_reference_above_20k_unknowns_in_under_a_minute():
         th = 2.0 * np.maximum(t, 0.0) ** 3 / (1.0 + np.maximum(t, 0.0) ** 2)
         return np.cos(th), np.sin(th)
 
-    for k in range(1, 41):
+    for k in range(1, steps + 1):
         a1, a2 = data(k * dt)
         tb.step(dt, a1, a2)
         tr.step(dt, tr.profile(a1, a2))
-    wall = time.perf_counter() - t0
-    assert wall < 60.0, tb.timings
-    ex = delayed_moments(S, 0.4, data, U=1.0, Q=1.0, S_c=1.0, I1=s.I1, I2=s.I2)
+    ex = delayed_moments(S, steps * dt, data, U=1.0, Q=1.0, S_c=1.0, I1=s.I1, I2=s.I2)
+    return s, tb, tr, ex
+
+
+@pytest.mark.slow
+def test_tube_reference_above_20k_unknowns_is_within_its_error_of_the_exact_solution():
+    """The direct 3D reference at >= 20,000 unknowns (assembly, steady solve, 40
+    Crank-Nicolson steps; its wall time is measured by ``benchmarks/bench_tube.py``, not
+    here) against the delayed exact moments (tests/analytical_axial), and the modal method
+    within the tube's discretisation error of them."""
+    E_TUBE_20K = 3e-4  # its discretisation error here: 8.2e-5 measured (modal: 2.9e-5)
+    s, tb, tr, ex = thin_stem_case()
+    assert tb.n_unknowns >= 20_000
+    assert tb.iterations < 50  # Jacobi-BiCGSTAB on the mass-dominated CN matrix
     e_tube = np.abs(tb.moments()[:, 1:] - ex).max() / s.I1
     e_modal = np.abs(tr.moments()[:, 1:] - ex).max() / s.I1
     # the tube's mixed h_x h_S error (h_x = a/5 on a thin stem) dominates
