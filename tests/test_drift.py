@@ -44,6 +44,7 @@ def jittered_ellipse():
     return from_triangles(p + [0.3, 0.1], base.mesh.t.T)
 
 
+@pytest.mark.parametrize("order", [1, 2])
 @pytest.mark.parametrize("D", [1.0, 0.03, 0.0])
 @pytest.mark.parametrize("make, r0", [
     (lambda: disk(1.0, 0.08, ring=0.7, wall_layer=0.01), 0.7),
@@ -51,18 +52,20 @@ def jittered_ellipse():
     (lambda: ellipse(1.0, 0.5, 0.06, ring=0.3), 0.3),
     (jittered_ellipse, 0.35),
 ], ids=["disk-aligned", "disk-cut", "ellipse", "jittered-mesh"])
-def test_moment_identities_hold_to_round_off(make, r0, D):
-    """Exact for the discrete solution (test functions 1, x1, x2 are in the P1 space):
-    ``Q M0 = C_in - C_out`` and ``Q M_i = k f_i M0 - D oint A n_i ds + int x_i S`` (at
-    unresolved D, including 0, with the extrapolated wall term ``wall_flux``)."""
+def test_moment_identities_hold_to_round_off(make, r0, D, order):
+    """Exact for the discrete solution (test functions 1, x1, x2 are in the P1 space, and
+    in the isoparametric P2 space, whose map they are): ``Q M0 = C_in - C_out`` and
+    ``Q M_i = k f_i M0 - D oint A n_i ds + int x_i S`` (at unresolved D, including 0, with
+    the extrapolated wall term ``wall_flux``). P2 is curved on the aligned-ring disk and
+    the ellipse, straight on the cut-ring disk and the jittered mesh."""
     s = make()
     p = DriftParams(k=1.3, Q=0.8, r0=r0, C_in=2.0, C_out=0.7, D=D)
-    op = DriftOperator(s, p)
+    op = DriftOperator(s, p, order=order)
     f = np.array([0.6, -0.7])
     sol = op.solve(f)
     scale = abs(p.C_in) + abs(p.C_out)
     assert abs(p.Q * sol.M0 - (p.C_in - p.C_out)) < IDENTITY_TOL * scale
-    xS = np.array([op.load @ s.x1, op.load @ s.x2])
+    xS = op.x @ op.load
     M = np.array([sol.M1, sol.M2])
     res = p.Q * M - (p.k * f * sol.M0 - sol.wall_flux + xS)
     assert np.abs(res).max() < IDENTITY_TOL * scale
@@ -264,3 +267,98 @@ def test_wall_layer_without_drift_and_bad_values():
         with pytest.raises(TissueError) as err:
             wall_layer(*args)
         assert err.value.key == key
+
+
+# --------------------------------------------------------------------------- P2
+
+
+def boltzmann_ratio(p: float) -> float:
+    """``M2/M0`` of the Boltzmann distribution ``A ~ exp(-p x2)`` on the unit disk.
+
+    For ``Q -> 0`` the steady state of SI Eq. 27 with drift ``f = (0, -1)`` is the
+    zero-flux equilibrium ``-D grad A + k A f = 0``, ``A ~ exp(k f.x/D)``, ``p = k/D``,
+    whatever the sources. With ``int_disk exp(p x2) = 2 pi I1(p)/p`` and its derivative in
+    ``p``, ``int x2 exp(p x2) = 2 pi I2(p)/p`` (``I1' - I1/p = I2``): ``M2/M0 = -I2(p)/I1(p)``.
+    The ``O(Q)`` correction was measured to be 0.62 Q (both P2 discretisations and
+    NGSolve's agree: -0.8541230 at Q = 1e-4 against -0.8541853): negligible at 1e-10.
+    """
+    from scipy.special import iv
+
+    return -iv(2, p) / iv(1, p)
+
+
+BOLTZMANN = dict(k=1.0, Q=1e-10, r0=0.5, C_in=1.0, C_out=0.5, D=0.1)
+
+
+@pytest.mark.parametrize("order, hs, expected", [
+    (1, (0.05, 0.025, 0.0125), 2.0),
+    (2, (0.1, 0.08, 0.05, 0.04, 0.025, 0.02), 4.0),
+])
+def test_boltzmann_limit_moment_converges_at_order_2p(order, hs, expected):
+    """The moment ratio of the Q -> 0 limit (``boltzmann_ratio(k/D)``, k/D = 10): the moments
+    are linear functionals with a smooth dual solution, so their Galerkin error is
+    ``O(h^{2p})``: ``h^2`` for P1, ``h^4`` for the curved P2 (whose geometry errs by
+    ``O(h^4)`` in the moments of the disk, see below). The layered meshes are not nested,
+    so local orders scatter (P2: 3.6-4.4 measured); the fit spans six meshes."""
+    exact = boltzmann_ratio(10.0)
+    errs = []
+    for h in hs:
+        s = disk(1.0, h, ring=0.5, wall_layer=wall_layer(0.1, 1.0, h))
+        sol = solve_drift(s, DriftParams(**BOLTZMANN), (0.0, -1.0), order=order)
+        errs.append(abs(sol.M2 / sol.M0 - exact))
+    assert abs(fitted_rate(hs, errs) - expected) < RATE_TOL, errs
+
+
+def test_curved_p2_geometry_converges_at_fourth_order():
+    """The curved P2 disk (edge midpoints on the layer circles): ``int 1 = pi``,
+    ``int x2^2 = pi/4`` through the P2 moment vectors, relative errors ``O(h^4)`` (the
+    isoparametric interpolant of the circle errs by ``O(h^3)`` in position with an
+    ``O(h^4)`` area defect per edge), against ``O(h^2)`` for the polygon."""
+    hs = np.array([0.2, 0.1, 0.05])
+    area, inertia = [], []
+    for h in hs:
+        q = disk(1.0, h, ring=0.5, wall_layer=h / 10).quadratic
+        assert q.curved
+        area.append(abs(q.area / math.pi - 1))
+        inertia.append(abs(q.I1 / (math.pi / 4) - 1))
+    assert abs(fitted_rate(hs, area) - 4.0) < RATE_TOL, area
+    assert abs(fitted_rate(hs, inertia) - 4.0) < RATE_TOL, inertia
+
+
+def test_p2_wall_vectors_are_the_boundary_integrals():
+    """``int d_m phi_j dx`` (what the identities use) equals ``oint phi_j n_m ds`` computed
+    by skfem's facet quadrature on the curved wall (divergence theorem; both integrands
+    are polynomials of the reference coordinates, integrated exactly): round-off."""
+    from skfem import FacetBasis
+
+    s = ellipse(1.0, 0.6, 0.15, ring=0.3, wall_layer=0.02)
+    q = s.quadratic
+    fb = FacetBasis(q.basis.mesh, q.basis.elem, intorder=6)
+    for m, wall in ((0, q.wall_n1), (1, q.wall_n2)):
+        ref = LinearForm(lambda v, w, m=m: v * w.n[m]).assemble(fb)
+        assert np.abs(wall - ref).max() < ROUND_OFF_P2 * np.abs(ref).max()
+
+
+ROUND_OFF_P2 = 1e-12  # sums of O(n) quadrature terms of size O(1)
+
+
+def test_p2_manufactured_solution_converges_at_order_three():
+    """The manufactured no-flux solution of ``test_manufactured_solution_...`` with curved
+    P2 (a ring of facets at r0, so the elements are curved): L2 error ``O(h^3)`` (the
+    curved wall errs by ``O(h^3)``, not the polygon's ``O(h^2)``, which caps straight P2
+    at 2: measured 1.99)."""
+    k, f, D, Q = 1.0, np.array([0.6, -0.8]), 0.5, 1.0
+    A_ex, _, S = manufactured_drift(1.0, k, f, D, Q)
+    hs = np.array([0.1, 0.05, 0.025])  # h = 0.2 is pre-asymptotic (interpolation too)
+    l2 = []
+    for h in hs:
+        s = disk(1.0, h, ring=0.5)
+        op = DriftOperator(s, DriftParams(k=k, Q=Q, r0=0.5, C_in=0.0, C_out=0.0, D=D),
+                           order=2)
+        assert op.basis.mesh.doflocs.shape[1] > s.n_dofs  # the curved MeshTri2
+        b = op.basis.with_element(op.basis.elem)  # the same curved P2 basis
+        load = LinearForm(lambda v, w: S(w.x) * v).assemble(b)
+        A = op.field(f, load=load)
+        e2 = Functional(lambda w: (w["A"] - A_ex(w.x)) ** 2).assemble(b, A=b.interpolate(A))
+        l2.append(math.sqrt(e2))
+    assert abs(fitted_rate(hs, l2) - 3.0) < RATE_TOL, l2

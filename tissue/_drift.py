@@ -71,10 +71,9 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from skfem import BilinearForm, asm
-from skfem.helpers import dot, grad
 
 from ._errors import TissueError
+from ._quadratic import quadratic_space
 from ._section import Section
 
 __all__ = ["DriftParams", "DriftSolution", "DriftOperator", "solve_drift", "wall_layer"]
@@ -180,7 +179,8 @@ class DriftSolution:
     Attributes
     ----------
     A
-        Nodal auxin, ``(n_dofs,)``.
+        Auxin at the degrees of freedom, ``(n_dofs,)`` (P1: the section's nodes; P2: the
+        vertices, then the edge midpoints, see :attr:`DriftOperator.order`).
     M0, M1, M2
         ``int A``, ``int x1 A``, ``int x2 A`` (SI Eq. 24).
     boundary
@@ -235,36 +235,112 @@ class DriftOperator:
         The drift parameters.
     cache
         How many LU factorizations to keep (least recently used dropped).
+    order
+        1: P1 on the section's polygon (its nodes are the dofs); 2: P2, isoparametric and
+        curved along the layers of disks and ellipses (:mod:`tissue._quadratic`; the dofs
+        are the vertices, then the edge midpoints), straight P2 on other meshes and when
+        the ring ``r0`` is not the section's ring of facets (then the wall is the polygon
+        again: build the section with ``ring=r0``). The moment identities hold to
+        round-off for both orders.
+
+    Attributes
+    ----------
+    w
+        Moment vectors ``(3, n_dofs)``: ``(M0, M1, M2) = w @ A`` (SI Eq. 24).
+    wall
+        Wall vectors ``(2, n_dofs)``: ``oint A n ds = wall @ A``.
+    x
+        Coordinates of the degrees of freedom, ``(2, n_dofs)``.
+    basis
+        The scikit-fem basis of the space (P1, or P2 curved or straight).
+    D_res
+        Smallest diffusivity the mesh resolves (module notes); below it ``A`` is
+        extrapolated in ``D``.
     """
 
-    def __init__(self, section: Section, params: DriftParams, *, cache: int = 8):
+    def __init__(self, section: Section, params: DriftParams, *, cache: int = 8,
+                 order: int = 1):
+        if order not in (1, 2):
+            raise TissueError("order", f"must be 1 (P1) or 2 (P2), got {order!r}")
         self.section = section
         self.params = params
-        b = section.basis
-        self.L = asm(BilinearForm(lambda u, v, w: dot(grad(u), grad(v))), b).tocsc()
-        self.M = asm(BilinearForm(lambda u, v, w: u * v), b).tocsc()
-        self.B1 = asm(BilinearForm(lambda u, v, w: -u * grad(v)[0]), b).tocsc()
-        self.B2 = asm(BilinearForm(lambda u, v, w: -u * grad(v)[1]), b).tocsc()
+        self.order = int(order)
         if params.r0 >= section.inradius and not (
                 section.ring is not None and math.isclose(params.r0, section.ring,
                                                           rel_tol=1e-12)):
             raise TissueError("r0", f"the ring r0 = {params.r0} is not inside the section "
                                     f"(distance from the centroid to the wall "
                                     f"{section.inradius:.6g})")
-        self.ring = section.ring_load(params.r0)
-        self.sink = section.point_load((0.0, 0.0))
+        if order == 1:
+            space = section
+            x = np.stack([section.x1, section.x2])
+            wall = np.stack([section.wall_n1, section.wall_n2])
+        else:
+            space = section.quadratic
+            aligned = section.ring is not None and math.isclose(params.r0, section.ring,
+                                                                rel_tol=1e-12)
+            if space.curved and not aligned:  # a ring cutting curved elements: straight P2
+                space = quadratic_space(section, curved=False)
+            x = np.stack([space.x1, space.x2])
+        self._pattern, self._data = _assemble(space.basis)
+        if order == 1:
+            self.w = np.stack([section.w0, section.w1, section.w2])
+        else:
+            # w_k = M (1, x1, x2): the mass matrix's own quadrature, so int A = w0 @ A;
+            # wall_m = L x_m = int d_m phi_j = oint phi_j n_m ds (grad x_m = e_m exactly in
+            # the isoparametric space; the integrand times the Jacobian has degree 2)
+            M, L = self.M, self.L
+            self.w = np.stack([M @ np.ones(x.shape[1]), M @ x[0], M @ x[1]])
+            wall = np.stack([L @ x[0], L @ x[1]])
+        self.wall = wall
+        self.x = x
+        self.basis = space.basis
+        self.ring = space.ring_load(params.r0)
+        self.sink = space.point_load((0.0, 0.0))
         self.load = params.C_in * self.ring - params.C_out * self.sink
         t_w, h_w = _wall_scales(section)
         self.D_res = params.k * max(_LAYER_FACTOR * t_w, h_w / _PECLET_WALL)
         self._cache: OrderedDict = OrderedDict()
         self._cache_size = cache
 
+    @property
+    def n_dofs(self) -> int:
+        """Number of degrees of freedom of the chosen space."""
+        return int(self.w.shape[1])
+
+    # -- matrices on one sparsity pattern ---------------------------------------------
+    def _csc(self, data: np.ndarray) -> sp.csc_matrix:
+        indices, indptr, n = self._pattern
+        return sp.csc_matrix((data, indices, indptr), shape=(n, n))
+
+    @property
+    def L(self) -> sp.csc_matrix:
+        """Stiffness ``(grad phi_j, grad phi_i)``, ``(n_dofs, n_dofs)``."""
+        return self._csc(self._data[0])
+
+    @property
+    def M(self) -> sp.csc_matrix:
+        """Mass ``(phi_j, phi_i)``, ``(n_dofs, n_dofs)``."""
+        return self._csc(self._data[1])
+
+    @property
+    def B1(self) -> sp.csc_matrix:
+        """Drift along ``x1``, ``-(phi_j, d_1 phi_i)``, ``(n_dofs, n_dofs)``."""
+        return self._csc(self._data[2])
+
+    @property
+    def B2(self) -> sp.csc_matrix:
+        """Drift along ``x2``, ``-(phi_j, d_2 phi_i)``, ``(n_dofs, n_dofs)``."""
+        return self._csc(self._data[3])
+
     # -- linear algebra -------------------------------------------------------------
     def matrix(self, f, D: float) -> sp.csc_matrix:
-        """``K(f, D)``, ``(n_dofs, n_dofs)``."""
+        """``K(f, D)``, ``(n_dofs, n_dofs)``: a linear combination of the four data arrays
+        on their shared pattern (no sparse additions)."""
         f = _as_f(f)
         p = self.params
-        return (D * self.L + p.Q * self.M + p.k * (f[0] * self.B1 + f[1] * self.B2)).tocsc()
+        dL, dM, d1, d2 = self._data
+        return self._csc(D * dL + p.Q * dM + p.k * (f[0] * d1 + f[1] * d2))
 
     def _lu(self, f: np.ndarray, D: float):
         key = (float(f[0]), float(f[1]), float(D))
@@ -295,17 +371,44 @@ class DriftOperator:
     def solve(self, f) -> DriftSolution:
         """The steady solution and its moments for direction ``f`` ``(2,)``."""
         f = _as_f(f)
-        s = self.section
         Ds, ws = self.diffusivities()
-        A = np.zeros(s.n_dofs)
+        A = np.zeros(self.n_dofs)
         wf = np.zeros(2)
         for d, w in zip(Ds, ws, strict=True):
             Ad = self._lu(f, d).solve(self.load)
             A += w * Ad
-            wf += w * d * np.array([s.wall_n1 @ Ad, s.wall_n2 @ Ad])
-        return DriftSolution(A=A, M0=float(s.w0 @ A), M1=float(s.w1 @ A), M2=float(s.w2 @ A),
-                             boundary=np.array([s.wall_n1 @ A, s.wall_n2 @ A]),
-                             wall_flux=wf, f=f, D_solved=Ds)
+            wf += w * d * (self.wall @ Ad)
+        m = self.w @ A
+        return DriftSolution(A=A, M0=float(m[0]), M1=float(m[1]), M2=float(m[2]),
+                             boundary=self.wall @ A, wall_flux=wf, f=f, D_solved=Ds)
+
+
+def _assemble(basis) -> tuple[tuple[np.ndarray, np.ndarray, int], np.ndarray]:
+    """``L, M, B1, B2`` of SI Eq. 27 in one pass over the elements.
+
+    Element matrices from scikit-fem's basis values at the quadrature points (the same as
+    ``asm`` of the four bilinear forms), summed into one CSC pattern: returns
+    ``(indices, indptr, n_dofs)`` and the data ``(4, nnz)`` of ``L, M, B1, B2`` in it.
+    """
+    dx = basis.dx  # (n_el, n_q)
+    phi = np.array([np.asarray(b[0]) for b in basis.basis])  # (n_b, n_el, n_q)
+    dphi = np.array([np.asarray(b[0].grad) for b in basis.basis])  # (n_b, 2, n_el, n_q)
+    # rows i (test), columns j (trial)
+    Le = np.einsum("ikeq,jkeq,eq->ije", dphi, dphi, dx)
+    Me = np.einsum("ieq,jeq,eq->ije", phi, phi, dx)
+    B1e = -np.einsum("ieq,jeq,eq->ije", dphi[:, 0], phi, dx)
+    B2e = -np.einsum("ieq,jeq,eq->ije", dphi[:, 1], phi, dx)
+    dofs = basis.element_dofs  # (n_b, n_el)
+    n = int(basis.N)
+    rows = np.broadcast_to(dofs[:, None, :], Le.shape).ravel()
+    cols = np.broadcast_to(dofs[None, :, :], Le.shape).ravel()
+    key, inv = np.unique(cols.astype(np.int64) * n + rows, return_inverse=True)
+    inv = inv.ravel()
+    data = np.stack([np.bincount(inv, weights=e.ravel(), minlength=key.size)
+                     for e in (Le, Me, B1e, B2e)])
+    indices = (key % n).astype(np.int32)
+    indptr = np.searchsorted(key // n, np.arange(n + 1)).astype(np.int32)
+    return (indices, indptr, n), data
 
 
 def _wall_scales(section: Section) -> tuple[float, float]:
@@ -324,7 +427,7 @@ def _wall_scales(section: Section) -> tuple[float, float]:
     return float((2 * area / ell).max()), float(ell.max())
 
 
-def solve_drift(section: Section, params: DriftParams, f) -> DriftSolution:
+def solve_drift(section: Section, params: DriftParams, f, *, order: int = 1) -> DriftSolution:
     """Solve SI Eq. 27 with diffusion and no-flux wall on ``section`` for direction ``f``.
 
     Parameters
@@ -335,6 +438,9 @@ def solve_drift(section: Section, params: DriftParams, f) -> DriftSolution:
         ``k, Q, r0, C_in, C_out, D``.
     f
         ``(f1, f2) = (g.d1, g.d2)``, ``(2,)``.
+    order
+        1 (P1) or 2 (P2, curved on disks and ellipses: at equal accuracy of the moments a
+        much coarser mesh, see ``benchmarks/bench_section_ngsolve.py``).
 
     Returns
     -------
@@ -346,4 +452,4 @@ def solve_drift(section: Section, params: DriftParams, f) -> DriftSolution:
     For many directions on one section use :class:`DriftOperator` (assembled once) or
     :class:`tissue.DriftResponse` (interpolated in ``f``).
     """
-    return DriftOperator(section, params).solve(f)
+    return DriftOperator(section, params, order=order).solve(f)

@@ -194,17 +194,20 @@ def _layered(radius, r_wall_min: float, r_wall_max: float, perimeter: float, h: 
     dist += list(dist[-1] + rest * np.arange(1, n_u + 1) / n_u)
     t_out = 1.0 - np.array(dist[::-1]) / span  # levels from the ring (0) to the wall (1)
     layers = []  # (2, n_j) point arrays, from the centre outwards
+    curves = []  # (r_j, tau_j): layer j on r = (1 - tau_j) r_j + tau_j radius(theta)
     if ring is not None:
         n_in = max(1, math.ceil(ring / h - 1e-9))
         for rho in ring * np.arange(1, n_in + 1) / n_in:
             n = _even4(2 * np.pi * rho / h)
             th = 2 * np.pi * np.arange(n) / n
             layers.append(rho * np.stack([np.cos(th), np.sin(th)]))
+            curves.append((rho, 0.0))
     ring_layer = len(layers) - 1 if ring is not None else None
     n_wall = _even4(perimeter / h)
     wall_pts = _curve_points(radius, n_wall)
     th_wall = np.arctan2(wall_pts[1], wall_pts[0])
     for lvl, tl in enumerate(t_out[1:], start=1):
+        curves.append((r_in, float(tl)))
         if lvl >= t_out.size - n_graded:  # graded layers share the wall's angles
             rr_th = (1 - tl) * r_in + tl * radius(th_wall)
             layers.append(rr_th * np.stack([np.cos(th_wall), np.sin(th_wall)]))
@@ -223,7 +226,8 @@ def _layered(radius, r_wall_min: float, r_wall_max: float, perimeter: float, h: 
         tris.append(_zipper(index[a], angles[a - 1], index[a + 1], angles[a]))
     ring_nodes = index[ring_layer + 1] if ring_layer is not None else None
     return from_triangles(p.T, np.concatenate(tris), kind=kind, ring=ring,
-                          ring_nodes=ring_nodes, layers=index[1:], wall_curve=radius)
+                          ring_nodes=ring_nodes, layers=index[1:], wall_curve=radius,
+                          layer_curves=np.array(curves))
 
 
 def disk(radius: float, h: float, *, ring: float | None = None,

@@ -75,8 +75,12 @@ class Section:
         excluded), from the centre out, each in increasing polar angle; else ``None``.
     wall_curve
         For disks and ellipses: the wall ``r = wall_curve(theta)`` in the principal frame
-        (vectorised in ``theta``), on which the curved P2 elements of the drift problem put
-        their wall nodes (:mod:`tissue._quadratic`); ``None`` for meshes from files.
+        (vectorised in ``theta``); ``None`` for meshes from files.
+    layer_curves
+        For disks and ellipses, ``(n_layers, 2)``: layer ``j`` (of :attr:`layers`) lies on
+        the curve ``r = (1 - tau_j) r_j + tau_j wall_curve(theta)`` with ``(r_j, tau_j) =
+        layer_curves[j]`` (circles ``r = r_j`` inside the ring, ``tau = 0``). The curved P2
+        elements of :mod:`tissue._quadratic` put their edge nodes on these curves.
     """
 
     mesh: MeshTri
@@ -98,6 +102,7 @@ class Section:
     h: float
     layers: tuple[np.ndarray, ...] | None = None
     wall_curve: object = None
+    layer_curves: np.ndarray | None = None
 
     @property
     def n_dofs(self) -> int:
@@ -107,6 +112,14 @@ class Section:
     def basis(self) -> Basis:
         """The P1 basis on :attr:`mesh` (built on first use)."""
         return Basis(self.mesh, ElementTriP1())
+
+    @cached_property
+    def quadratic(self):
+        """The P2 space of the section (:class:`tissue._quadratic.QuadraticSpace`), curved
+        on the layer curves of disks and ellipses, built on first use."""
+        from ._quadratic import quadratic_space
+
+        return quadratic_space(self)
 
     @cached_property
     def inradius(self) -> float:
@@ -294,7 +307,8 @@ def _principal_rotation(J: np.ndarray) -> np.ndarray:
 
 def from_triangles(points: np.ndarray, triangles: np.ndarray, *, kind: str = "mesh",
                    ring: float | None = None, ring_nodes: np.ndarray | None = None,
-                   layers: list[np.ndarray] | None = None, wall_curve=None) -> Section:
+                   layers: list[np.ndarray] | None = None, wall_curve=None,
+                   layer_curves: np.ndarray | None = None) -> Section:
     """A section from nodes ``(n, 2)`` and triangles ``(m, 3)`` (any orientation).
 
     The nodes are moved to the centroid and rotated to principal axes (SI Eq. 14); nodes
@@ -354,7 +368,8 @@ def from_triangles(points: np.ndarray, triangles: np.ndarray, *, kind: str = "me
     return Section(mesh=MeshTri(p, t), kind=kind, x1=p[0].copy(), x2=p[1].copy(),
                    w0=w0, w1=w1, w2=w2, wall_n1=n1, wall_n2=n2, area=float(area_t.sum()),
                    I1=float(J[1, 1]), I2=float(J[0, 0]), ring=ring, ring_edges=ring_edges,
-                   offset=offset, rotation=R, h=h, layers=layers, wall_curve=wall_curve)
+                   offset=offset, rotation=R, h=h, layers=layers, wall_curve=wall_curve,
+                   layer_curves=layer_curves)
 
 
 def from_mesh(path: str | Path) -> Section:

@@ -5,7 +5,8 @@ linear growth through the moment vectors; the moment identities of SI Eq. 27 wit
 wall (to round-off); the radial Bessel solution without drift (aligned ring O(h^2), ring
 cutting elements O(h^1.5) in the worst case); a manufactured solution (L2 O(h^2), H1 O(h));
 the D = 0 result against the D -> 0+ limit computed by characteristics, and D > 0 results
-approaching it linearly in D; the closed form M2 = k f2 (C_in - C_out)/Q^2 where transport
+approaching it linearly in D; the Boltzmann limit Q -> 0 with P1 (order 2) and curved P2
+(order 4); the closed form M2 = k f2 (C_in - C_out)/Q^2 where transport
 and diffusion lengths are short; the interpolated response to f against direct solves.
 
 Findings (printed, not checks): the regime map of the closed form's relative error over
@@ -187,6 +188,29 @@ def check_D0_limit(quick: bool) -> tuple[list[Check], list[str]]:
     return out, rows
 
 
+def check_boltzmann(quick: bool) -> list[Check]:
+    """Q -> 0 (Boltzmann limit, k/D = 10 on the unit disk): M2/M0 = -I2(10)/I1(10). The
+    moments converge at O(h^{2p}): P1 h^2, curved P2 h^4 (tests/test_drift.py)."""
+    from scipy.special import iv
+
+    exact = -iv(2, 10.0) / iv(1, 10.0)
+    prm = DriftParams(k=1.0, Q=1e-10, r0=0.5, C_in=1.0, C_out=0.5, D=0.1)
+    out = []
+    for order, hs, p_ex in ((1, [0.05, 0.025, 0.0125], 2.0),
+                            (2, [0.1, 0.08, 0.05, 0.04, 0.025, 0.02], 4.0)):
+        hs = hs[:3] if quick and order == 1 else hs
+        err = []
+        for h in hs:
+            s = disk(1.0, h, ring=0.5, wall_layer=wall_layer(0.1, 1.0, h))
+            sol = solve_drift(s, prm, (0.0, -1.0), order=order)
+            err.append(abs(sol.M2 / sol.M0 - exact))
+        p = fitted_order(np.array(hs), err)
+        out.append(Check(f"Boltzmann limit M2/M0 = -I2(10)/I1(10), P{order}: fitted order",
+                         abs(p - p_ex), RATE_TOL, f"order {p:.2f} (expected {p_ex:g}), "
+                         f"error {err[-1]:.1e} at h = {hs[-1]}"))
+    return out
+
+
 def check_closed_form_regime() -> Check:
     worst = 0.0
     for D in (1e-3, 0.0):
@@ -292,7 +316,7 @@ def main(argv=None) -> int:
     checks = [*check_geometry(q), check_growth_moments(), check_identities(), *check_bessel(q),
               *check_manufactured(q)]
     d0, d0_rows = check_D0_limit(q)
-    checks += [*d0, check_closed_form_regime()]
+    checks += [*d0, *check_boltzmann(q), check_closed_form_regime()]
     chk_map, map_lines = regime_map(q, args.outdir)
     checks.append(chk_map)
     resp, resp_rows = check_response(q)
