@@ -3,8 +3,6 @@
 Knows meshes and PDEs; never the rod.
 """
 
-from ._axial import AxialTransport as AxialTransport
-from ._axial import axial_grid as axial_grid
 from ._drift import DriftOperator as DriftOperator
 from ._drift import DriftParams as DriftParams
 from ._drift import DriftSolution as DriftSolution
@@ -13,16 +11,34 @@ from ._drift import wall_layer as wall_layer
 from ._errors import TissueError as TissueError
 from ._meshing import disk as disk
 from ._meshing import ellipse as ellipse
-from ._modes import SectionModes as SectionModes
-from ._modes import SectionOperators as SectionOperators
-from ._modes import section_modes as section_modes
-from ._modes import section_operators as section_operators
-from ._response import DriftResponse as DriftResponse
 from ._section import Section as Section
 from ._section import from_mesh as from_mesh
 from ._section import from_triangles as from_triangles
-from ._tube import TubeTransport as TubeTransport
-from ._tube import tube_mesh as tube_mesh
+
+# Transport along the stem and the drift response load on first use (PEP 562): a single
+# section solve (``tropism section``) then imports only what it runs.
+_LAZY = {
+    "AxialTransport": "_axial", "axial_grid": "_axial",
+    "SectionModes": "_modes", "SectionOperators": "_modes", "section_modes": "_modes",
+    "section_operators": "_modes",
+    "DriftResponse": "_response",
+    "TubeTransport": "_tube", "tube_mesh": "_tube",
+}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))
+
 
 __all__ = [
     "AxialTransport",

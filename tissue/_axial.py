@@ -78,32 +78,41 @@ import math
 import numpy as np
 from scipy.linalg import get_lapack_funcs
 
-from ._errors import TissueError
+from ._errors import TissueError, as_count, as_number
 
 __all__ = ["AxialTransport", "axial_grid"]
 
 _G = 2.0 - math.sqrt(2.0)  # TR-BDF2 stage fraction
+_MAX_AXIAL_NODES = 10_000_000  # K n_ax complex unknowns per field: beyond this, memory
 _W2 = (1.0 - _G) / (2.0 - _G)  # = _G / 2: both stages share one matrix
 
 
 def axial_grid(S: np.ndarray, refine: int = 1) -> np.ndarray:
     """The nodes ``S`` ``(n,)`` with every interval split into ``refine`` equal parts,
     ``((n - 1) refine + 1,)``."""
-    S = np.asarray(S, float)
-    r = int(refine)
-    if r < 1:
-        raise TissueError("refine", f"must be a positive integer, got {refine}")
+    S = _as_array("S", S, 1)
+    r = as_count("refine", refine, minimum=1, maximum=_MAX_AXIAL_NODES)
+    if (S.size - 1) * r + 1 > _MAX_AXIAL_NODES:
+        raise TissueError("refine", f"{(S.size - 1) * r + 1:,} axial nodes, above "
+                                    f"{_MAX_AXIAL_NODES:,}")
     frac = np.arange(r) / r
     inner = (S[:-1, None] + np.diff(S)[:, None] * frac[None, :]).ravel()
     return np.append(inner, S[-1])
 
 
 def _check(key: str, value: float, *, positive: bool = False) -> float:
-    value = float(value)
-    if not math.isfinite(value) or value < 0 or (positive and value == 0):
-        raise TissueError(key, f"must be a {'positive' if positive else 'non-negative'} "
-                               f"number, got {value}")
-    return value
+    return as_number(key, value, minimum=0.0, strict=positive)
+
+
+def _as_array(key: str, value, ndim: int | None = None) -> np.ndarray:
+    """A finite float array, else a TissueError naming ``key``."""
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise TissueError(key, f"must be an array of numbers, got {value!r}") from None
+    if (ndim is not None and a.ndim != ndim) or not np.all(np.isfinite(a)):
+        raise TissueError(key, f"must be a finite {ndim}-D array, got shape {a.shape}")
+    return a
 
 
 def _beta(pe: np.ndarray) -> np.ndarray:
@@ -210,9 +219,7 @@ class AxialTransport:
         self.Q = _check("Q", Q)
         self.D_axial = _check("D_axial", D_axial)
         self.D_section = _check("D_section", D_section)
-        self.omega = float(omega)
-        if not math.isfinite(self.omega):
-            raise TissueError("omega", f"must be finite, got {omega}")
+        self.omega = as_number("omega", omega)
         if scheme not in ("cn", "trbdf2"):
             raise TissueError("scheme", f"must be 'cn' or 'trbdf2', got {scheme!r}")
         if scheme == "trbdf2" and not dilution:
@@ -220,7 +227,7 @@ class AxialTransport:
         self.scheme = scheme
         self.dilution = bool(dilution)
         self.both_ways = bool(both_ways)
-        self._setup_grid(np.asarray(S, float), float(source))
+        self._setup_grid(_as_array("S", S, 1), as_number("source", source))
         self._setup_section(production)
         self.gamma = self._gamma_on_grid(gamma, None, "gamma")
         ge = 0.5 * (self.gamma[:-1] + self.gamma[1:])
@@ -276,12 +283,14 @@ class AxialTransport:
             mu, V = np.linalg.eig(G)
             self._mu, self._V = mu, V
             self._Vinv = np.linalg.inv(V)
-            self._dtype = complex
+            # numpy's eig returns real arrays when every eigenvalue is real (a rotation so
+            # weak, e.g. omega = 1e-128, that it vanishes next to Q): stay real then
+            self._dtype = np.result_type(mu.dtype, V.dtype)
             self.condition = float(np.linalg.cond(V))
         if production is None:
             self._f = None
         else:
-            b = np.asarray(production, float)
+            b = _as_array("production", production)
             if b.shape != (m.vectors.shape[0],):
                 raise TissueError("production", f"need a load vector of shape "
                                                 f"({m.vectors.shape[0]},), got {b.shape}")
@@ -297,9 +306,12 @@ class AxialTransport:
 
     def _gamma_on_grid(self, gamma, gamma_S, key: str) -> np.ndarray:
         if gamma_S is not None:
-            g = np.interp(self.S, np.asarray(gamma_S, float), np.asarray(gamma, float))
+            gS, g = _as_array("gamma_S", gamma_S, 1), _as_array(key, gamma, 1)
+            if gS.shape != g.shape or np.any(np.diff(gS) <= 0):
+                raise TissueError("gamma_S", "need increasing abscissae, one per gamma value")
+            g = np.interp(self.S, gS, g)
         else:
-            g = np.asarray(gamma, float)
+            g = _as_array(key, gamma)
             if g.ndim == 0:
                 g = np.full(self.n_ax, float(g))
             elif g.shape != (self.n_ax,):
@@ -421,7 +433,7 @@ class AxialTransport:
     # -- API -------------------------------------------------------------------------------
 
     def _check_profile(self, p) -> np.ndarray:
-        p = np.asarray(p, float)
+        p = _as_array("profile_coeffs", p)
         if p.shape != (self.K,) or not np.all(np.isfinite(p)):
             raise TissueError("profile_coeffs", f"need ({self.K},) finite coefficients, "
                                                 f"got shape {p.shape}")
@@ -516,7 +528,7 @@ class AxialTransport:
         return self._solve(1.0, g1, _W2 * dt, g1, rhs, self._to_z(p1))
 
     def _interp(self, S_query: np.ndarray):
-        Sq = np.asarray(S_query, float)
+        Sq = _as_array("S_query", S_query, 1)
         if Sq.ndim != 1 or np.any(Sq < self.S[0] - 1e-12) or np.any(Sq > self.S[-1] + 1e-12):
             raise TissueError("S_query", "query points must be a 1D array inside [0, L]")
         i = np.clip(np.searchsorted(self.S, Sq, side="right") - 1, 0, self.n_ax - 2)

@@ -65,6 +65,7 @@ extrapolated field, which grows like ``1/D_res``: use ``wall_flux`` (finite) ins
 from __future__ import annotations
 
 import math
+import numbers
 from collections import OrderedDict
 from dataclasses import dataclass
 
@@ -72,7 +73,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from ._errors import TissueError
+from ._errors import TissueError, as_number
 from ._quadratic import quadratic_space
 from ._section import Section
 
@@ -83,6 +84,9 @@ __all__ = ["DriftParams", "DriftSolution", "DriftOperator", "solve_drift", "wall
 # these, plain Galerkin matched the D -> 0+ characteristic limit to ~1e-4 (relative).
 _LAYER_FACTOR = 2.0
 _PECLET_WALL = 40.0
+# The operator's smallest eigenvalue is ~Q, its largest ~D/h^2 + k/h: below this ratio of Q
+# to the transport rate the factorisation has no correct digit left.
+_MIN_TURNOVER = 1e-13
 
 
 def wall_layer(D: float, k: float, h: float) -> float | None:
@@ -159,8 +163,9 @@ class DriftParams:
     def __post_init__(self):
         for key in ("k", "Q", "r0", "C_in", "C_out", "D"):
             v = getattr(self, key)
-            if not isinstance(v, (int, float)) or not math.isfinite(v):
+            if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(v):
                 raise TissueError(key, f"must be a finite number, got {v!r}")
+            object.__setattr__(self, key, float(v))
         if self.k < 0:
             raise TissueError("k", f"must be >= 0, got {self.k}")
         if self.Q <= 0:
@@ -214,9 +219,15 @@ class DriftSolution:
 
 
 def _as_f(f) -> np.ndarray:
-    f = np.asarray(f, dtype=float).reshape(-1)
+    try:
+        f = np.asarray(f, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise TissueError("f", f"must be two finite numbers, got {f!r}") from None
     if f.shape != (2,) or not np.all(np.isfinite(f)):
         raise TissueError("f", f"must be two finite numbers, got {f.tolist()}")
+    if math.hypot(f[0], f[1]) > 1.0 + 1e-12:
+        raise TissueError("f", f"|f| must be <= 1 (f = (g.d1, g.d2) of a unit g), got "
+                               f"{math.hypot(f[0], f[1]):.6g}")
     return f
 
 
@@ -297,11 +308,22 @@ class DriftOperator:
         self.basis = space.basis
         self.ring = space.ring_load(params.r0)
         self.sink = space.point_load((0.0, 0.0))
-        self.load = params.C_in * self.ring - params.C_out * self.sink
+        with np.errstate(over="ignore", invalid="ignore"):
+            self.load = params.C_in * self.ring - params.C_out * self.sink
+        if not np.all(np.isfinite(self.load)):
+            raise TissueError("C_in", f"the source load overflows (C_in = {params.C_in:g}, "
+                                      f"C_out = {params.C_out:g})")
         t_w, h_w = _wall_scales(section)
         self.D_res = params.k * max(_LAYER_FACTOR * t_w, h_w / _PECLET_WALL)
         self._cache: OrderedDict = OrderedDict()
         self._cache_size = cache
+        a = section.inradius
+        rate = params.D / a**2 + params.k / a
+        if params.Q < _MIN_TURNOVER * rate:
+            raise TissueError("Q", f"Q = {params.Q:g} is below {_MIN_TURNOVER:g} of the "
+                                   f"transport rate D/a^2 + k/a = {rate:g} (a = {a:g}): the "
+                                   "steady state, M0 = (C_in - C_out)/Q, is singular in double "
+                                   "precision")
 
     @property
     def n_dofs(self) -> int:
@@ -340,13 +362,24 @@ class DriftOperator:
         f = _as_f(f)
         p = self.params
         dL, dM, d1, d2 = self._data
-        return self._csc(D * dL + p.Q * dM + p.k * (f[0] * d1 + f[1] * d2))
+        with np.errstate(over="ignore", invalid="ignore"):
+            data = D * dL + p.Q * dM + p.k * (f[0] * d1 + f[1] * d2)
+        if not np.all(np.isfinite(data)):
+            key = max(("k", p.k), ("Q", p.Q), ("D", D), key=lambda kv: abs(kv[1]))[0]
+            raise TissueError(key, f"the drift operator overflows (k = {p.k:g}, Q = {p.Q:g}, "
+                                   f"D = {D:g})")
+        return self._csc(data)
 
     def _lu(self, f: np.ndarray, D: float):
         key = (float(f[0]), float(f[1]), float(D))
         lu = self._cache.pop(key, None)
         if lu is None:
-            lu = spla.splu(self.matrix(f, D))
+            try:
+                lu = spla.splu(self.matrix(f, D))
+            except RuntimeError as err:  # SuperLU: "Factor is exactly singular"
+                raise TissueError("Q", f"the drift operator is singular ({err}): Q = "
+                                       f"{self.params.Q:g}, D = {D:g}, k = "
+                                       f"{self.params.k:g}") from None
         self._cache[key] = lu
         while len(self._cache) > self._cache_size:
             self._cache.popitem(last=False)
@@ -364,9 +397,23 @@ class DriftOperator:
     def field(self, f, load: np.ndarray | None = None, D: float | None = None) -> np.ndarray:
         """Nodal solution ``(n_dofs,)`` for direction ``f`` (and optional other load)."""
         f = _as_f(f)
-        rhs = self.load if load is None else np.asarray(load, dtype=float)
+        if load is None:
+            rhs = self.load
+        else:
+            try:
+                rhs = np.asarray(load, dtype=float)
+            except (TypeError, ValueError):
+                raise TissueError("load", f"must be a vector of numbers, got {load!r}") from None
+            if rhs.shape != (self.n_dofs,) or not np.all(np.isfinite(rhs)):
+                raise TissueError("load", f"need a finite load vector ({self.n_dofs},), got "
+                                          f"shape {rhs.shape}")
+        if D is not None:
+            D = as_number("D", D, minimum=0.0)
         Ds, ws = self.diffusivities(D)
-        return sum(w * self._lu(f, d).solve(rhs) for d, w in zip(Ds, ws, strict=True))
+        with np.errstate(over="ignore", invalid="ignore"):
+            A = sum(w * self._lu(f, d).solve(rhs) for d, w in zip(Ds, ws, strict=True))
+        _check_finite(A, self.params)
+        return A
 
     def solve(self, f) -> DriftSolution:
         """The steady solution and its moments for direction ``f`` ``(2,)``."""
@@ -374,13 +421,22 @@ class DriftOperator:
         Ds, ws = self.diffusivities()
         A = np.zeros(self.n_dofs)
         wf = np.zeros(2)
-        for d, w in zip(Ds, ws, strict=True):
-            Ad = self._lu(f, d).solve(self.load)
-            A += w * Ad
-            wf += w * d * (self.wall @ Ad)
-        m = self.w @ A
+        with np.errstate(over="ignore", invalid="ignore"):  # refused below, by key
+            for d, w in zip(Ds, ws, strict=True):
+                Ad = self._lu(f, d).solve(self.load)
+                A += w * Ad
+                wf += w * d * (self.wall @ Ad)
+            m = self.w @ A
+            boundary = self.wall @ A
+        _check_finite(np.concatenate([A, wf, m, boundary]), self.params)
         return DriftSolution(A=A, M0=float(m[0]), M1=float(m[1]), M2=float(m[2]),
-                             boundary=self.wall @ A, wall_flux=wf, f=f, D_solved=Ds)
+                             boundary=boundary, wall_flux=wf, f=f, D_solved=Ds)
+
+
+def _check_finite(A: np.ndarray, p: DriftParams) -> None:
+    if not np.all(np.isfinite(A)):
+        raise TissueError("Q", f"the drift solution overflows (C_in = {p.C_in:g}, C_out = "
+                               f"{p.C_out:g}, Q = {p.Q:g}: M0 = (C_in - C_out)/Q)")
 
 
 def _assemble(basis) -> tuple[tuple[np.ndarray, np.ndarray, int], np.ndarray]:

@@ -156,6 +156,11 @@ def _layered(radius, r_wall_min: float, r_wall_max: float, perimeter: float, h: 
         if ring >= r_wall_min:
             raise TissueError("ring", f"the ring r0 = {ring} must lie inside the section "
                                       f"(nearest wall at {r_wall_min:.6g})")
+        gap = _MIN_LAYER_RATIO * r_wall_min
+        if ring < gap or r_wall_min - ring < gap:
+            raise TissueError("ring", f"the ring r0 = {ring:g} is within {gap:g} (1e-6 of the "
+                                      "section) of the centre or the wall: its layer of "
+                                      "triangles would be degenerate")
     if wall_layer is not None:
         wall_layer = _check_positive("wall_layer", wall_layer)
         try:
@@ -178,9 +183,10 @@ def _layered(radius, r_wall_min: float, r_wall_max: float, perimeter: float, h: 
     if est > MAX_NODES:
         key = "h" if _estimated_nodes(r_in, span, perimeter, h, 0.0) > MAX_NODES / 2 else (
             "wall_ratio" if wall_ratio - 1.0 < 0.05 else "wall_layer")
+        why = (f"h = {h:g} on a section of size {r_wall_max:g}" if key == "h" else
+               f"about {n_g:.3g} graded wall layers from {wall_layer:g} by x{wall_ratio:g}")
         raise TissueError(key, f"the mesh would have about {est:.3g} nodes, above the limit "
-                               f"of {MAX_NODES:,} (tissue._meshing.MAX_NODES, ~1 GB): "
-                               f"h = {h:g} on a section of size {r_wall_max:g}")
+                               f"of {MAX_NODES:,} (tissue._meshing.MAX_NODES, ~1 GB): {why}")
     # distances from the wall of the outer-zone layers, wall first
     dist = [0.0]
     if wall_layer is not None:

@@ -48,7 +48,7 @@ import scipy.sparse as sp
 from skfem import BilinearForm, asm
 from skfem.helpers import dot, grad
 
-from ._errors import TissueError
+from ._errors import TissueError, as_number
 
 __all__ = ["SectionOperators", "SectionModes", "section_operators", "section_modes",
            "check_dense_size"]
@@ -209,6 +209,7 @@ class SectionModes:
 
         Exact in the M-inner product: ``p = Phi^T (a0 w0 + a1 w1 + a2 w2)``.
         """
+        a1, a2, a0 = (as_number(k, v) for k, v in (("a1", a1), ("a2", a2), ("a0", a0)))
         m = self.moment_matrix
         return a0 * m[:, 0] + a1 * m[:, 1] + a2 * m[:, 2]
 
@@ -250,8 +251,8 @@ def _weights(section, Phi: np.ndarray) -> np.ndarray:
 
 
 def _select(modes: SectionModes, tol: float) -> SectionModes:
-    tol = float(tol)
-    if not (np.isfinite(tol) and 0.0 <= tol < 1.0):
+    tol = as_number("tol", tol, minimum=0.0)
+    if not tol < 1.0:
         raise TissueError("tol", f"must be in [0, 1), got {tol}")
     w = _weights(modes.section, modes.vectors)  # (3, K)
     order = np.argsort(-w.max(axis=0), kind="stable")
@@ -302,6 +303,7 @@ def section_modes(section, *, tol: float | None = 1e-6) -> SectionModes:
     -----
     Dense ``O(n_dofs^3)``: about 0.2 s for 1,400 dofs, 12 s for 5,200.
     """
+    check_dense_size(section.n_dofs)  # before assembling anything
     ops = section_operators(section)
     lam, Phi = _dense_modes(section, ops)
     n = lam.size

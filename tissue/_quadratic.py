@@ -121,16 +121,17 @@ class QuadraticSpace:
 
     def point_load(self, x=(0.0, 0.0)) -> np.ndarray:
         """``phi_i(x)``, ``(n_dofs,)``: the load of a unit point source at ``x``."""
+        from ._section import _as_point
+
         s = self.section
-        x = np.asarray(x, dtype=float).reshape(2)
-        if s._locate(x.reshape(2, 1)) is None:
-            raise TissueError("point", f"the point {x.tolist()} is outside the section")
-        d = np.hypot(s.x1 - x[0], s.x2 - x[1])
-        j = int(np.argmin(d))
-        if d[j] <= 1e-12 * s.h:  # a vertex: the nodal basis is the unit vector there
+        x = _as_point(x)[:, 0]
+        j = s._node_at(x)
+        if j is not None:  # a vertex: the nodal basis is the unit vector there
             out = np.zeros(self.n_dofs)
             out[j] = 1.0
             return out
+        if s._locate(x.reshape(2, 1)) is None:
+            raise TissueError("point", f"the point {x.tolist()} is outside the section")
         if self.curved:
             raise TissueError("point", "a point source off the vertices of a curved P2 mesh "
                                        "is not supported (put a node there or use order=1)")

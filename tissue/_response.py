@@ -39,10 +39,13 @@ from __future__ import annotations
 import numpy as np
 
 from ._drift import DriftOperator, DriftParams
-from ._errors import TissueError
+from ._errors import TissueError, as_count
+from ._modes import DENSE_LIMIT_BYTES
 from ._section import Section
 
 __all__ = ["DriftResponse"]
+
+_MAX_N = 4096  # points in |f| or in the angle: far beyond any smooth response
 
 
 def _lobatto01(n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -80,7 +83,10 @@ def _trig(theta: np.ndarray, n: int) -> np.ndarray:
 
 
 def _as_directions(f) -> np.ndarray:
-    f = np.asarray(f, dtype=float)
+    try:
+        f = np.asarray(f, dtype=float)
+    except (TypeError, ValueError):
+        raise TissueError("f", f"need directions of shape (m, 2), got {f!r}") from None
     if f.ndim == 1:
         f = f[None, :]
     if f.ndim != 2 or f.shape[1] != 2 or not np.all(np.isfinite(f)):
@@ -125,10 +131,15 @@ class DriftResponse:
             rotate = section.kind == "disk" and section.layers is not None
         if n_theta is None:
             n_theta = 32 if rotate else 16
-        if int(n_rho) < 2:
-            raise TissueError("n_rho", f"must be >= 2, got {n_rho}")
-        if int(n_theta) < 4 or int(n_theta) % 2:
+        n_rho = as_count("n_rho", n_rho, minimum=2, maximum=_MAX_N)
+        n_theta = as_count("n_theta", n_theta, minimum=4, maximum=_MAX_N)
+        if n_theta % 2:
             raise TissueError("n_theta", f"must be even and >= 4, got {n_theta}")
+        n_fields = 1 + (n_rho - 1) * n_theta
+        if 8.0 * n_fields * section.n_dofs > DENSE_LIMIT_BYTES:
+            raise TissueError("n_rho", f"{n_fields:,} fields of {section.n_dofs:,} dofs need "
+                                       f"{8e-9 * n_fields * section.n_dofs:.3g} GB, above "
+                                       f"{DENSE_LIMIT_BYTES / 1e9:.3g} GB")
         if rotate and (section.kind != "disk" or section.layers is None):
             raise TissueError("rotate", "needs a layered disk (tissue.disk)")
         self.section = section

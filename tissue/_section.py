@@ -22,6 +22,8 @@ meshio (:func:`from_mesh`) or from arrays (:func:`from_triangles`).
 
 from __future__ import annotations
 
+import contextlib
+import io
 import math
 from dataclasses import dataclass
 from functools import cached_property
@@ -151,9 +153,21 @@ class Section:
             If ``x`` is outside the section.
         """
         x = _as_point(x)
+        node = self._node_at(x[:, 0])
+        if node is not None:  # a mesh node (the centroid of layered sections): phi_i = delta
+            out = np.zeros(self.n_dofs)
+            out[node] = 1.0
+            return out
         if self._locate(x) is None:
             raise TissueError("point", f"the point {x.ravel().tolist()} is outside the section")
         return self.basis.point_source(x[:, 0])
+
+    def _node_at(self, x: np.ndarray) -> int | None:
+        """The node at ``x`` ``(2,)`` (within ``1e-12 h``), or ``None``. Spares the element
+        finder (and the scipy.spatial import it costs) for the usual centroid sink."""
+        d = np.hypot(self.x1 - x[0], self.x2 - x[1])
+        j = int(np.argmin(d))
+        return j if d[j] <= 1e-12 * self.h else None
 
     def ring_load(self, r0: float) -> np.ndarray:
         """Load vector ``(n_dofs,)`` of the unit ring measure on the circle ``r = r0``.
@@ -227,9 +241,12 @@ class Section:
     def _locate(self, x: np.ndarray) -> np.ndarray | None:
         """Elements ``(m,)`` containing the points ``x`` ``(2, m)``, or ``None`` if one is
         outside the section (skfem's element finder raises ``ValueError`` then)."""
+        lo, hi = self.mesh.p.min(axis=1), self.mesh.p.max(axis=1)
+        if np.any(x < lo[:, None] - 1e-12 * self.h) or np.any(x > hi[:, None] + 1e-12 * self.h):
+            return None  # outside the bounding box (also keeps 1e300 away from the finder)
         try:
             elem = np.asarray(self._finder(x[0], x[1]), dtype=int)
-        except ValueError:
+        except (ValueError, IndexError):
             return None
         if elem.size != x.shape[1] or np.any(elem < 0):
             return None
@@ -385,14 +402,24 @@ def from_mesh(path: str | Path) -> Section:
     """
     import meshio
 
+    quiet = io.StringIO()
     try:
-        m = meshio.read(path)
-    except Exception as err:  # meshio raises many types (ReadError, KeyError, OSError)
-        raise TissueError("mesh", f"cannot read {path}: {err}") from err
+        # meshio prints its attempts, and exits the interpreter (SystemExit) when a file is
+        # none of the formats its extension allows: both are turned into a TissueError
+        with contextlib.redirect_stdout(quiet), contextlib.redirect_stderr(quiet):
+            m = meshio.read(path)
+    except (Exception, SystemExit) as err:  # ReadError, KeyError, OSError, ValueError, ...
+        detail = str(err) if not isinstance(err, SystemExit) else quiet.getvalue().strip()
+        raise TissueError("mesh", f"cannot read {path}: {detail or type(err).__name__}") \
+            from None
+    if not hasattr(m, "cells") or not hasattr(m, "points"):
+        raise TissueError("mesh", f"cannot read {path}: not a mesh")
     tri = [c.data for c in m.cells if c.type == "triangle"]
     if not tri:
         raise TissueError("mesh", f"{path} has no triangle cells")
     p = np.asarray(m.points, dtype=float)
+    if p.ndim != 2 or p.shape[1] not in (2, 3) or not np.all(np.isfinite(p)):
+        raise TissueError("mesh", f"{path}: node coordinates must be finite (n, 2) or (n, 3)")
     if p.shape[1] == 3:
         if np.ptp(p[:, 2]) > 1e-12 * max(np.ptp(p[:, :2]), 1e-300):
             raise TissueError("mesh", f"{path} is not planar (z varies)")

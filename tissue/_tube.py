@@ -42,9 +42,12 @@ import scipy.sparse.linalg as spla
 from skfem import Basis, BilinearForm, ElementTetP1, MeshTet, asm
 from skfem.helpers import dot, grad
 
-from ._errors import TissueError
+from ._errors import TissueError, as_number
+from ._modes import check_dense_size
 
 __all__ = ["TubeTransport", "tube_mesh"]
+
+_MAX_TUBE_UNKNOWNS = 2_000_000  # ~ 1 GB of sparse SUPG matrices and ILU fill
 
 
 def tube_mesh(section, S: np.ndarray) -> MeshTet:
@@ -135,12 +138,26 @@ class TubeTransport:
                  D_section: float = 0.0, omega: float = 0.0, source: float,
                  both_ways: bool = False, rtol: float = 1e-10):
         t0 = time.perf_counter()
-        S = np.asarray(S, float)
+        try:
+            S = np.asarray(S, float)
+        except (TypeError, ValueError):
+            raise TissueError("S", f"must be an array of numbers, got {S!r}") from None
+        if S.ndim != 1 or S.size < 2 or not np.all(np.isfinite(S)) or np.any(np.diff(S) <= 0):
+            raise TissueError("S", "the axial planes must be increasing, 2 or more")
+        source = as_number("source", source)
+        U, Q = as_number("U", U, minimum=0.0, strict=True), as_number("Q", Q, minimum=0.0)
+        D_axial = as_number("D_axial", D_axial, minimum=0.0)
+        D_section = as_number("D_section", D_section, minimum=0.0)
+        omega = as_number("omega", omega)
         js = int(np.argmin(np.abs(S - source)))
         if abs(S[js] - source) > 1e-12 * (S[-1] - S[0]):
             raise TissueError("source", f"S_c = {source} must be one of the axial planes")
         if not both_ways and js == 0:
             raise TissueError("source", "a basipetal source at the base carries nothing")
+        if section.n_dofs * S.size > _MAX_TUBE_UNKNOWNS:
+            raise TissueError("S", f"{section.n_dofs * S.size:,} tube unknowns, above "
+                                   f"{_MAX_TUBE_UNKNOWNS:,} (the 3D reference is for "
+                                   "verification on small tubes)")
         self.section, self.S, self.js = section, S, js
         self.U, self.Q, self.omega = float(U), float(Q), float(omega)
         self.D_axial, self.D_section = float(D_axial), float(D_section)
@@ -237,6 +254,7 @@ class TubeTransport:
         the axial part by one-sided 4-point differences (the average of both sides for a
         both-ways source, where ``A`` has a kink but ``A_SS`` is symmetric)."""
         sec = self.section
+        check_dense_size(sec.n_dofs, copies=3, what="tube's recovered section diffusion")
         K2 = asm(BilinearForm(lambda u, v, w: dot(grad(u), grad(v))), sec.basis).toarray()
         M2 = asm(BilinearForm(lambda u, v, w: u * v), sec.basis).toarray()
         self._rec2 = np.linalg.solve(M2, K2).T  # X @ rec2 = (M2^-1 K2 X^T)^T, dense
