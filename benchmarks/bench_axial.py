@@ -70,11 +70,10 @@ def modal_case(h: float, n_ax: int, tol, steps: int, D: float = 1e-4) -> dict:
         per.append(time.perf_counter() - t0)
     # inside a step: the right-hand side (tridiagonal products) and the LAPACK solve
     g = tr.gamma
-    op = tr._op(1.0, g, -0.5 * dt, g)
-    t_rhs, rhs = _t(tr._apply, op, tr._z, repeat=20)
-    gttrs, lu = tr._factor(1.0, g, 0.5 * dt, g)
+    t_rhs, rhs = _t(tr._apply_op, 1.0, g, -0.5 * dt, g, tr._z, repeat=20)
+    lu = tr._factor(1.0, g, 0.5 * dt, g)  # the steps above met this matrix: cached
     b = rhs.reshape(-1, 1)
-    t_solve, _ = _t(gttrs, *lu, b, repeat=20)
+    t_solve, _ = _t(tr._lapack[1], *lu, b, repeat=20)
     S_rod = np.linspace(0.0, 1.0, 101)
     t_mom, _ = _t(tr.moments, repeat=20)
     t_coef, _ = _t(tr.coefficients, S_rod, repeat=20)

@@ -150,6 +150,41 @@ class _Tri:
         return r
 
 
+class _Stacked:
+    """A 1D tridiagonal ``(n,)`` repeated for ``K`` modes as one flat ``(K n,)``
+    tridiagonal (zero couplings between modes), so that applying it to a state ``(K, n)``
+    is three contiguous 1D passes (strided 2D slices were 3x slower: measured)."""
+
+    __slots__ = ("l", "d", "u")
+
+    def __init__(self, T: _Tri, K: int):
+        self.d = np.tile(T.d, K)
+        self.l = np.tile(np.append(T.l, 0.0), K)[:-1]
+        self.u = np.tile(np.append(T.u, 0.0), K)[:-1]
+
+    def apply(self, z: np.ndarray) -> np.ndarray:
+        """``T z`` for every mode (row) of ``z`` ``(K, n)``, C-contiguous."""
+        zf = z.ravel()
+        y = self.d * zf
+        y[1:] += self.l * zf[:-1]
+        y[:-1] += self.u * zf[1:]
+        return y.reshape(z.shape)
+
+
+def _finite_or_refuse(z: np.ndarray, p: np.ndarray, gamma: np.ndarray,
+                      dt: float | None = None) -> np.ndarray:
+    """``z``, or a TissueError naming the input that made it overflow."""
+    if np.all(np.isfinite(z)):
+        return z
+    if np.abs(p).max() > 1e100:
+        key, what = "profile_coeffs", f"data up to {np.abs(p).max():g}"
+    elif gamma.max() > 1e100 or gamma.min() < 1e-100:
+        key, what = "gamma", f"growth stretch in [{gamma.min():g}, {gamma.max():g}]"
+    else:
+        key, what = "dt", f"dt = {dt:g}" if dt is not None else "the steady problem"
+    raise TissueError(key, f"the transport overflows ({what})")
+
+
 class AxialTransport:
     """Transport of one auxin field along the stem, in section modes x P1 along ``S``.
 
@@ -229,6 +264,10 @@ class AxialTransport:
         self.both_ways = bool(both_ways)
         self._setup_grid(_as_array("S", S, 1), as_number("source", source))
         self._setup_section(production)
+        rows = (np.arange(self.K)[:, None] * self.n_ax + self._fixed_idx[None, :]).ravel()
+        self._fixed_flat = rows  # Dirichlet rows of the stacked system
+        self._fixed_flat_up = rows[rows < self.K * self.n_ax - 1]  # their upper entries
+        self._fixed_flat_lo = rows[rows > 0] - 1  # and their lower ones, T[row, row - 1]
         self.gamma = self._gamma_on_grid(gamma, None, "gamma")
         ge = 0.5 * (self.gamma[:-1] + self.gamma[1:])
         pe = (np.full(ge.shape, np.inf) if self.D_axial == 0
@@ -237,7 +276,11 @@ class AxialTransport:
         self.t = 0.0
         self._z = np.zeros((self.K, self.n_ax), dtype=self._dtype)
         self._p = np.zeros(self.K)  # Dirichlet data at the current time, c-coordinates
-        self._cache: dict = {}
+        self._cache: dict = {}  # factorisations, insertion-ordered (oldest dropped)
+        self._tris: dict = {}  # 1D element diagonals per gamma
+        self._stacks: dict = {}  # the same, stacked for all modes
+        self._interp_cache = None
+        self._lapack = get_lapack_funcs(("gttrf", "gttrs"), dtype=self._dtype)
         self._pending = None
         self.n_factorisations = 0
 
@@ -266,6 +309,7 @@ class AxialTransport:
                                             "use both_ways=True for a source at S = 0")
             fixed[j + 1:] = True  # no auxin above a basipetal source
         self._fixed = fixed
+        self._fixed_idx = np.flatnonzero(fixed)
         self._dead = fixed.copy()
         self._dead[j] = False
 
@@ -350,7 +394,12 @@ class AxialTransport:
     # -- matrices -------------------------------------------------------------------------
 
     def _element_tris(self, gamma: np.ndarray) -> tuple[_Tri, _Tri]:
-        """``P(gamma)`` and ``C + K(gamma)`` (module notes), tridiagonal ``(n_ax,)``."""
+        """``P(gamma)`` and ``C + K(gamma)`` (module notes), tridiagonal ``(n_ax,)``, shared by
+        all modes; cached for the last few ``gamma`` (a step uses up to three)."""
+        key = gamma.tobytes()
+        hit = self._tris.get(key)
+        if hit is not None:
+            return hit
         h, s, b = self._h, self._sigma, self._beta_e
         ge = 0.5 * (gamma[:-1] + gamma[1:])
         g = ge * h
@@ -360,61 +409,72 @@ class AxialTransport:
         U, k = self.U, self.D_axial / (ge * h)
         A = _Tri.from_elements(U * (-0.5 * s + b) + k, U * (0.5 * s - b) - k,
                                U * (-0.5 * s - b) - k, U * (0.5 * s + b) + k)
+        if len(self._tris) >= 6:
+            self._tris.pop(next(iter(self._tris)))
+        self._tris[key] = (P, A)
         return P, A
 
-    def _op(self, a: float, gE: np.ndarray, c: float, gA: np.ndarray):
-        """Diagonals ``(K, n_ax)`` of ``a P(gE) + c (C + K(gA) + mu P(gA))`` per mode."""
-        key = ("op", a, c, gE.tobytes(), gA.tobytes())
-        hit = self._cache.get(key)
-        if hit is not None:
-            return hit
-        PE, _ = self._element_tris(gE)
-        PA, AA = self._element_tris(gA)
+    def _stacked(self, gamma: np.ndarray) -> tuple[_Stacked, _Stacked]:
+        """``P(gamma)``, ``C + K(gamma)`` stacked for all modes, cached like the 1D ones."""
+        key = gamma.tobytes()
+        hit = self._stacks.get(key)
+        if hit is None:
+            P, A = self._element_tris(gamma)
+            hit = (_Stacked(P, self.K), _Stacked(A, self.K))
+            if len(self._stacks) >= 6:
+                self._stacks.pop(next(iter(self._stacks)))
+            self._stacks[key] = hit
+        return hit
+
+    def _apply_op(self, a: float, gE: np.ndarray, c: float, gA: np.ndarray,
+                  z: np.ndarray) -> np.ndarray:
+        """``(a P(gE) + c (C + K(gA) + mu P(gA))) z`` for ``z`` ``(K, n_ax)``, from the
+        shared 1D diagonals (no ``(K, n_ax)`` diagonals are built): with ``gE = gA``,
+        ``(a + c mu) (P z) + c (A z)``."""
+        z = np.ascontiguousarray(z)
+        PE, _ = self._stacked(gE)
+        if c == 0.0:
+            return a * PE.apply(z)
+        PA, AA = self._stacked(gA)
         mu = self._mu[:, None]
-        out = []
-        for name in ("l", "d", "u"):
-            pe, pa, aa = getattr(PE, name), getattr(PA, name), getattr(AA, name)
-            out.append((a * pe + c * aa)[None, :] + c * mu * pa[None, :])
-        self._store(key, out)
-        return out
+        if gE is gA or np.array_equal(gE, gA):
+            return (a + c * mu) * PA.apply(z) + c * AA.apply(z)
+        return a * PE.apply(z) + c * (AA.apply(z) + mu * PA.apply(z))
 
     def _store(self, key, value) -> None:
-        if len(self._cache) >= 12:
-            self._cache.clear()
+        if len(self._cache) >= 4:
+            self._cache.pop(next(iter(self._cache)))
         self._cache[key] = value
 
+    def _system(self, a: float, gE: np.ndarray, c: float, gA: np.ndarray):
+        """Flat diagonals ``(K n - 1,), (K n,), (K n - 1,)`` of the stacked system
+        ``a P(gE) + c (C + K(gA) + mu P(gA))`` with the Dirichlet rows, from the stacked
+        1D diagonals (contiguous passes only)."""
+        PE, _ = self._stacked(gE)
+        PA, AA = self._stacked(gA)
+        cmu = np.repeat(c * self._mu, self.n_ax)  # (K n,): row i belongs to mode i // n
+        D = a * PE.d + c * AA.d + cmu * PA.d
+        L = a * PE.l + c * AA.l + cmu[1:] * PA.l  # L[i] = T[i+1, i]: the mode of row i+1
+        U = a * PE.u + c * AA.u + cmu[:-1] * PA.u  # U[i] = T[i, i+1]: the mode of row i
+        D[self._fixed_flat] = 1.0
+        U[self._fixed_flat_up] = 0.0
+        L[self._fixed_flat_lo] = 0.0
+        return L, D, U
+
     def _factor(self, a: float, gE: np.ndarray, c: float, gA: np.ndarray):
-        """LU of the stacked system with Dirichlet rows, cached."""
-        key = ("lu", a, c, gE.tobytes(), gA.tobytes())
+        """LAPACK ``?gttrf`` of the stacked system (:meth:`_system`), cached (a few keys:
+        without growth the matrices of a step recur every step)."""
+        key = (a, c, gE.tobytes(), gA.tobytes())
         hit = self._cache.get(key)
         if hit is not None:
             return hit
-        l, d, u = (x.copy() for x in self._op(a, gE, c, gA))
-        K, n = d.shape
-        fixed = self._fixed
-        d[:, fixed] = 1.0
-        u[:, fixed[:-1]] = 0.0
-        l[:, fixed[1:]] = 0.0
-        L = np.zeros((K, n), dtype=d.dtype)
-        Uu = np.zeros((K, n), dtype=d.dtype)
-        L[:, :-1] = l
-        Uu[:, :-1] = u
-        gttrf, gttrs = get_lapack_funcs(("gttrf", "gttrs"), dtype=d.dtype)
-        lu = gttrf(L.ravel()[:-1], d.ravel(), Uu.ravel()[:-1])
+        L, D, U = self._system(a, gE, c, gA)
+        lu = self._lapack[0](L, D, U, overwrite_dl=1, overwrite_d=1, overwrite_du=1)
         if lu[-1] != 0:
             raise TissueError("dt", f"singular axial system (LAPACK info {lu[-1]})")
         self.n_factorisations += 1
-        value = (gttrs, lu[:-1])
-        self._store(key, value)
-        return value
-
-    @staticmethod
-    def _apply(op, z: np.ndarray) -> np.ndarray:
-        l, d, u = op
-        y = d * z
-        y[:, 1:] += l * z[:, :-1]
-        y[:, :-1] += u * z[:, 1:]
-        return y
+        self._store(key, lu[:-1])
+        return lu[:-1]
 
     def _production(self, gamma: np.ndarray) -> np.ndarray | float:
         """``P(gamma) 1 f`` ``(K, n_ax)``, or 0 without production."""
@@ -424,10 +484,11 @@ class AxialTransport:
         return self._f[:, None] * P.rowsum()[None, :]
 
     def _solve(self, a, gE, c, gA, rhs: np.ndarray, data_z: np.ndarray) -> np.ndarray:
-        gttrs, lu = self._factor(a, gE, c, gA)
-        rhs[:, self._fixed] = 0.0
+        lu = self._factor(a, gE, c, gA)
+        rhs = np.array(rhs, dtype=self._dtype, order="C")
+        rhs[:, self._fixed_idx] = 0.0
         rhs[:, self._js] = data_z
-        x, info = gttrs(*lu, rhs.reshape(-1, 1))
+        x, info = self._lapack[1](*lu, rhs.reshape(-1, 1), overwrite_b=1)
         return x.reshape(self.K, self.n_ax)
 
     # -- API -------------------------------------------------------------------------------
@@ -447,7 +508,9 @@ class AxialTransport:
         p = self._check_profile(profile_coeffs)
         g = self.gamma
         rhs = np.zeros((self.K, self.n_ax), dtype=self._dtype) + self._production(g)
-        self._z = self._solve(0.0, g, 1.0, g, rhs, self._to_z(p))
+        with np.errstate(over="ignore", invalid="ignore"):
+            z = self._solve(0.0, g, 1.0, g, rhs, self._to_z(p))
+        self._z = _finite_or_refuse(z, p, g)
         self._p = p.copy()
         self._pending = None
 
@@ -479,10 +542,12 @@ class AxialTransport:
         g0 = self.gamma
         g1 = g0 if gamma is None else self._gamma_on_grid(gamma, gamma_S, "gamma")
         z0 = self._z
-        if self.scheme == "cn":
-            z1 = self._cn(dt, g0, g1, z0, p1)
-        else:
-            z1 = self._trbdf2(dt, g0, g1, z0, p1)
+        with np.errstate(over="ignore", invalid="ignore"):  # refused below, by key
+            if self.scheme == "cn":
+                z1 = self._cn(dt, g0, g1, z0, p1)
+            else:
+                z1 = self._trbdf2(dt, g0, g1, z0, p1)
+        z1 = _finite_or_refuse(z1, p1, g1, dt)
         pending = (self.t + dt, z1, p1, g1)
         if commit:
             self._adopt(pending)
@@ -506,7 +571,7 @@ class AxialTransport:
             gE0, gE1 = g0, g1
         else:
             gE0 = gE1 = 0.5 * (g0 + g1)
-        rhs = self._apply(self._op(1.0, gE0, -h, g0), z0)
+        rhs = self._apply_op(1.0, gE0, -h, g0, z0)
         if self._f is not None:
             rhs = rhs + h * (self._production(g0) + self._production(g1))
         return self._solve(1.0, gE1, h, g1, rhs, self._to_z(p1))
@@ -515,25 +580,34 @@ class AxialTransport:
         gs = g0 + _G * (g1 - g0)
         ps = self._p + _G * (p1 - self._p)
         c1 = 0.5 * _G * dt
-        rhs = self._apply(self._op(1.0, g0, -c1, g0), z0)
+        P0, A0 = self._stacked(g0)
+        Pz0 = P0.apply(z0)  # used by both stages
+        rhs = (1.0 - c1 * self._mu[:, None]) * Pz0 - c1 * A0.apply(z0)
         if self._f is not None:
             rhs = rhs + c1 * (self._production(g0) + self._production(gs))
         zs = self._solve(1.0, gs, c1, gs, rhs, self._to_z(ps))
         a_s = 1.0 / (_G * (2.0 - _G))
         a_0 = (1.0 - _G) ** 2 / (_G * (2.0 - _G))
-        rhs = (a_s * self._apply(self._op(1.0, gs, 0.0, gs), zs)
-               - a_0 * self._apply(self._op(1.0, g0, 0.0, g0), z0))
+        rhs = a_s * self._stacked(gs)[0].apply(zs) - a_0 * Pz0
         if self._f is not None:
             rhs = rhs + _W2 * dt * self._production(g1)
         return self._solve(1.0, g1, _W2 * dt, g1, rhs, self._to_z(p1))
 
     def _interp(self, S_query: np.ndarray):
+        """Interval ``i`` and weight ``w`` of each query point, and the node indices when
+        every point is a node (``w`` 0 or 1: the rod's nodes on a refined grid); the last
+        query is cached (the rod asks at the same points every stage)."""
         Sq = _as_array("S_query", S_query, 1)
+        key = Sq.tobytes()
+        if self._interp_cache is not None and self._interp_cache[0] == key:
+            return self._interp_cache[1]
         if Sq.ndim != 1 or np.any(Sq < self.S[0] - 1e-12) or np.any(Sq > self.S[-1] + 1e-12):
             raise TissueError("S_query", "query points must be a 1D array inside [0, L]")
         i = np.clip(np.searchsorted(self.S, Sq, side="right") - 1, 0, self.n_ax - 2)
         w = np.clip((Sq - self.S[i]) / self._h[i], 0.0, 1.0)
-        return i, w
+        nodes = i + (w > 0.5) if np.all((w == 0.0) | (w == 1.0)) else None
+        self._interp_cache = (key, (i, w, nodes))
+        return i, w, nodes
 
     def coefficients(self, S_query: np.ndarray, state: np.ndarray | None = None) -> np.ndarray:
         """Coefficients ``(n_q, K)`` at material points ``S_query`` ``(n_q,)`` (P1
@@ -542,12 +616,14 @@ class AxialTransport:
         ``state`` ``(n_ax, K)``: interpolate provisional coefficients from :meth:`step`
         instead of the current state.
         """
-        i, w = self._interp(S_query)
+        i, w, nodes = self._interp(S_query)
         if state is not None:
             c = np.asarray(state)
+            if nodes is not None:  # the same values as the blend (weights 0 and 1), bitwise
+                return c[nodes]
             return c[i] * (1.0 - w)[:, None] + c[i + 1] * w[:, None]
         z = self._z
-        zq = z[:, i] * (1.0 - w) + z[:, i + 1] * w
+        zq = z[:, nodes] if nodes is not None else z[:, i] * (1.0 - w) + z[:, i + 1] * w
         return self._to_c(zq).T
 
     def moments(self, S_query: np.ndarray | None = None,
