@@ -1,6 +1,6 @@
 """Cost of the cross-section drift problem (SI Eq. 27) against the number of unknowns.
 
-    python benchmarks/bench_section.py [--repeat 3] [--D 0.01] [--quick]
+    python benchmarks/bench_section.py [--repeat 3] [--D 0.01] [--quick] [--order 2]
 
 Measured, per disk mesh (radius 1, ring at 0.8, wall layers graded to D/k), median of
 ``--repeat`` runs, in-process, single thread as numpy/SuperLU run here:
@@ -11,6 +11,9 @@ Measured, per disk mesh (radius 1, ring at 0.8, wall layers graded to D/k), medi
   general polar grid without the rotation, 13 x 16 directions);
 - ``moments(200)`` / ``weights(200)``: evaluating moments / weights for 200 directions
   (what the rod asks for at every step, one direction per node).
+
+``--order 2``: the curved P2 space (``DriftOperator(order=2)``); the response columns are
+P1 only (``DriftResponse`` interpolates P1 fields) and are left out.
 """
 
 from __future__ import annotations
@@ -39,6 +42,7 @@ def main(argv=None) -> int:
     p.add_argument("--repeat", type=int, default=3)
     p.add_argument("--D", type=float, default=0.01)
     p.add_argument("--quick", action="store_true", help="the two coarsest meshes only")
+    p.add_argument("--order", type=int, default=1, choices=(1, 2))
     args = p.parse_args(argv)
     hs = [0.1, 0.05] if args.quick else [0.1, 0.05, 0.025, 0.0125]
     k, D = 1.0, args.D
@@ -53,10 +57,14 @@ def main(argv=None) -> int:
           f"{'resp(grid)':>10} {'moments200':>10} {'weights200':>10}")
     for h in hs:
         s = disk(1.0, h, ring=0.8, wall_layer=wall_layer(D, k, h))
-        t_asm = timed(lambda s=s: DriftOperator(s, params), args.repeat)
-        op = DriftOperator(s, params, cache=1)
+        o = args.order
+        t_asm = timed(lambda s=s, o=o: DriftOperator(s, params, order=o), args.repeat)
+        op = DriftOperator(s, params, cache=1, order=o)
         dirs = iter(rng.uniform(-0.7, 0.7, (10 * args.repeat, 2)))
         t_solve = timed(lambda op=op, d=dirs: op.solve(next(d)), args.repeat)
+        if o == 2:
+            print(f"{h:7g} {op.n_dofs:7d} {t_asm:9.3f} {t_solve:8.3f}", flush=True)
+            continue
         t_rot = timed(lambda s=s: DriftResponse(s, params), 1)
         t_grid = timed(lambda s=s: DriftResponse(s, params, n_theta=16, rotate=False), 1)
         R = DriftResponse(s, params)

@@ -7,10 +7,10 @@ from ._drift import DriftOperator as DriftOperator
 from ._drift import DriftParams as DriftParams
 from ._drift import DriftSolution as DriftSolution
 from ._drift import solve_drift as solve_drift
-from ._drift import wall_layer as wall_layer
 from ._errors import TissueError as TissueError
 from ._meshing import disk as disk
 from ._meshing import ellipse as ellipse
+from ._meshing import wall_layer as wall_layer
 from ._section import Section as Section
 from ._section import from_mesh as from_mesh
 from ._section import from_triangles as from_triangles

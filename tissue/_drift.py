@@ -73,66 +73,17 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from ._assembly import assemble_drift
 from ._errors import TissueError, as_number
+from ._meshing import _LAYER_FACTOR, _PECLET_WALL, wall_layer
 from ._quadratic import quadratic_space
 from ._section import Section
 
-__all__ = ["DriftParams", "DriftSolution", "DriftOperator", "solve_drift", "wall_layer"]
+__all__ = ["DriftParams", "DriftSolution", "DriftOperator", "solve_drift", "wall_layer"]  # noqa: F822
 
-# Smallest resolved diffusivity: wall layer D/k at least twice the first layer thickness
-# (normal mesh Peclet k t_w/(2D) <= 1/4) and tangential mesh Peclet k h_w/D <= 40: with
-# these, plain Galerkin matched the D -> 0+ characteristic limit to ~1e-4 (relative).
-_LAYER_FACTOR = 2.0
-_PECLET_WALL = 40.0
 # The operator's smallest eigenvalue is ~Q, its largest ~D/h^2 + k/h: below this ratio of Q
 # to the transport rate the factorisation has no correct digit left.
 _MIN_TURNOVER = 1e-13
-
-
-def wall_layer(D: float, k: float, h: float) -> float | None:
-    """Thickness of the first element layer at the wall for the drift problem (SI Eq. 27).
-
-    ``min(h, max(D, k h/40)/(2 k))``, or ``None`` when ``k == 0`` (no drift, no wall layer:
-    a uniform mesh). Pass it as ``wall_layer=`` to :func:`tissue.disk` or
-    :func:`tissue.ellipse`.
-
-    Why: the drift ``k A f`` piles auxin against the outflow wall in a layer of width
-    ``D/k``; plain Galerkin resolves it when the first layer is thinner than half of it
-    (normal mesh Peclet number ``k t/(2 D) <= 1/4``). A mesh of wall edges ``h`` resolves
-    diffusivities down to ``D_res ~ k h/40`` only (tangential mesh Peclet number
-    ``k h/D <= 40``, :attr:`DriftOperator.D_res`); below it, ``D = 0`` included, the
-    solution is extrapolated from ``D_res`` and ``2 D_res``, whose layer ``D_res/k`` then
-    sets the thickness. The rule is the inverse of ``D_res = k max(2 t, h/40)``, so a mesh
-    built with it resolves ``max(D, k h/40)``.
-
-    Parameters
-    ----------
-    D
-        Diffusivity across the section, ``>= 0``.
-    k
-        Drift rate, ``>= 0``.
-    h
-        Mesh size, ``> 0``.
-
-    Raises
-    ------
-    TissueError
-        (keys ``D``, ``k``, ``h``) for negative or non-finite values.
-    """
-    vals = {}
-    for key, v in (("D", D), ("k", k), ("h", h)):
-        try:
-            v = float(v)
-        except (TypeError, ValueError):
-            raise TissueError(key, f"must be a finite number, got {v!r}") from None
-        if not math.isfinite(v) or v < 0 or (key == "h" and v == 0):
-            raise TissueError(key, f"must be {'positive' if key == 'h' else '>= 0'} and "
-                                   f"finite, got {v}")
-        vals[key] = v
-    D, k, h = vals["D"], vals["k"], vals["h"]
-    if k == 0.0:
-        return None
-    return min(h, max(D, k * h / _PECLET_WALL) / (_LAYER_FACTOR * k))
 
 
 @dataclass(frozen=True)
@@ -293,7 +244,7 @@ class DriftOperator:
             if space.curved and not aligned:  # a ring cutting curved elements: straight P2
                 space = quadratic_space(section, curved=False)
             x = np.stack([space.x1, space.x2])
-        self._pattern, self._data = _assemble(space.basis)
+        self._pattern, self._data = assemble_drift(space.basis)
         if order == 1:
             self.w = np.stack([section.w0, section.w1, section.w2])
         else:
@@ -437,34 +388,6 @@ def _check_finite(A: np.ndarray, p: DriftParams) -> None:
     if not np.all(np.isfinite(A)):
         raise TissueError("Q", f"the drift solution overflows (C_in = {p.C_in:g}, C_out = "
                                f"{p.C_out:g}, Q = {p.Q:g}: M0 = (C_in - C_out)/Q)")
-
-
-def _assemble(basis) -> tuple[tuple[np.ndarray, np.ndarray, int], np.ndarray]:
-    """``L, M, B1, B2`` of SI Eq. 27 in one pass over the elements.
-
-    Element matrices from scikit-fem's basis values at the quadrature points (the same as
-    ``asm`` of the four bilinear forms), summed into one CSC pattern: returns
-    ``(indices, indptr, n_dofs)`` and the data ``(4, nnz)`` of ``L, M, B1, B2`` in it.
-    """
-    dx = basis.dx  # (n_el, n_q)
-    phi = np.array([np.asarray(b[0]) for b in basis.basis])  # (n_b, n_el, n_q)
-    dphi = np.array([np.asarray(b[0].grad) for b in basis.basis])  # (n_b, 2, n_el, n_q)
-    # rows i (test), columns j (trial)
-    Le = np.einsum("ikeq,jkeq,eq->ije", dphi, dphi, dx)
-    Me = np.einsum("ieq,jeq,eq->ije", phi, phi, dx)
-    B1e = -np.einsum("ieq,jeq,eq->ije", dphi[:, 0], phi, dx)
-    B2e = -np.einsum("ieq,jeq,eq->ije", dphi[:, 1], phi, dx)
-    dofs = basis.element_dofs  # (n_b, n_el)
-    n = int(basis.N)
-    rows = np.broadcast_to(dofs[:, None, :], Le.shape).ravel()
-    cols = np.broadcast_to(dofs[None, :, :], Le.shape).ravel()
-    key, inv = np.unique(cols.astype(np.int64) * n + rows, return_inverse=True)
-    inv = inv.ravel()
-    data = np.stack([np.bincount(inv, weights=e.ravel(), minlength=key.size)
-                     for e in (Le, Me, B1e, B2e)])
-    indices = (key % n).astype(np.int32)
-    indptr = np.searchsorted(key // n, np.arange(n + 1)).astype(np.int32)
-    return (indices, indptr, n), data
 
 
 def _wall_scales(section: Section) -> tuple[float, float]:

@@ -27,7 +27,7 @@ import numpy as np
 from ._errors import TissueError
 from ._section import Section, from_triangles
 
-__all__ = ["MAX_NODES", "disk", "ellipse"]
+__all__ = ["MAX_NODES", "disk", "ellipse", "wall_layer"]
 
 #: Largest mesh the mesher builds: the section arrays and scikit-fem's facet tables take
 #: about 0.5 kB per node, so 2 million nodes are about 1 GB (h ~ a/800 on a disk).
@@ -37,6 +37,12 @@ _LENGTH_RANGE = (1e-30, 1e30)
 # A first wall layer thinner than this fraction of h makes triangles of aspect ratio > 1e6:
 # the stiffness matrix then loses 12 of its 16 digits.
 _MIN_LAYER_RATIO = 1e-6
+# Smallest diffusivity a wall-graded mesh resolves for the drift problem (tissue._drift's
+# D_res): wall layer D/k at least twice the first layer thickness (normal mesh Peclet
+# k t_w/(2D) <= 1/4) and tangential mesh Peclet k h_w/D <= 40: with these, plain Galerkin
+# matched the D -> 0+ characteristic limit to ~1e-4 (relative).
+_LAYER_FACTOR = 2.0
+_PECLET_WALL = 40.0
 
 
 def _check_positive(key: str, value) -> float:
@@ -294,3 +300,49 @@ def ellipse(a: float, b: float, h: float, *, ring: float | None = None,
     per = float(np.linalg.norm(np.diff(xy, axis=1), axis=0).sum())  # polyline length
     return _layered(radius, min(a, b), max(a, b), per, h, ring, wall_layer, wall_ratio,
                     "ellipse")
+
+
+def wall_layer(D: float, k: float, h: float) -> float | None:
+    """Thickness of the first element layer at the wall for the drift problem (SI Eq. 27).
+
+    ``min(h, max(D, k h/40)/(2 k))``, or ``None`` when ``k == 0`` (no drift, no wall layer:
+    a uniform mesh). Pass it as ``wall_layer=`` to :func:`tissue.disk` or
+    :func:`tissue.ellipse`.
+
+    Why: the drift ``k A f`` piles auxin against the outflow wall in a layer of width
+    ``D/k``; plain Galerkin resolves it when the first layer is thinner than half of it
+    (normal mesh Peclet number ``k t/(2 D) <= 1/4``). A mesh of wall edges ``h`` resolves
+    diffusivities down to ``D_res ~ k h/40`` only (tangential mesh Peclet number
+    ``k h/D <= 40``, :attr:`DriftOperator.D_res`); below it, ``D = 0`` included, the
+    solution is extrapolated from ``D_res`` and ``2 D_res``, whose layer ``D_res/k`` then
+    sets the thickness. The rule is the inverse of ``D_res = k max(2 t, h/40)``, so a mesh
+    built with it resolves ``max(D, k h/40)``.
+
+    Parameters
+    ----------
+    D
+        Diffusivity across the section, ``>= 0``.
+    k
+        Drift rate, ``>= 0``.
+    h
+        Mesh size, ``> 0``.
+
+    Raises
+    ------
+    TissueError
+        (keys ``D``, ``k``, ``h``) for negative or non-finite values.
+    """
+    vals = {}
+    for key, v in (("D", D), ("k", k), ("h", h)):
+        try:
+            v = float(v)
+        except (TypeError, ValueError):
+            raise TissueError(key, f"must be a finite number, got {v!r}") from None
+        if not math.isfinite(v) or v < 0 or (key == "h" and v == 0):
+            raise TissueError(key, f"must be {'positive' if key == 'h' else '>= 0'} and "
+                                   f"finite, got {v}")
+        vals[key] = v
+    D, k, h = vals["D"], vals["k"], vals["h"]
+    if k == 0.0:
+        return None
+    return min(h, max(D, k * h / _PECLET_WALL) / (_LAYER_FACTOR * k))
