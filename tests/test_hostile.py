@@ -27,7 +27,8 @@ from tissue import (
 )
 from tissue._meshing import MAX_NODES
 
-HOSTILE = [math.nan, math.inf, -math.inf, 1e300, -1e300, 1e-300, -1e-300, 0.0, -1.0, 1e-12]
+HOSTILE = [math.nan, math.inf, -math.inf, 1e300, -1e300, 1e-300, -1e-300, 0.0, -1.0, 1e-12,
+           5e-324, 2.2e-311]  # subnormals too (a subnormal D overflowed a Peclet number)
 
 
 def sometimes_hostile(ordinary):
@@ -125,6 +126,16 @@ def axial_case(m, U, Q, Da, Ds, omega, source, dt, gamma, a1, scheme):
        gamma=st.one_of(st.none(), sometimes_hostile(st.floats(0.5, 2.0))),
        a1=number, scheme=st.sampled_from(["cn", "trbdf2"]))
 def test_axial_transport_refuses_with_a_key_or_gives_finite_results(small_modes, **kw):
+    axial_case(small_modes, **kw)
+
+
+@pytest.mark.slow
+@SLOW
+@given(U=positive, Q=nonneg, Da=nonneg, Ds=nonneg, omega=number,
+       source=sometimes_hostile(st.floats(0.0, 1.0)), dt=positive,
+       gamma=st.one_of(st.none(), sometimes_hostile(st.floats(0.5, 2.0))),
+       a1=number, scheme=st.sampled_from(["cn", "trbdf2"]))
+def test_axial_transport_long_profile(small_modes, **kw):
     axial_case(small_modes, **kw)
 
 

@@ -99,6 +99,8 @@ __all__ = ["AxialTransport", "axial_grid"]
 
 _G = 2.0 - math.sqrt(2.0)  # TR-BDF2 stage fraction
 _W2 = (1.0 - _G) / (2.0 - _G)  # = _G / 2: both stages share one matrix
+# A stretch outside this range is no stem (and 5e-324 made the element lengths underflow)
+_GAMMA_RANGE = (1e-6, 1e6)
 class AxialTransport:
     """Transport of one auxin field along the stem, in section modes x P1 along ``S``.
 
@@ -184,8 +186,9 @@ class AxialTransport:
         self._fixed_flat_lo = rows[rows > 0] - 1  # and their lower ones, T[row, row - 1]
         self.gamma = self._gamma_on_grid(gamma, None, "gamma")
         ge = 0.5 * (self.gamma[:-1] + self.gamma[1:])
-        pe = (np.full(ge.shape, np.inf) if self.D_axial == 0
-              else self.U * ge * self._h / (2.0 * self.D_axial))
+        with np.errstate(over="ignore"):  # a subnormal D_axial: Pe = inf, beta = 1/2
+            pe = (np.full(ge.shape, np.inf) if self.D_axial == 0
+                  else self.U * ge * self._h / (2.0 * self.D_axial))
         self._beta_e = _beta(pe)
         self.t = 0.0
         self._z = np.zeros((self.K, self.n_ax), dtype=self._dtype)
@@ -275,8 +278,10 @@ class AxialTransport:
             elif g.shape != (self.n_ax,):
                 raise TissueError(key, f"need a number, ({self.n_ax},) values on the axial "
                                        f"grid, or gamma_S, got shape {g.shape}")
-        if not np.all(np.isfinite(g)) or np.any(g <= 0):
-            raise TissueError(key, "the growth stretch must be positive")
+        if not np.all(np.isfinite(g)) or np.any(g < _GAMMA_RANGE[0]) or np.any(
+                g > _GAMMA_RANGE[1]):
+            raise TissueError(key, f"the growth stretch must be in [{_GAMMA_RANGE[0]:g}, "
+                                   f"{_GAMMA_RANGE[1]:g}] (current over material length)")
         return g
 
     # -- public properties ----------------------------------------------------------------

@@ -199,7 +199,7 @@ class TubeTransport:
         h_b = 2.0 * nb / bg
         d_eff = (self.D_section * (b[:, 0] ** 2 + b[:, 1] ** 2)
                  + self.D_axial * b[:, 2] ** 2) / nb**2
-        with np.errstate(divide="ignore"):
+        with np.errstate(divide="ignore", over="ignore"):  # D -> 0: Pe = inf
             pe = np.where(d_eff > 0, nb * h_b / (2.0 * np.where(d_eff > 0, d_eff, 1.0)),
                           np.inf)
         tau = h_b / (2.0 * nb) * _xi(pe)
