@@ -69,6 +69,12 @@ Dirichlet data and ``gamma`` at the TR-BDF2 stage are linear interpolants.
 
 Initial state: the discrete steady state for the data at ``t = 0`` (:meth:`steady`), the
 'constant history' of the closed-form laws (SI Sec. 8C), so both start identically.
+
+Cost (fem-mode fig5, 99 modes x 201 nodes): a TR-BDF2 step is two LAPACK ``?gttrs``
+solves of the stacked system (0.23 ms each) and three stacked products; the 1D element
+diagonals are computed once per ``gamma`` and shared by all modes
+(:mod:`tissue._axial_elements`). This module is ~550 lines because it is one class and the
+derivation of its scheme above.
 """
 
 from __future__ import annotations
@@ -78,69 +84,23 @@ import math
 import numpy as np
 from scipy.linalg import get_lapack_funcs
 
-from ._errors import TissueError
+from ._axial_elements import (
+    _as_array,
+    _beta,
+    _check,
+    _finite_or_refuse,
+    _Stacked,
+    _Tri,
+    axial_grid,
+)
+from ._errors import TissueError, as_number
 
 __all__ = ["AxialTransport", "axial_grid"]
 
 _G = 2.0 - math.sqrt(2.0)  # TR-BDF2 stage fraction
 _W2 = (1.0 - _G) / (2.0 - _G)  # = _G / 2: both stages share one matrix
-
-
-def axial_grid(S: np.ndarray, refine: int = 1) -> np.ndarray:
-    """The nodes ``S`` ``(n,)`` with every interval split into ``refine`` equal parts,
-    ``((n - 1) refine + 1,)``."""
-    S = np.asarray(S, float)
-    r = int(refine)
-    if r < 1:
-        raise TissueError("refine", f"must be a positive integer, got {refine}")
-    frac = np.arange(r) / r
-    inner = (S[:-1, None] + np.diff(S)[:, None] * frac[None, :]).ravel()
-    return np.append(inner, S[-1])
-
-
-def _check(key: str, value: float, *, positive: bool = False) -> float:
-    value = float(value)
-    if not math.isfinite(value) or value < 0 or (positive and value == 0):
-        raise TissueError(key, f"must be a {'positive' if positive else 'non-negative'} "
-                               f"number, got {value}")
-    return value
-
-
-def _beta(pe: np.ndarray) -> np.ndarray:
-    """``(coth Pe - 1/Pe)/2``, ``1/2`` for ``Pe = inf`` and ``Pe/6`` for small ``Pe``."""
-    out = np.full(pe.shape, 0.5)
-    small = pe < 1e-3
-    out[small] = pe[small] / 6.0
-    mid = ~small & np.isfinite(pe) & (pe < 50.0)
-    out[mid] = 0.5 * (1.0 / np.tanh(pe[mid]) - 1.0 / pe[mid])
-    big = np.isfinite(pe) & (pe >= 50.0)
-    out[big] = 0.5 * (1.0 - 1.0 / pe[big])
-    return out
-
-
-class _Tri:
-    """A tridiagonal matrix ``(n,)``: lower ``l[i] = T[i+1, i]``, diagonal, upper
-    ``u[i] = T[i, i+1]`` (``(n - 1,)`` each)."""
-
-    __slots__ = ("l", "d", "u")
-
-    def __init__(self, l, d, u):
-        self.l, self.d, self.u = l, d, u
-
-    @classmethod
-    def from_elements(cls, e00, e01, e10, e11):
-        d = np.zeros(e00.size + 1)
-        d[:-1] += e00
-        d[1:] += e11
-        return cls(e10.copy(), d, e01.copy())
-
-    def rowsum(self) -> np.ndarray:
-        r = self.d.copy()
-        r[:-1] += self.u
-        r[1:] += self.l
-        return r
-
-
+# A stretch outside this range is no stem (and 5e-324 made the element lengths underflow)
+_GAMMA_RANGE = (1e-6, 1e6)
 class AxialTransport:
     """Transport of one auxin field along the stem, in section modes x P1 along ``S``.
 
@@ -210,9 +170,7 @@ class AxialTransport:
         self.Q = _check("Q", Q)
         self.D_axial = _check("D_axial", D_axial)
         self.D_section = _check("D_section", D_section)
-        self.omega = float(omega)
-        if not math.isfinite(self.omega):
-            raise TissueError("omega", f"must be finite, got {omega}")
+        self.omega = as_number("omega", omega)
         if scheme not in ("cn", "trbdf2"):
             raise TissueError("scheme", f"must be 'cn' or 'trbdf2', got {scheme!r}")
         if scheme == "trbdf2" and not dilution:
@@ -220,17 +178,26 @@ class AxialTransport:
         self.scheme = scheme
         self.dilution = bool(dilution)
         self.both_ways = bool(both_ways)
-        self._setup_grid(np.asarray(S, float), float(source))
+        self._setup_grid(_as_array("S", S, 1), as_number("source", source))
         self._setup_section(production)
+        rows = (np.arange(self.K)[:, None] * self.n_ax + self._fixed_idx[None, :]).ravel()
+        self._fixed_flat = rows  # Dirichlet rows of the stacked system
+        self._fixed_flat_up = rows[rows < self.K * self.n_ax - 1]  # their upper entries
+        self._fixed_flat_lo = rows[rows > 0] - 1  # and their lower ones, T[row, row - 1]
         self.gamma = self._gamma_on_grid(gamma, None, "gamma")
         ge = 0.5 * (self.gamma[:-1] + self.gamma[1:])
-        pe = (np.full(ge.shape, np.inf) if self.D_axial == 0
-              else self.U * ge * self._h / (2.0 * self.D_axial))
+        with np.errstate(over="ignore"):  # a subnormal D_axial: Pe = inf, beta = 1/2
+            pe = (np.full(ge.shape, np.inf) if self.D_axial == 0
+                  else self.U * ge * self._h / (2.0 * self.D_axial))
         self._beta_e = _beta(pe)
         self.t = 0.0
         self._z = np.zeros((self.K, self.n_ax), dtype=self._dtype)
         self._p = np.zeros(self.K)  # Dirichlet data at the current time, c-coordinates
-        self._cache: dict = {}
+        self._cache: dict = {}  # factorisations, insertion-ordered (oldest dropped)
+        self._tris: dict = {}  # 1D element diagonals per gamma
+        self._stacks: dict = {}  # the same, stacked for all modes
+        self._interp_cache = None
+        self._lapack = get_lapack_funcs(("gttrf", "gttrs"), dtype=self._dtype)
         self._pending = None
         self.n_factorisations = 0
 
@@ -259,6 +226,7 @@ class AxialTransport:
                                             "use both_ways=True for a source at S = 0")
             fixed[j + 1:] = True  # no auxin above a basipetal source
         self._fixed = fixed
+        self._fixed_idx = np.flatnonzero(fixed)
         self._dead = fixed.copy()
         self._dead[j] = False
 
@@ -276,12 +244,14 @@ class AxialTransport:
             mu, V = np.linalg.eig(G)
             self._mu, self._V = mu, V
             self._Vinv = np.linalg.inv(V)
-            self._dtype = complex
+            # numpy's eig returns real arrays when every eigenvalue is real (a rotation so
+            # weak, e.g. omega = 1e-128, that it vanishes next to Q): stay real then
+            self._dtype = np.result_type(mu.dtype, V.dtype)
             self.condition = float(np.linalg.cond(V))
         if production is None:
             self._f = None
         else:
-            b = np.asarray(production, float)
+            b = _as_array("production", production)
             if b.shape != (m.vectors.shape[0],):
                 raise TissueError("production", f"need a load vector of shape "
                                                 f"({m.vectors.shape[0]},), got {b.shape}")
@@ -297,16 +267,21 @@ class AxialTransport:
 
     def _gamma_on_grid(self, gamma, gamma_S, key: str) -> np.ndarray:
         if gamma_S is not None:
-            g = np.interp(self.S, np.asarray(gamma_S, float), np.asarray(gamma, float))
+            gS, g = _as_array("gamma_S", gamma_S, 1), _as_array(key, gamma, 1)
+            if gS.shape != g.shape or np.any(np.diff(gS) <= 0):
+                raise TissueError("gamma_S", "need increasing abscissae, one per gamma value")
+            g = np.interp(self.S, gS, g)
         else:
-            g = np.asarray(gamma, float)
+            g = _as_array(key, gamma)
             if g.ndim == 0:
                 g = np.full(self.n_ax, float(g))
             elif g.shape != (self.n_ax,):
                 raise TissueError(key, f"need a number, ({self.n_ax},) values on the axial "
                                        f"grid, or gamma_S, got shape {g.shape}")
-        if not np.all(np.isfinite(g)) or np.any(g <= 0):
-            raise TissueError(key, "the growth stretch must be positive")
+        if not np.all(np.isfinite(g)) or np.any(g < _GAMMA_RANGE[0]) or np.any(
+                g > _GAMMA_RANGE[1]):
+            raise TissueError(key, f"the growth stretch must be in [{_GAMMA_RANGE[0]:g}, "
+                                   f"{_GAMMA_RANGE[1]:g}] (current over material length)")
         return g
 
     # -- public properties ----------------------------------------------------------------
@@ -338,7 +313,12 @@ class AxialTransport:
     # -- matrices -------------------------------------------------------------------------
 
     def _element_tris(self, gamma: np.ndarray) -> tuple[_Tri, _Tri]:
-        """``P(gamma)`` and ``C + K(gamma)`` (module notes), tridiagonal ``(n_ax,)``."""
+        """``P(gamma)`` and ``C + K(gamma)`` (module notes), tridiagonal ``(n_ax,)``, shared by
+        all modes; cached for the last few ``gamma`` (a step uses up to three)."""
+        key = gamma.tobytes()
+        hit = self._tris.get(key)
+        if hit is not None:
+            return hit
         h, s, b = self._h, self._sigma, self._beta_e
         ge = 0.5 * (gamma[:-1] + gamma[1:])
         g = ge * h
@@ -348,61 +328,72 @@ class AxialTransport:
         U, k = self.U, self.D_axial / (ge * h)
         A = _Tri.from_elements(U * (-0.5 * s + b) + k, U * (0.5 * s - b) - k,
                                U * (-0.5 * s - b) - k, U * (0.5 * s + b) + k)
+        if len(self._tris) >= 6:
+            self._tris.pop(next(iter(self._tris)))
+        self._tris[key] = (P, A)
         return P, A
 
-    def _op(self, a: float, gE: np.ndarray, c: float, gA: np.ndarray):
-        """Diagonals ``(K, n_ax)`` of ``a P(gE) + c (C + K(gA) + mu P(gA))`` per mode."""
-        key = ("op", a, c, gE.tobytes(), gA.tobytes())
-        hit = self._cache.get(key)
-        if hit is not None:
-            return hit
-        PE, _ = self._element_tris(gE)
-        PA, AA = self._element_tris(gA)
+    def _stacked(self, gamma: np.ndarray) -> tuple[_Stacked, _Stacked]:
+        """``P(gamma)``, ``C + K(gamma)`` stacked for all modes, cached like the 1D ones."""
+        key = gamma.tobytes()
+        hit = self._stacks.get(key)
+        if hit is None:
+            P, A = self._element_tris(gamma)
+            hit = (_Stacked(P, self.K), _Stacked(A, self.K))
+            if len(self._stacks) >= 6:
+                self._stacks.pop(next(iter(self._stacks)))
+            self._stacks[key] = hit
+        return hit
+
+    def _apply_op(self, a: float, gE: np.ndarray, c: float, gA: np.ndarray,
+                  z: np.ndarray) -> np.ndarray:
+        """``(a P(gE) + c (C + K(gA) + mu P(gA))) z`` for ``z`` ``(K, n_ax)``, from the
+        shared 1D diagonals (no ``(K, n_ax)`` diagonals are built): with ``gE = gA``,
+        ``(a + c mu) (P z) + c (A z)``."""
+        z = np.ascontiguousarray(z)
+        PE, _ = self._stacked(gE)
+        if c == 0.0:
+            return a * PE.apply(z)
+        PA, AA = self._stacked(gA)
         mu = self._mu[:, None]
-        out = []
-        for name in ("l", "d", "u"):
-            pe, pa, aa = getattr(PE, name), getattr(PA, name), getattr(AA, name)
-            out.append((a * pe + c * aa)[None, :] + c * mu * pa[None, :])
-        self._store(key, out)
-        return out
+        if gE is gA or np.array_equal(gE, gA):
+            return (a + c * mu) * PA.apply(z) + c * AA.apply(z)
+        return a * PE.apply(z) + c * (AA.apply(z) + mu * PA.apply(z))
 
     def _store(self, key, value) -> None:
-        if len(self._cache) >= 12:
-            self._cache.clear()
+        if len(self._cache) >= 4:
+            self._cache.pop(next(iter(self._cache)))
         self._cache[key] = value
 
+    def _system(self, a: float, gE: np.ndarray, c: float, gA: np.ndarray):
+        """Flat diagonals ``(K n - 1,), (K n,), (K n - 1,)`` of the stacked system
+        ``a P(gE) + c (C + K(gA) + mu P(gA))`` with the Dirichlet rows, from the stacked
+        1D diagonals (contiguous passes only)."""
+        PE, _ = self._stacked(gE)
+        PA, AA = self._stacked(gA)
+        cmu = np.repeat(c * self._mu, self.n_ax)  # (K n,): row i belongs to mode i // n
+        D = a * PE.d + c * AA.d + cmu * PA.d
+        L = a * PE.l + c * AA.l + cmu[1:] * PA.l  # L[i] = T[i+1, i]: the mode of row i+1
+        U = a * PE.u + c * AA.u + cmu[:-1] * PA.u  # U[i] = T[i, i+1]: the mode of row i
+        D[self._fixed_flat] = 1.0
+        U[self._fixed_flat_up] = 0.0
+        L[self._fixed_flat_lo] = 0.0
+        return L, D, U
+
     def _factor(self, a: float, gE: np.ndarray, c: float, gA: np.ndarray):
-        """LU of the stacked system with Dirichlet rows, cached."""
-        key = ("lu", a, c, gE.tobytes(), gA.tobytes())
+        """LAPACK ``?gttrf`` of the stacked system (:meth:`_system`), cached (a few keys:
+        without growth the matrices of a step recur every step)."""
+        key = (a, c, gE.tobytes(), gA.tobytes())
         hit = self._cache.get(key)
         if hit is not None:
             return hit
-        l, d, u = (x.copy() for x in self._op(a, gE, c, gA))
-        K, n = d.shape
-        fixed = self._fixed
-        d[:, fixed] = 1.0
-        u[:, fixed[:-1]] = 0.0
-        l[:, fixed[1:]] = 0.0
-        L = np.zeros((K, n), dtype=d.dtype)
-        Uu = np.zeros((K, n), dtype=d.dtype)
-        L[:, :-1] = l
-        Uu[:, :-1] = u
-        gttrf, gttrs = get_lapack_funcs(("gttrf", "gttrs"), dtype=d.dtype)
-        lu = gttrf(L.ravel()[:-1], d.ravel(), Uu.ravel()[:-1])
+        L, D, U = self._system(a, gE, c, gA)
+        lu = self._lapack[0](L, D, U, overwrite_dl=1, overwrite_d=1, overwrite_du=1)
         if lu[-1] != 0:
             raise TissueError("dt", f"singular axial system (LAPACK info {lu[-1]})")
         self.n_factorisations += 1
-        value = (gttrs, lu[:-1])
-        self._store(key, value)
-        return value
-
-    @staticmethod
-    def _apply(op, z: np.ndarray) -> np.ndarray:
-        l, d, u = op
-        y = d * z
-        y[:, 1:] += l * z[:, :-1]
-        y[:, :-1] += u * z[:, 1:]
-        return y
+        self._store(key, lu[:-1])
+        return lu[:-1]
 
     def _production(self, gamma: np.ndarray) -> np.ndarray | float:
         """``P(gamma) 1 f`` ``(K, n_ax)``, or 0 without production."""
@@ -412,16 +403,17 @@ class AxialTransport:
         return self._f[:, None] * P.rowsum()[None, :]
 
     def _solve(self, a, gE, c, gA, rhs: np.ndarray, data_z: np.ndarray) -> np.ndarray:
-        gttrs, lu = self._factor(a, gE, c, gA)
-        rhs[:, self._fixed] = 0.0
+        lu = self._factor(a, gE, c, gA)
+        rhs = np.array(rhs, dtype=self._dtype, order="C")
+        rhs[:, self._fixed_idx] = 0.0
         rhs[:, self._js] = data_z
-        x, info = gttrs(*lu, rhs.reshape(-1, 1))
+        x, info = self._lapack[1](*lu, rhs.reshape(-1, 1), overwrite_b=1)
         return x.reshape(self.K, self.n_ax)
 
     # -- API -------------------------------------------------------------------------------
 
     def _check_profile(self, p) -> np.ndarray:
-        p = np.asarray(p, float)
+        p = _as_array("profile_coeffs", p)
         if p.shape != (self.K,) or not np.all(np.isfinite(p)):
             raise TissueError("profile_coeffs", f"need ({self.K},) finite coefficients, "
                                                 f"got shape {p.shape}")
@@ -435,7 +427,9 @@ class AxialTransport:
         p = self._check_profile(profile_coeffs)
         g = self.gamma
         rhs = np.zeros((self.K, self.n_ax), dtype=self._dtype) + self._production(g)
-        self._z = self._solve(0.0, g, 1.0, g, rhs, self._to_z(p))
+        with np.errstate(over="ignore", invalid="ignore"):
+            z = self._solve(0.0, g, 1.0, g, rhs, self._to_z(p))
+        self._z = _finite_or_refuse(z, p, g)
         self._p = p.copy()
         self._pending = None
 
@@ -467,10 +461,12 @@ class AxialTransport:
         g0 = self.gamma
         g1 = g0 if gamma is None else self._gamma_on_grid(gamma, gamma_S, "gamma")
         z0 = self._z
-        if self.scheme == "cn":
-            z1 = self._cn(dt, g0, g1, z0, p1)
-        else:
-            z1 = self._trbdf2(dt, g0, g1, z0, p1)
+        with np.errstate(over="ignore", invalid="ignore"):  # refused below, by key
+            if self.scheme == "cn":
+                z1 = self._cn(dt, g0, g1, z0, p1)
+            else:
+                z1 = self._trbdf2(dt, g0, g1, z0, p1)
+        z1 = _finite_or_refuse(z1, p1, g1, dt)
         pending = (self.t + dt, z1, p1, g1)
         if commit:
             self._adopt(pending)
@@ -494,7 +490,7 @@ class AxialTransport:
             gE0, gE1 = g0, g1
         else:
             gE0 = gE1 = 0.5 * (g0 + g1)
-        rhs = self._apply(self._op(1.0, gE0, -h, g0), z0)
+        rhs = self._apply_op(1.0, gE0, -h, g0, z0)
         if self._f is not None:
             rhs = rhs + h * (self._production(g0) + self._production(g1))
         return self._solve(1.0, gE1, h, g1, rhs, self._to_z(p1))
@@ -503,25 +499,34 @@ class AxialTransport:
         gs = g0 + _G * (g1 - g0)
         ps = self._p + _G * (p1 - self._p)
         c1 = 0.5 * _G * dt
-        rhs = self._apply(self._op(1.0, g0, -c1, g0), z0)
+        P0, A0 = self._stacked(g0)
+        Pz0 = P0.apply(z0)  # used by both stages
+        rhs = (1.0 - c1 * self._mu[:, None]) * Pz0 - c1 * A0.apply(z0)
         if self._f is not None:
             rhs = rhs + c1 * (self._production(g0) + self._production(gs))
         zs = self._solve(1.0, gs, c1, gs, rhs, self._to_z(ps))
         a_s = 1.0 / (_G * (2.0 - _G))
         a_0 = (1.0 - _G) ** 2 / (_G * (2.0 - _G))
-        rhs = (a_s * self._apply(self._op(1.0, gs, 0.0, gs), zs)
-               - a_0 * self._apply(self._op(1.0, g0, 0.0, g0), z0))
+        rhs = a_s * self._stacked(gs)[0].apply(zs) - a_0 * Pz0
         if self._f is not None:
             rhs = rhs + _W2 * dt * self._production(g1)
         return self._solve(1.0, g1, _W2 * dt, g1, rhs, self._to_z(p1))
 
     def _interp(self, S_query: np.ndarray):
-        Sq = np.asarray(S_query, float)
+        """Interval ``i`` and weight ``w`` of each query point, and the node indices when
+        every point is a node (``w`` 0 or 1: the rod's nodes on a refined grid); the last
+        query is cached (the rod asks at the same points every stage)."""
+        Sq = _as_array("S_query", S_query, 1)
+        key = Sq.tobytes()
+        if self._interp_cache is not None and self._interp_cache[0] == key:
+            return self._interp_cache[1]
         if Sq.ndim != 1 or np.any(Sq < self.S[0] - 1e-12) or np.any(Sq > self.S[-1] + 1e-12):
             raise TissueError("S_query", "query points must be a 1D array inside [0, L]")
         i = np.clip(np.searchsorted(self.S, Sq, side="right") - 1, 0, self.n_ax - 2)
         w = np.clip((Sq - self.S[i]) / self._h[i], 0.0, 1.0)
-        return i, w
+        nodes = i + (w > 0.5) if np.all((w == 0.0) | (w == 1.0)) else None
+        self._interp_cache = (key, (i, w, nodes))
+        return i, w, nodes
 
     def coefficients(self, S_query: np.ndarray, state: np.ndarray | None = None) -> np.ndarray:
         """Coefficients ``(n_q, K)`` at material points ``S_query`` ``(n_q,)`` (P1
@@ -530,12 +535,14 @@ class AxialTransport:
         ``state`` ``(n_ax, K)``: interpolate provisional coefficients from :meth:`step`
         instead of the current state.
         """
-        i, w = self._interp(S_query)
+        i, w, nodes = self._interp(S_query)
         if state is not None:
             c = np.asarray(state)
+            if nodes is not None:  # the same values as the blend (weights 0 and 1), bitwise
+                return c[nodes]
             return c[i] * (1.0 - w)[:, None] + c[i + 1] * w[:, None]
         z = self._z
-        zq = z[:, i] * (1.0 - w) + z[:, i + 1] * w
+        zq = z[:, nodes] if nodes is not None else z[:, i] * (1.0 - w) + z[:, i + 1] * w
         return self._to_c(zq).T
 
     def moments(self, S_query: np.ndarray | None = None,

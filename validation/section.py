@@ -5,7 +5,8 @@ linear growth through the moment vectors; the moment identities of SI Eq. 27 wit
 wall (to round-off); the radial Bessel solution without drift (aligned ring O(h^2), ring
 cutting elements O(h^1.5) in the worst case); a manufactured solution (L2 O(h^2), H1 O(h));
 the D = 0 result against the D -> 0+ limit computed by characteristics, and D > 0 results
-approaching it linearly in D; the closed form M2 = k f2 (C_in - C_out)/Q^2 where transport
+approaching it linearly in D; the Boltzmann limit Q -> 0 with P1 (order 2) and curved P2
+(order 4); the closed form M2 = k f2 (C_in - C_out)/Q^2 where transport
 and diffusion lengths are short; the interpolated response to f against direct solves.
 
 Findings (printed, not checks): the regime map of the closed form's relative error over
@@ -43,14 +44,10 @@ from tissue import (  # noqa: E402
     ellipse,
     from_triangles,
     solve_drift,
+    wall_layer,
 )
 
 RATE_TOL = 0.2
-
-
-def graded(D: float, k: float, h: float) -> float | None:
-    """First wall-layer thickness resolving D (or the D_res the D = 0 limit uses)."""
-    return None if k == 0 else min(h, max(D, k * h / 40) / (2 * k))
 
 
 def l2_error(s, A, exact) -> float:
@@ -191,10 +188,33 @@ def check_D0_limit(quick: bool) -> tuple[list[Check], list[str]]:
     return out, rows
 
 
+def check_boltzmann(quick: bool) -> list[Check]:
+    """Q -> 0 (Boltzmann limit, k/D = 10 on the unit disk): M2/M0 = -I2(10)/I1(10). The
+    moments converge at O(h^{2p}): P1 h^2, curved P2 h^4 (tests/test_drift.py)."""
+    from scipy.special import iv
+
+    exact = -iv(2, 10.0) / iv(1, 10.0)
+    prm = DriftParams(k=1.0, Q=1e-10, r0=0.5, C_in=1.0, C_out=0.5, D=0.1)
+    out = []
+    for order, hs, p_ex in ((1, [0.05, 0.025, 0.0125], 2.0),
+                            (2, [0.1, 0.08, 0.05, 0.04, 0.025, 0.02], 4.0)):
+        hs = hs[:3] if quick and order == 1 else hs
+        err = []
+        for h in hs:
+            s = disk(1.0, h, ring=0.5, wall_layer=wall_layer(0.1, 1.0, h))
+            sol = solve_drift(s, prm, (0.0, -1.0), order=order)
+            err.append(abs(sol.M2 / sol.M0 - exact))
+        p = fitted_order(np.array(hs), err)
+        out.append(Check(f"Boltzmann limit M2/M0 = -I2(10)/I1(10), P{order}: fitted order",
+                         abs(p - p_ex), RATE_TOL, f"order {p:.2f} (expected {p_ex:g}), "
+                         f"error {err[-1]:.1e} at h = {hs[-1]}"))
+    return out
+
+
 def check_closed_form_regime() -> Check:
     worst = 0.0
     for D in (1e-3, 0.0):
-        s = disk(1.0, 0.05, ring=0.5, wall_layer=graded(D, 0.05, 0.05))
+        s = disk(1.0, 0.05, ring=0.5, wall_layer=wall_layer(D, 0.05, 0.05))
         sol = solve_drift(s, DriftParams(0.05, 1.0, 0.5, 1.0, 0.4, D=D), (0.0, 1.0))
         worst = max(worst, abs(sol.M2 / (0.05 * 0.6) - 1))
     return Check("closed form M2 = k f2 dC/Q^2 at k/Q = 0.05, a - r0 = 0.5 (rel.)", worst, 1e-3,
@@ -211,7 +231,7 @@ def regime_map(quick: bool, outdir: Path | None):
     for i, k in enumerate(ks):
         for j, pe in enumerate(pes):
             D = 0.0 if np.isinf(pe) else k * a / pe
-            s = disk(a, h, ring=r0, wall_layer=graded(D, k, h))
+            s = disk(a, h, ring=r0, wall_layer=wall_layer(D, k, h))
             sol = solve_drift(s, DriftParams(k, Q, r0, cin, cout, D=D), (0.0, 1.0))
             err[i, j] = k * (cin - cout) / Q**2 / sol.M2 - 1
     lines = ["Regime map: closed form M2 = k f2 (C_in - C_out)/Q^2 over FEM M2, minus 1 "
@@ -270,7 +290,7 @@ def check_response(quick: bool) -> tuple[list[Check], list[str]]:
                            ("ellipse", lambda wl: ellipse(1.0, 0.7, h, ring=0.5, wall_layer=wl),
                             0.5)):
         for D in (0.1, 0.01, 0.0):
-            s = make(graded(D, 1.0, h))
+            s = make(wall_layer(D, 1.0, h))
             prm = DriftParams(1.0, 1.0, r0, 1.0, 0.5, D=D)
             t0 = time.perf_counter()
             R = DriftResponse(s, prm)
@@ -296,7 +316,7 @@ def main(argv=None) -> int:
     checks = [*check_geometry(q), check_growth_moments(), check_identities(), *check_bessel(q),
               *check_manufactured(q)]
     d0, d0_rows = check_D0_limit(q)
-    checks += [*d0, check_closed_form_regime()]
+    checks += [*d0, *check_boltzmann(q), check_closed_form_regime()]
     chk_map, map_lines = regime_map(q, args.outdir)
     checks.append(chk_map)
     resp, resp_rows = check_response(q)
