@@ -109,9 +109,7 @@ def build_section(sc: Scenario):
     if grav and spec.shape != "mesh":
         r0, _ = section_defaults(sc, grav[0])
         ring = r0
-        k = grav[0].k
-        D = sc.transport.diffusivity_section
-        wall = min(h, max(D, k * h / 40.0) / (2.0 * k))
+        wall = tissue.wall_layer(sc.transport.diffusivity_section, grav[0].k, h)
     try:
         if spec.shape == "mesh":
             return tissue.from_mesh(spec.mesh)
@@ -335,7 +333,11 @@ def build_sources(sc: Scenario, S: np.ndarray):
             sources.append(DriftSource(st, sc, section))
         else:
             if modes is None:
-                modes = tissue.section_modes(section, tol=sc.transport.mode_tol)
+                try:
+                    modes = tissue.section_modes(section, tol=sc.transport.mode_tol)
+                except tissue.TissueError as err:
+                    key = "transport.mode_tol" if err.key == "tol" else f"transport.{err.key}"
+                    raise ScenarioError(key, err.detail) from None
             sources.append(AxialSource(st, sc, section, modes, S))
     if not math.isfinite(sum(src.beta for src in sources)):
         raise ScenarioError("stimulus", "the derived growth sensitivity is not finite")

@@ -43,6 +43,7 @@ import scipy.sparse as sp
 from skfem import Basis, BilinearForm, ElementTriP2, LinearForm, MeshTri2, asm
 
 from ._errors import TissueError
+from ._points import GL_W, GL_X, as_point
 
 __all__ = ["QuadraticSpace", "quadratic_space"]
 
@@ -121,10 +122,9 @@ class QuadraticSpace:
 
     def point_load(self, x=(0.0, 0.0)) -> np.ndarray:
         """``phi_i(x)``, ``(n_dofs,)``: the load of a unit point source at ``x``."""
-        from ._section import _as_point
 
         s = self.section
-        x = _as_point(x)[:, 0]
+        x = as_point(x)[:, 0]
         j = s._node_at(x)
         if j is not None:  # a vertex: the nodal basis is the unit vector there
             out = np.zeros(self.n_dofs)
@@ -179,14 +179,13 @@ class QuadraticSpace:
 
 def _ring_quadrature(section, r0: float) -> tuple[np.ndarray, np.ndarray]:
     """4-point Gauss in the angle on each arc of ``r = r0`` between mesh-edge crossings."""
-    from ._section import _GL_W, _GL_X
 
     theta = np.sort(np.concatenate([[0.0, 2 * np.pi], section._circle_cuts(r0)]))
     ta, tb = theta[:-1], theta[1:]
     keep = tb - ta > 1e-13
     ta, dt = ta[keep], (tb - ta)[keep]
-    th = (ta[:, None] + dt[:, None] * _GL_X[None, :]).ravel()
-    wq = (r0 * dt[:, None] * _GL_W[None, :]).ravel()
+    th = (ta[:, None] + dt[:, None] * GL_X[None, :]).ravel()
+    wq = (r0 * dt[:, None] * GL_W[None, :]).ravel()
     return th, wq
 
 

@@ -33,12 +33,10 @@ import numpy as np
 from skfem import Basis, ElementTriP1, MeshTri
 
 from ._errors import TissueError
+from ._points import GL_W, GL_X, as_point
 
 __all__ = ["Section", "from_mesh", "from_triangles"]
 
-# Gauss-Legendre rule on [0, 1] for arcs of a circle (smooth integrand on each arc).
-_GL_X, _GL_W = np.polynomial.legendre.leggauss(4)
-_GL_X, _GL_W = 0.5 * (_GL_X + 1.0), 0.5 * _GL_W
 
 
 @dataclass(frozen=True, eq=False)
@@ -152,7 +150,7 @@ class Section:
         TissueError
             If ``x`` is outside the section.
         """
-        x = _as_point(x)
+        x = as_point(x)
         node = self._node_at(x[:, 0])
         if node is not None:  # a mesh node (the centroid of layered sections): phi_i = delta
             out = np.zeros(self.n_dofs)
@@ -204,12 +202,12 @@ class Section:
         ta, tb = theta[:-1], theta[1:]
         keep = tb - ta > 1e-13
         ta, dt = ta[keep], (tb - ta)[keep]
-        th = ta[:, None] + dt[:, None] * _GL_X[None, :]  # (n_arcs, 4)
+        th = ta[:, None] + dt[:, None] * GL_X[None, :]  # (n_arcs, 4)
         mid = r0 * np.stack([np.cos(ta + 0.5 * dt), np.sin(ta + 0.5 * dt)])
         if self._locate(mid) is None:
             raise TissueError("r0", f"the ring r0 = {r0} leaves the section")
         pts = r0 * np.stack([np.cos(th.ravel()), np.sin(th.ravel())])
-        wq = (r0 * dt[:, None] * _GL_W[None, :]).ravel()
+        wq = (r0 * dt[:, None] * GL_W[None, :]).ravel()
         # each arc lies in one element, where the P1 field is smooth: skfem's probes give
         # phi_i at the Gauss points, (n_points, n_dofs), in chunks (a point its element
         # finder misses among the 5 nearest centroids is searched for in every element)
@@ -251,16 +249,6 @@ class Section:
         if elem.size != x.shape[1] or np.any(elem < 0):
             return None
         return elem
-
-
-def _as_point(x) -> np.ndarray:
-    try:
-        x = np.asarray(x, dtype=float)
-    except (TypeError, ValueError):
-        raise TissueError("point", f"need two finite coordinates, got {x!r}") from None
-    if x.size != 2 or not np.all(np.isfinite(x)):
-        raise TissueError("point", f"need two finite coordinates, got {x.tolist()}")
-    return x.reshape(2, 1)
 
 
 # --------------------------------------------------------------------------- geometry

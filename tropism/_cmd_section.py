@@ -49,6 +49,9 @@ def register(subparsers) -> None:
     t.add_argument("--r0", type=float, required=True, help="radius of the ring source")
     t.add_argument("--c-in", type=float, required=True, help="ring source total per section")
     t.add_argument("--c-out", type=float, required=True, help="central sink total per section")
+    g.add_argument("--order", type=int, choices=(1, 2), default=1,
+                   help="finite elements: 1 (P1) or 2 (P2, curved; at equal accuracy of the "
+                        "moments far fewer dofs)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=_cmd_section)
 
@@ -67,12 +70,16 @@ def _section(args, wall_layer_for):
     if args.shape == "disk":
         if args.radius is None:
             raise ScenarioError("--radius", "required for --shape disk")
-        size = args.radius
+        sizes = (("--radius", args.radius),)
     else:
-        for opt, v in (("--a", args.a), ("--b", args.b)):
+        sizes = (("--a", args.a), ("--b", args.b))
+        for opt, v in sizes:
             if v is None:
                 raise ScenarioError(opt, "required for --shape ellipse")
-        size = min(args.a, args.b)
+    for opt, v in sizes:  # before the default h is derived from them
+        if not v > 0:
+            raise ScenarioError(opt, f"must be > 0, got {v}")
+    size = min(v for _, v in sizes)
     h = args.h if args.h is not None else size / 20.0
     wl = wall_layer_for(h)
     if args.shape == "disk":
@@ -98,12 +105,10 @@ def _cmd_section(args) -> int:
 
         def wall_layer_for(h):
             # first layer thinner than half the wall layer D/k (or than what D_res needs)
-            if params.k == 0.0:
-                return None
-            return min(h, max(params.D, params.k * h / 40.0) / (2.0 * params.k))
+            return tissue.wall_layer(params.D, params.k, h)
 
         section = _section(args, wall_layer_for)
-        sol = tissue.solve_drift(section, params, args.f)
+        sol = tissue.solve_drift(section, params, args.f, order=args.order)
     except tissue.TissueError as err:
         raise ScenarioError(_OPTION.get(err.key, err.key), err.detail) from err
     out = {"M0": sol.M0, "M1": sol.M1, "M2": sol.M2,
