@@ -32,6 +32,6 @@ class EquilibriumError(RodError):
 
 
 class ContactError(EquilibriumError):
-    """The contact problem (SI Sec. 6) has no admissible solution of the supported kind:
-    an adhesive force right at first contact, a second simultaneous contact, a
-    penetration away from the modelled contact point."""
+    """No admissible contact set was found (SI Sec. 6, 8F): the clamped base inside an
+    obstacle, an active set that does not settle, a rod tangent to the corner edge (no
+    contact normal)."""

@@ -38,6 +38,23 @@ def point_load_tip_deflection(P: float, a: float, L: float, EI: float = 1.0) -> 
     return P * a * a * (3.0 * L - a) / (6.0 * EI)
 
 
+def cantilever_green(x, xi, EI: float = 1.0):
+    """Deflection at ``x`` of a clamped beam (clamp at 0) under a unit point load at
+    ``xi``: ``x^2 (3 xi - x) / (6 EI)`` for ``x <= xi``, ``xi^2 (3 x - xi) / (6 EI)``
+    beyond (straight there). Symmetric in ``(x, xi)`` (Maxwell-Betti)."""
+    x, xi = np.broadcast_arrays(np.asarray(x, float), np.asarray(xi, float))
+    lo, hi = np.minimum(x, xi), np.maximum(x, xi)
+    return lo * lo * (3.0 * hi - lo) / (6.0 * EI)
+
+
+def point_loads_for_deflections(x, w, EI: float = 1.0) -> np.ndarray:
+    """Transverse point loads ``(k,)`` at ``x`` ``(k,)`` of a cantilever that deflect it
+    by ``w`` ``(k,)`` there: the linear system ``sum_k G(x_i, x_k) P_k = w_i`` of
+    :func:`cantilever_green` (linear beam theory, superposition)."""
+    x = np.asarray(x, float)
+    return np.linalg.solve(cantilever_green(x[:, None], x[None, :], EI), np.asarray(w, float))
+
+
 def greenhill_critical_load() -> float:
     """Greenhill's self-buckling load ``G_c = q L^3 / EI`` of a clamped-free column.
 

@@ -9,10 +9,15 @@ Frames (columns d1, d2, d3, right-handed):
 import numpy as np
 import pytest
 
-from rod import ContactError, Corner, Equilibrium, FrameIntegrator, Pole, point_at, proximity
+from rod import ContactError, Corner, Equilibrium, FrameIntegrator, Pole, proximity
+from rod._hermite import point_at
 
 from .analytical import helix
-from .analytical_rod import point_load_for_deflection, point_load_tip_deflection
+from .analytical_rod import (
+    point_load_for_deflection,
+    point_load_tip_deflection,
+    point_loads_for_deflections,
+)
 
 UP = np.column_stack([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
 ALONG_X = np.column_stack([[0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]])
@@ -260,10 +265,32 @@ def test_penetration_through_a_face_is_refused():
                  obstacles=[corner])
 
 
-def test_a_second_simultaneous_contact_is_refused():
-    """Two poles both pressing on a horizontal rod: one point contact is modelled."""
-    n = 81
+def test_two_poles_pressing_on_opposite_sides_against_beam_theory():
+    """Two poles push a horizontal cantilever in opposite directions (+y at x = 0.5, -y at
+    x = 0.8; the straight rod would penetrate them by 0.01 eps and 0.005 eps), both
+    contacts at once. At the actual contact points (x_k, w_k), linear beam theory gives
+    the forces from the cantilever's flexibility (superposition of
+    G(x, xi) = x^2 (3 xi - x)/6): sum_k G(x_i, x_k) P_k = w_i. The geometric correction is
+    O(w'^2) relative: fitted order 2 +- 0.2 in eps, 5e-3 at eps = 1 (slopes ~0.04). The
+    discretisation error of a point load between nodes (the curvature kinks there: O(h^2),
+    ~3e-5 relative at 321 nodes, 1e-4 at 161) stays below the smallest correction
+    (3e-4 at eps = 1/4). Both contacts compressive, at distance a + c from their axes."""
+    n = 321
     eq = Equilibrium(np.linspace(0, 1, n), radius=0.02)
-    poles = [Pole((0.5, -0.06, 0.0), 0.05), Pole((0.8, 0.065, 0.0), 0.05)]
-    with pytest.raises(ContactError, match="only one point contact"):
-        eq.solve(np.zeros((n, 3)), 1.0, 0.0, (0.0, 0.0, -1.0), ALONG_X, obstacles=poles)
+    eps = np.array([1.0, 0.5, 0.25])
+    errs = []
+    for e in eps:
+        poles = [Pole((0.5, -(0.07 - 0.01 * e), 0.0), 0.05),
+                 Pole((0.8, 0.07 - 0.005 * e, 0.0), 0.05)]
+        st = eq.solve(np.zeros((n, 3)), 1.0, 0.0, (0.0, 0.0, -1.0), ALONG_X, obstacles=poles)
+        c0, c1 = st.contacts
+        assert c0.count == 1 and c1.count == 1 and c0.force[0] > 0 and c1.force[0] > 0
+        x = np.array([c0.point[0, 0], c1.point[0, 0]])
+        w = np.array([c0.point[0, 1], c1.point[0, 1]])
+        P = point_loads_for_deflections(x, w)
+        errs.append(np.abs(np.array([c0.total[1], c1.total[1]]) / P - 1).max())
+        for cs, pole in zip(st.contacts, poles, strict=True):
+            assert abs(np.hypot(*(cs.point[0, :2] - pole.point[:2])) - 0.07) < 1e-10
+        assert st.gap >= -eq.gap_tol
+    assert abs(_fit(eps, errs) - 2.0) < 0.2
+    assert errs[0] < 6e-3

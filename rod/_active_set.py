@@ -1,0 +1,278 @@
+"""The contact active set of the equilibrium solve: which contacts carry a force, and the
+rules that add and release them (frictionless, unilateral: SI Eq. 51 generalised to a
+distributed load, SI Eq. 8).
+
+Two kinds of contact, both compressive (``f >= 0``) and both with their gap closed:
+
+- nodal: node ``j`` on a smooth part of an obstacle (a pole's surface, a face of the
+  block), force ``lambda_j nu_j``, condition ``g_j = 0``: the discrete line load of a rod
+  wrapped on a pole or lying on a face, one unknown per node;
+- sliding: a point ``S_c`` between nodes, force ``f nu``, two conditions on ``r(S_c)``,
+  ``d3(S_c)`` (:mod:`rod._obstacles`), unknowns ``(S_c, f)``: the corner edge (SI Sec. 6),
+  and an isolated touch on a pole, where a node-bound contact would misplace the force by
+  up to ``h/2``.
+
+Rules (a primal-dual active-set iteration inside Newton): after each Newton step, nodes
+that penetrate an obstacle by more than ``gap_tol`` are added; a contact whose multiplier
+is negative (it would pull) is released; a nodal face contact that slid off its face is
+released. A penetration is classified by the obstacle (``classify``): the block's edge
+when the rod cuts the corner, a sliding point on a pole when the touch is point-like
+(the rod curves less than the pole), nodal otherwise; a sliding pole contact whose
+neighbouring nodes penetrate (the rod starts wrapping) becomes nodal contacts at its two
+nodes, its force split linearly. A warm start takes the active set and the multipliers of
+the guess (:meth:`ActiveSet.from_contacts`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._contact import ContactSet
+from ._errors import ContactError
+from ._hermite import frame_at, point_at
+
+__all__ = ["ActiveSet", "Sliding", "refresh", "contact_sets"]
+
+
+@dataclass
+class Sliding:
+    """A sliding point contact: obstacle index, feature, ``S_c``, ``f_c``."""
+
+    ob: int
+    feature: int
+    S: float
+    f: float
+
+
+@dataclass
+class ActiveSet:
+    """Nodal contacts (arrays ``(n_A,)``, sorted by node) and sliding ones."""
+
+    ob: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    node: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    feature: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    lam: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    sliding: list = field(default_factory=list)
+
+    @property
+    def n_nodal(self) -> int:
+        return int(self.node.size)
+
+    def __bool__(self) -> bool:
+        return bool(self.node.size or self.sliding)
+
+    def copy(self) -> ActiveSet:
+        return ActiveSet(self.ob.copy(), self.node.copy(), self.feature.copy(),
+                         self.lam.copy(), [Sliding(s.ob, s.feature, s.S, s.f)
+                                           for s in self.sliding])
+
+    def stepped(self, alpha: float, dlam: np.ndarray, dsl: np.ndarray) -> ActiveSet:
+        """The active set moved by ``alpha`` times a Newton step (``dsl`` ``(n_s, 2)``)."""
+        return ActiveSet(self.ob, self.node, self.feature, self.lam + alpha * dlam,
+                         [Sliding(s.ob, s.feature, s.S + alpha * d[0], s.f + alpha * d[1])
+                          for s, d in zip(self.sliding, dsl, strict=True)])
+
+    def signature(self) -> tuple:
+        return (tuple(zip(self.ob.tolist(), self.node.tolist(), strict=True)),
+                tuple((s.ob, s.feature) for s in self.sliding))
+
+    def add_nodal(self, ob: int, nodes, features, lam=None) -> None:
+        nodes = np.asarray(nodes, dtype=int)
+        lam = np.zeros(nodes.size) if lam is None else np.asarray(lam, float)
+        self.ob = np.concatenate([self.ob, np.full(nodes.size, ob)])
+        self.node = np.concatenate([self.node, nodes])
+        self.feature = np.concatenate([self.feature, np.asarray(features, dtype=int)])
+        self.lam = np.concatenate([self.lam, lam])
+        order = np.lexsort((self.ob, self.node))
+        self.ob, self.node = self.ob[order], self.node[order]
+        self.feature, self.lam = self.feature[order], self.lam[order]
+
+    def keep(self, mask: np.ndarray) -> None:
+        self.ob, self.node = self.ob[mask], self.node[mask]
+        self.feature, self.lam = self.feature[mask], self.lam[mask]
+
+    @classmethod
+    def from_contacts(cls, contacts, n_obstacles: int) -> ActiveSet:
+        """The active set of a previous state's contact sets (warm start)."""
+        a = cls()
+        for cs in contacts or ():
+            if cs.obstacle >= n_obstacles:
+                continue
+            nodal = cs.nodes >= 0
+            if nodal.any():
+                a.add_nodal(cs.obstacle, cs.nodes[nodal], cs.feature[nodal], cs.force[nodal])
+            a.sliding += [Sliding(cs.obstacle, int(ft), float(S), float(f)) for S, f, ft in
+                          zip(cs.S[~nodal], cs.force[~nodal], cs.feature[~nodal], strict=True)]
+        return a
+
+
+def _runs(mask: np.ndarray) -> list[np.ndarray]:
+    """Contiguous runs of ``True`` in a boolean array, as index arrays."""
+    idx = np.flatnonzero(mask)
+    if not idx.size:
+        return []
+    return np.split(idx, np.flatnonzero(np.diff(idx) > 1) + 1)
+
+
+def refresh(eq, shape, gamma, active: ActiveSet, obstacles, *, release: bool,
+            between: bool) -> bool:
+    """Update ``active`` in place from the iterate ``shape``; ``True`` if it changed.
+
+    ``release``: drop contacts with a negative multiplier. ``between``: also look for
+    penetrations between nodes (Hermite closest points; done once converged, it costs a
+    polynomial root search per obstacle).
+    """
+    changed = False
+    n, h, S, r, tol = eq.n, eq.h, eq.S, shape.r, eq.gap_tol
+    if release:
+        pull = active.lam < 0
+        if pull.any():
+            active.keep(~pull)
+            changed = True
+        kept = [s for s in active.sliding if s.f >= 0]
+        changed |= len(kept) < len(active.sliding)
+        active.sliding = kept
+    for j, ob in enumerate(obstacles):
+        mine = active.ob == j
+        if mine.any():
+            off = np.zeros(active.n_nodal, dtype=bool)
+            off[mine] = ~ob.holds(r[active.node[mine]], active.feature[mine])
+            if off.any():
+                active.keep(~off)
+                changed = True
+    for s in list(active.sliding):
+        if s.S >= S[-1] - 1e-9 * h:  # slid onto the tip: an end contact
+            active.sliding.remove(s)
+            feat = obstacles[s.ob].face_of(r[-1:])
+            active.add_nodal(s.ob, [n - 1], feat, [max(s.f, 0.0)])
+            changed = True
+    for j, ob in enumerate(obstacles):
+        g = ob.node_gaps(r, eq.radius)
+        if g[0] < -tol:
+            raise ContactError(f"the clamped base is inside obstacle {j} (gap {g[0]:.3g})")
+        on = np.zeros(n, dtype=bool)
+        on[active.node[active.ob == j]] = True
+        pen = (g < -tol) & ~on
+        pen[0] = False
+        mine = [s for s in active.sliding if s.ob == j]
+        if pen.any():
+            for s in mine if between else ():  # once converged: the rod wraps on
+                near = pen & (np.abs(S - s.S) <= 1.5 * h)
+                if near.any() and ob.wraps:
+                    changed |= _spread(active, s, ob, shape, on, pen)
+            mine = [s for s in active.sliding if s.ob == j]
+            if not between:  # mid-Newton, a sliding contact covers its neighbourhood
+                for s in mine:
+                    pen &= np.abs(S - s.S) > 1.5 * h
+            for run in _runs(pen):
+                lo, hi = max(run[0] - 1, 0), min(run[-1] + 1, n - 1)
+                by_edge = any(S[lo] - h <= s.S <= S[hi] + h for s in mine)
+                if on[lo] or on[hi] or by_edge:
+                    kind = "nodal"
+                else:
+                    kind, feat, Sc = ob.classify(shape, gamma, eq.radius, run, -g[run].min(),
+                                                 tol)
+                if kind == "sliding":
+                    active.sliding.append(Sliding(j, feat, Sc, 0.0))
+                    mine.append(active.sliding[-1])
+                else:
+                    if not getattr(ob, "faces", True):
+                        raise ob.refuse(-g[run].min(), f"at S = {S[run[0]]:.4g} (next to "
+                                        "its edge contact)")
+                    active.add_nodal(j, run, ob.face_of(r[run]))
+                    on[run] = True
+                changed = True
+        elif between:
+            pr = ob.proximity(shape, gamma, eq.radius)
+            if pr.gap < -tol and not any(abs(s.S - pr.S) <= 2 * h for s in mine):
+                k = int(np.clip(round((pr.S - S[0]) / h), 1, n - 1))
+                if not on[max(k - 1, 1):k + 2].any():
+                    kind, feat, Sc = ob.classify(shape, gamma, eq.radius, np.array([k]),
+                                                 -pr.gap, tol)
+                    if kind == "sliding":
+                        active.sliding.append(Sliding(j, feat, Sc, 0.0))
+                        changed = True
+    return changed
+
+
+def _spread(active: ActiveSet, s: Sliding, ob, shape, on, pen) -> bool:
+    """A sliding pole contact whose neighbours penetrate becomes nodal contacts at its
+    two nodes (the force split linearly in ``S``)."""
+    h = shape.S[1] - shape.S[0]
+    k = min(int((s.S - shape.S[0]) // h), shape.S.size - 2)
+    x = (s.S - shape.S[k]) / h
+    f = max(s.f, 0.0)
+    nodes, lam = [], []
+    for node, w in ((k, 1.0 - x), (k + 1, x)):
+        if node == 0:
+            continue
+        if not on[node]:
+            nodes.append(node)
+            lam.append(f * w if k > 0 else f)
+    active.sliding.remove(s)
+    if nodes:
+        active.add_nodal(s.ob, nodes, ob.face_of(shape.r[nodes]), lam)
+        on[nodes] = True
+        pen[nodes] = False
+    return True
+
+
+def contact_sets(eq, ev, obstacles) -> tuple[ContactSet, ...]:
+    """The contacts of a converged iterate, one :class:`~rod.ContactSet` per obstacle."""
+    shape, gamma, a = ev.shape, ev.gamma, ev.active
+    out = []
+    for j, ob in enumerate(obstacles):
+        S, nodes, f, nu, pts, feat, psi, trib = [], [], [], [], [], [], [], []
+        mine = np.flatnonzero(a.ob == j) if a is not None else np.zeros(0, dtype=int)
+        for i in mine:
+            k = int(a.node[i])
+            R = shape.R[k]
+            v = -ev.nodal_nu[i]
+            S.append(shape.S[k])
+            nodes.append(k)
+            f.append(a.lam[i])
+            nu.append(ev.nodal_nu[i])
+            pts.append(shape.r[k])
+            feat.append(a.feature[i])
+            psi.append(math.atan2(v @ R[:, 1], v @ R[:, 0]))
+            trib.append(gamma[k] * eq.h * (0.5 if k == eq.n - 1 else 1.0))
+        for s in ev.sliding if a is not None else ():
+            if s.index != j:
+                continue
+            d1, d2 = frame_at(shape, s.k, s.x, s.d3)
+            S.append(s.S)
+            nodes.append(-1)
+            f.append(s.f)
+            nu.append(s.nu)
+            pts.append(s.r)
+            feat.append(s.feature)
+            psi.append(math.atan2(-s.nu @ d2, -s.nu @ d1))
+            trib.append(np.nan)
+        order = np.argsort(S, kind="stable")
+
+        def arr(x, shape_=(0,), dtype=float, order=order):
+            return np.asarray(x, dtype=dtype)[order] if x else np.zeros(shape_, dtype=dtype)
+
+        Sa = arr(S)
+        wind = _winding(ob, shape, gamma, Sa) if Sa.size > 1 and ob.wraps else 0.0
+        out.append(ContactSet(obstacle=j, S=Sa, nodes=arr(nodes, dtype=int),
+                              force=arr(f), direction=arr(nu, (0, 3)), point=arr(pts, (0, 3)),
+                              feature=arr(feat, dtype=int), psi=arr(psi), winding=wind,
+                              tributary=arr(trib)))
+    return tuple(out)
+
+
+def _winding(ob, shape, gamma, S: np.ndarray) -> float:
+    """Angle swept about the pole's axis by the centreline from ``S[0]`` to ``S[-1]``:
+    the nodes between and the two end points, projected on the plane normal to the axis,
+    their angles unwrapped (each step far below pi at any usable resolution)."""
+    e1, e2, _ = ob.basis()
+    inner = (shape.S > S[0]) & (shape.S < S[-1])
+    pts = np.vstack([point_at(shape, gamma, S[0])[2][None], shape.r[inner],
+                     point_at(shape, gamma, S[-1])[2][None]])
+    v = pts - np.asarray(ob.point, float)
+    theta = np.unwrap(np.arctan2(v @ e2, v @ e1))
+    return float(theta[-1] - theta[0])

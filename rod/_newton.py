@@ -1,0 +1,230 @@
+"""Newton iterations of the equilibrium: backtracking line search, the exact-Jacobian
+fallback, load continuation, and the contact solve with its active set.
+
+The merit of an iterate is ``max(max|F_j| / scale, max|c| / L)``: the moment residual
+relative to the moment scale (the larger of the two iterates compared: a contact creates
+the moment) and the contact conditions relative to the rod's length.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._active_set import ActiveSet, refresh
+from ._errors import ContactError, EquilibriumError
+from ._residual import ROUND_OFF, Eval, Problem, evaluate
+from ._tangent import tangent
+
+__all__ = ["converged", "newton", "free_solve", "contact_solve"]
+
+# Backtracking halvings of the Newton step before giving up.
+_LINE_SEARCH = 8
+# Within this many times the tolerance, an iterate whose step no longer reduces the
+# residual is converged to round-off (see stalled).
+_STALL = 100.0
+# Load-continuation schedules tried, in order, when a Newton solve fails.
+_CONTINUATION = (4, 16)
+# Cold starts take load steps of at most this much G l^3 (l the current length): a
+# quarter of Greenhill's 7.84, so that each step stays on the branch it starts from.
+_DIRECT = 2.0
+# Active-set updates allowed in one solve (each adds or releases contacts).
+_MAX_UPDATES = 60
+# A Newton step that reduces the merit at least this much is in the convergent regime.
+_CONTRACTING = 0.1
+
+
+def converged(eq, ev: Eval) -> bool:
+    return (ev.f_abs <= eq.tol * ev.scale + ev.floor
+            and ev.c_abs <= (eq.tol + ROUND_OFF) * eq.length)
+
+
+def stalled(eq, ev: Eval) -> bool:
+    """Within ``_STALL`` times the tolerance: when no step reduces the residual any more
+    there, the iterate is converged to the round-off of the residual itself (seen at ~5
+    tol on heavy, strongly curved rods), not a failure to be restarted by continuation,
+    which could jump to another branch."""
+    return (ev.f_abs <= _STALL * (eq.tol * ev.scale + ev.floor)
+            and ev.c_abs <= _STALL * (eq.tol + ROUND_OFF) * eq.length)
+
+
+def _step(eq, p: Problem, ev: Eval, obstacles):
+    """One damped Newton step from ``ev``; ``None`` when the line search fails."""
+    du, dlam, dsl = tangent(eq, p, ev)
+    alpha = 1.0
+    a = ev.active
+    for _ in range(_LINE_SEARCH):
+        trial_set = None
+        if a is not None:
+            trial_set = a.stepped(alpha, dlam, dsl)
+            if any(not eq.S[0] <= s.S <= eq.S[-1] for s in trial_set.sliding):
+                alpha *= 0.5
+                continue
+        with np.errstate(all="ignore"):
+            try:
+                trial = evaluate(eq, p, ev.u + alpha * du, trial_set, obstacles)
+            except ContactError:
+                alpha *= 0.5
+                continue
+        scale = max(ev.scale, trial.scale) if np.isfinite(trial.scale) else ev.scale
+        merit = trial.merit(scale, eq.length)
+        if np.isfinite(merit) and (merit < ev.merit(scale, eq.length) or converged(eq, trial)):
+            trial.contraction = merit / ev.merit(scale, eq.length) if alpha == 1.0 else 1.0
+            return trial
+        alpha *= 0.5
+    return None
+
+
+def newton(eq, p: Problem, u: np.ndarray):
+    """Newton with backtracking from ``u``, no contact. Returns ``(Eval, iterations)``;
+    raises :class:`EquilibriumError`."""
+    ev = evaluate(eq, p, u)
+    it = 0
+    while not converged(eq, ev):
+        if it >= eq.max_iter:
+            raise EquilibriumError(f"no convergence in {it} Newton iterations", ev.residual, it)
+        trial = _step(eq, p, ev, ())
+        if trial is None:
+            trial = _exact_step(eq, p, ev)
+        if trial is None:
+            if stalled(eq, ev):
+                break  # converged to round-off a little above the tolerance
+            raise EquilibriumError("the Newton step does not reduce the residual "
+                                   "(load step too large, or a singular tangent)",
+                                   ev.residual, it)
+        ev = trial
+        it += 1
+    return ev, it
+
+
+def _exact_step(eq, p: Problem, ev: Eval) -> Eval | None:
+    """Fallback when the approximate tangent's step fails its line search: a Newton
+    step with the finite-difference Jacobian of the whole residual (``3n`` evaluations
+    and a dense solve, ~20 ms at 101 nodes). The approximate tangent contracts at a
+    rate ~h^2 (a few iterations per step) but degrades near a singular configuration
+    (a heavy rod near a fold), where the exact Jacobian still converges; failing
+    there, the caller restarts by continuation, which may change branch."""
+    u0 = ev.u.reshape(-1)
+    eps = 1e-7 * max(1.0, float(np.abs(u0).max()))
+    J = eq._jacobian(p, ev.u, eps=eps, central=False, F0=ev.F)
+    try:
+        step = np.linalg.solve(J, -ev.F.reshape(-1))
+    except np.linalg.LinAlgError:
+        return None
+    alpha = 1.0
+    for _ in range(_LINE_SEARCH):
+        with np.errstate(all="ignore"):
+            trial = evaluate(eq, p, (u0 + alpha * step).reshape(ev.u.shape))
+        scale = max(ev.scale, trial.scale) if np.isfinite(trial.scale) else ev.scale
+        if np.isfinite(trial.f_abs) and (trial.merit(scale, eq.length)
+                                         < ev.merit(scale, eq.length) or converged(eq, trial)):
+            return trial
+        alpha *= 0.5
+    return None
+
+
+def free_solve(eq, p: Problem, u: np.ndarray, cold: bool):
+    """No-contact solve from ``u``.
+
+    A cold start under a heavy load (``G l^3`` above ``_DIRECT``, ``l`` the current
+    length) follows the primary branch from the unloaded rod by load continuation (at
+    most 32 steps), rather than letting Newton from ``u = uhat`` land on whichever
+    equilibrium is nearest (past Greenhill's load: the unstable, near-upright one). If
+    Newton fails, load continuation from ``u = uhat`` with 4, then 16 load steps.
+    """
+    heavy = p.G * p.Gamma[0] ** 3
+    if cold and heavy > _DIRECT:
+        try:
+            return _continuation(eq, p, min(math.ceil(heavy / _DIRECT), 32))
+        except EquilibriumError:
+            pass
+    try:
+        return newton(eq, p, u)
+    except EquilibriumError as err:
+        if p.G == 0 and p.tip is None:
+            raise
+        first = err
+    spent = first.iterations
+    for steps in _CONTINUATION:
+        try:
+            ev, it = _continuation(eq, p, steps)
+            return ev, spent + it
+        except EquilibriumError as err:
+            spent += err.iterations
+    raise EquilibriumError(f"{first.reason}; load continuation in G failed too",
+                           first.residual, spent)
+
+
+def _continuation(eq, p: Problem, steps: int):
+    """Newton at ``G k / steps`` (and the tip load scaled alike), ``k = 1 .. steps``,
+    each from the previous one."""
+    v, spent = p.uhat, 0
+    for k in range(1, steps + 1):
+        try:
+            ev, it = newton(eq, p.scaled(p.G * k / steps, k / steps), v)
+        except EquilibriumError as err:
+            err.iterations += spent
+            raise
+        spent, v = spent + it, ev.u
+    return ev, spent
+
+
+def contact_solve(eq, p: Problem, u: np.ndarray, active: ActiveSet, obstacles):
+    """Newton with the contact active set (a primal-dual active-set iteration, see
+    :mod:`rod._active_set`): after every step penetrating nodes are added and pulling
+    contacts released; once converged, between-node penetrations are checked too. If an
+    active set recurs (cycling), releases wait for convergence and then go one at a time.
+
+    Returns ``(Eval, iterations)``; raises :class:`EquilibriumError` (Newton failed) or
+    :class:`ContactError` (no admissible active set found).
+    """
+    ev = evaluate(eq, p, u, active, obstacles)
+    it, since, updates = 0, 0, 0
+    seen = {active.signature()}
+    careful = accept = False
+
+    def changed_set():
+        nonlocal careful, updates, since, ev, accept
+        updates += 1
+        accept = False
+        since = 0
+        sig = active.signature()
+        if sig in seen:
+            careful = True
+        seen.add(sig)
+        if updates > _MAX_UPDATES:
+            raise ContactError(f"the contact active set did not settle in {_MAX_UPDATES} "
+                               "updates", ev.residual, it)
+        ev = evaluate(eq, p, ev.u, active, obstacles)
+
+    while True:
+        if accept or converged(eq, ev):
+            if careful and np.any(active.lam < 0):
+                worst = int(np.argmin(active.lam))
+                active.keep(np.arange(active.n_nodal) != worst)
+                changed_set()
+                continue
+            if refresh(eq, ev.shape, p.gamma, active, obstacles, release=True, between=True):
+                changed_set()
+                continue
+            return ev, it
+        if since >= eq.max_iter:
+            raise EquilibriumError(f"no convergence in {since} Newton iterations with "
+                                   f"{active.n_nodal + len(active.sliding)} contacts",
+                                   ev.residual, it)
+        trial = _step(eq, p, ev, obstacles)
+        if trial is None:
+            if stalled(eq, ev):
+                accept = True  # converged to round-off a little above the tolerance
+                continue
+            raise EquilibriumError("the Newton step does not reduce the residual (with "
+                                   "contact)", ev.residual, it)
+        ev, active = trial, trial.active
+        it += 1
+        since += 1
+        # mid-Newton updates once the iteration contracts (a full step that cut the
+        # residual tenfold): earlier iterates wander through obstacles transiently
+        if trial.contraction < _CONTRACTING and refresh(
+                eq, ev.shape, p.gamma, active, obstacles, release=not careful, between=False):
+            changed_set()

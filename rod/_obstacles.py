@@ -1,0 +1,317 @@
+"""Rigid obstacles: the canopy block of SI Sec. 6 and the poles of SI Secs. 8F-8G.
+
+Both are solid. The rod touches an obstacle in two ways (see :mod:`rod._active_set`):
+
+- *nodal* contact with a smooth part (a pole's surface, a face of the block): node ``j``
+  carries a normal force ``lambda_j nu_j``, ``lambda_j >= 0``, and its gap ``g_j = 0``.
+  Each obstacle gives, for nodes ``r`` ``(m, 3)``: the signed gap ``g`` ``(m,)``, the
+  outward unit normal ``nu`` ``(m, 3)`` (also the gradient of ``g``) and ``d nu / d r``
+  ``(m, 3, 3)``;
+- *sliding* point contact at a material point ``S_c`` between nodes (the corner edge,
+  SI Sec. 6; an isolated touch on a pole): two scalar conditions ``c(r_c, d3_c) = 0``
+  with their derivatives ``(2, 3)`` in ``r_c`` and ``d3_c``, and the normal ``nu`` with its
+  derivatives ``(3, 3)``.
+
+Features (the ``feature`` integers): pole ``0`` its surface; block ``0`` the edge, ``1`` the
+face ``x = px``, ``2`` the face ``y = py``. The block sees the centreline (radius ignored,
+as in the SI), a pole the stem's surface (distance ``c + a`` from the axis).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._contact import Proximity
+from ._errors import ContactError
+from ._frames import RodShape
+from ._hermite import closest_to_line, frame_at, point_at
+
+__all__ = ["Corner", "Pole"]
+
+_E3 = np.array([0.0, 0.0, 1.0])
+_I3 = np.eye(3)
+# A point this close to the corner's faces counts as on the boundary (round-off).
+_ON_BOUNDARY = 1e-12
+# A penetration of the block is the rod cutting its edge (a sliding point contact at the
+# edge, SI Sec. 6) when the rod comes within this many times its depth of the edge: a
+# straight chord cutting a right-angled corner at distance e penetrates between
+# e/sqrt(2) and e deep, while a rod pressing on a face penetrates far from the edge.
+_LOCAL = 3.0
+
+
+def _skew(w: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+
+
+def _proximity(shape, gamma, S, point, P, gap_of) -> Proximity:
+    """Proximity at material point ``S``; ``psi`` is the angle of the direction from the
+    centreline to the feature line ``point + t a`` in the cross-section basis."""
+    k, x, r, dr, _ = point_at(shape, gamma, S)
+    d3 = dr / np.linalg.norm(dr)
+    d1, d2 = frame_at(shape, k, x, d3)
+    e = -(P @ (r - point))
+    psi = math.atan2(e @ d2, e @ d1) if e @ e > 0 else 0.0
+    gap, feature_gap = gap_of(r)
+    return Proximity(gap=gap, S=S, point=r, psi=psi, feature_gap=feature_gap)
+
+
+@dataclass(frozen=True)
+class Corner:
+    """The canopy block of SI Sec. 6: the region ``s1 (x - px) >= 0, s2 (y - py) >= 0``
+    (default ``signs = (-1, 1)``: ``x <= px, y >= py``), any ``z``.
+
+    Its edge (the line through ``p`` along ``e_z``) is solid; with ``faces = True`` the
+    whole block is (both faces too), else a rod pressing on a face away from the edge is
+    refused with a :class:`~rod.ContactError`, as in the SI's model. Contact is with
+    the centreline, as in the SI (``r(s_c) = p`` in the plane of motion); the stem radius
+    is ignored. At the edge the reaction is normal to the rod and to the edge,
+    ``nu = +-(e_z x d3)/|e_z x d3|`` away from the region (a sliding point contact); on a
+    face it is the face's outward normal (nodal contacts).
+    """
+
+    point: tuple = (1.0, 1.2, 0.0)
+    signs: tuple = (-1.0, 1.0)
+    faces: bool = False
+    # a rod cannot wrap onto the block: its edge contact stays a sliding point
+    wraps = False
+
+    def refuse(self, depth: float, where: str) -> ContactError:
+        """The error for a face contact when the faces are not solid."""
+        return ContactError(f"the rod penetrates the block's face by {depth:.3g} {where}: "
+                            "face contact needs Corner(faces=True) (SI Sec. 6 models the "
+                            "corner point only)")
+
+    @property
+    def axis(self) -> np.ndarray:
+        return _E3
+
+    def _ab(self, r: np.ndarray):
+        s1, s2 = self.signs
+        return s1 * (r[:, 0] - self.point[0]), s2 * (r[:, 1] - self.point[1])
+
+    def node_gaps(self, r: np.ndarray, radius: float = 0.0) -> np.ndarray:
+        """Signed distance ``(m,)`` of points ``r`` ``(m, 3)`` to the region (negative
+        inside: minus the depth below the nearer face)."""
+        a, b = self._ab(r)
+        inside = (a >= 0) & (b >= 0)
+        out = np.hypot(np.minimum(a, 0.0), np.minimum(b, 0.0))
+        return np.where(inside, -np.minimum(a, b), out)
+
+    def face_of(self, r: np.ndarray) -> np.ndarray:
+        """The face ``(m,)`` (1: ``x = px``, 2: ``y = py``) nearer to points inside."""
+        a, b = self._ab(r)
+        return np.where(a <= b, 1, 2)
+
+    def _normal(self, feature: np.ndarray) -> np.ndarray:
+        s1, s2 = self.signs
+        nu = np.zeros((feature.size, 3))
+        nu[feature == 1, 0] = -s1
+        nu[feature == 2, 1] = -s2
+        return nu
+
+    def nodal(self, r: np.ndarray, radius: float, feature: np.ndarray):
+        """Face contacts of nodes ``r`` ``(m, 3)``: gap ``nu . (r - p)`` ``(m,)`` to the
+        plane of the face, its outward normal ``nu`` ``(m, 3)``, ``d nu/d r = 0``."""
+        nu = self._normal(np.asarray(feature))
+        g = np.einsum("ij,ij->i", r - np.asarray(self.point, float), nu)
+        return g, nu, np.zeros((r.shape[0], 3, 3))
+
+    def holds(self, r: np.ndarray, feature: np.ndarray) -> np.ndarray:
+        """Whether each node ``r`` still faces its face (within the face's extent); a node
+        that slid past the edge no longer does."""
+        a, b = self._ab(r)
+        return np.where(np.asarray(feature) == 1, b >= -_ON_BOUNDARY, a >= -_ON_BOUNDARY)
+
+    def proximity(self, shape: RodShape, gamma=1.0, radius: float = 0.0) -> Proximity:
+        """Closest approach (see :class:`~rod.Proximity`). ``gap`` is the least signed
+        distance of the nodes to the region, and of the rod's point closest to the edge
+        (so that a rod cutting the corner between two nodes is seen)."""
+        gamma = np.broadcast_to(np.asarray(gamma, float), shape.S.shape)
+        node_gap = float(self.node_gaps(shape.r).min())
+        p = np.asarray(self.point, float)
+        P = _I3 - np.outer(_E3, _E3)
+
+        def gap_of(r):
+            edge = float(np.hypot(r[0] - p[0], r[1] - p[1]))
+            inside = self.node_gaps(r[None])[0] < -_ON_BOUNDARY
+            at_edge = -edge if inside else edge
+            return min(at_edge, node_gap), at_edge
+
+        return _proximity(shape, gamma, closest_to_line(shape, gamma, p, P), p, P, gap_of)
+
+    def classify(self, shape: RodShape, gamma: np.ndarray, radius: float, run: np.ndarray,
+                 depth: float, gap_tol: float):
+        """A new contact for a run of penetrating nodes (``depth`` the deepest): the edge
+        (``("sliding", 0, S)``) when the rod cuts the corner near the edge, else the faces
+        (``("nodal", None, None)``)."""
+        pr = self.proximity(shape, gamma)
+        h = shape.S[1] - shape.S[0]
+        near = shape.S[run[0]] - 2 * h <= pr.S <= shape.S[run[-1]] + 2 * h if run.size else True
+        if near and abs(pr.feature_gap) <= _LOCAL * depth + gap_tol:
+            return "sliding", 0, pr.S
+        if not self.faces:
+            raise self.refuse(depth, f"at {abs(pr.feature_gap):.3g} from its edge")
+        return "nodal", None, None
+
+    def constraint(self, r: np.ndarray, d3: np.ndarray, radius: float = 0.0, feature: int = 0):
+        """``c = ((r - p).e_x, (r - p).e_y)`` (SI Sec. 6: ``r(s_c) = p``) and its
+        derivatives ``(2, 3)`` in ``r`` and ``d3``."""
+        c = np.array([r[0] - self.point[0], r[1] - self.point[1]])
+        return c, np.eye(3)[:2], np.zeros((2, 3))
+
+    def direction(self, r: np.ndarray, d3: np.ndarray, feature: int = 0):
+        """Unit normal ``nu`` of the edge reaction and its derivatives in ``r``, ``d3``."""
+        a = np.array([-d3[1], d3[0], 0.0])  # e_z x d3
+        na = np.linalg.norm(a)
+        if na < 1e-12:
+            raise ContactError("the rod is tangent to the corner edge: no contact normal")
+        nu = a / na
+        bis = np.array([self.signs[0], self.signs[1], 0.0])  # into the region
+        sign = 1.0
+        if nu @ bis > 0:
+            nu, sign = -nu, -1.0
+        N_d = sign * (_I3 - np.outer(nu, nu)) @ _skew(_E3) / na
+        return nu, np.zeros((3, 3)), N_d
+
+
+@dataclass(frozen=True)
+class Pole:
+    """A rigid pole: the solid of radius ``radius`` (the SI's ``c``) about its axis, the
+    line through ``point`` along ``axis`` (vertical by default; SI Secs. 8F-8G).
+
+    ``length = None``: an infinite cylinder. A finite ``length``: the capsule around the
+    axis segment from ``point`` to ``point + length * axis / |axis|`` (a cylinder with
+    hemispherical end caps, so that its surface, and the contact normal, stay smooth).
+    The stem of radius ``a`` touches it when its centreline is at distance ``a + c`` from
+    the axis; the reaction is along the offset from the axis (the radial direction).
+    """
+
+    point: tuple = (0.0, 0.0, 0.0)
+    radius: float = 0.05
+    axis: tuple = (0.0, 0.0, 1.0)
+    length: float | None = None
+    # a point contact spreads into nodal contacts when the rod wraps onto the pole
+    wraps = True
+
+    def __post_init__(self):
+        if not np.linalg.norm(np.asarray(self.axis, float)) > 0:
+            raise ValueError(f"pole axis must be a nonzero vector, got {self.axis!r}")
+        if not self.radius > 0:
+            raise ValueError(f"pole radius must be > 0, got {self.radius!r}")
+        if self.length is not None and not self.length > 0:
+            raise ValueError(f"pole length must be > 0 or None, got {self.length!r}")
+
+    @property
+    def unit_axis(self) -> np.ndarray:
+        a = np.asarray(self.axis, float)
+        return a / np.linalg.norm(a)
+
+    def _projector(self) -> np.ndarray:
+        a = self.unit_axis
+        return _I3 - np.outer(a, a)
+
+    def basis(self):
+        """``(e1, e2, a)``: right-handed, ``a`` the unit axis (for winding angles)."""
+        a = self.unit_axis
+        e1 = np.cross(a, _I3[int(np.argmin(np.abs(a)))])
+        e1 /= np.linalg.norm(e1)
+        return e1, np.cross(a, e1), a
+
+    def offset(self, r: np.ndarray):
+        """Offset ``v`` ``(m, 3)`` of points ``r`` ``(m, 3)`` from the nearest point of the
+        axis (segment), and ``dv/dr`` ``(m, 3, 3)``: ``I - a a^T`` beside the segment,
+        ``I`` beyond its ends."""
+        a = self.unit_axis
+        w = r - np.asarray(self.point, float)
+        t = w @ a
+        J = np.broadcast_to(self._projector(), (r.shape[0], 3, 3)).copy()
+        if self.length is not None:
+            tc = np.clip(t, 0.0, self.length)
+            J[(t < 0) | (t > self.length)] = _I3
+        else:
+            tc = t
+        return w - tc[:, None] * a, J
+
+    def node_gaps(self, r: np.ndarray, radius: float = 0.0) -> np.ndarray:
+        v, _ = self.offset(r)
+        return np.sqrt(np.einsum("ij,ij->i", v, v)) - (self.radius + radius)
+
+    def face_of(self, r: np.ndarray) -> np.ndarray:
+        return np.zeros(r.shape[0], dtype=int)
+
+    def holds(self, r: np.ndarray, feature: np.ndarray) -> np.ndarray:
+        return np.ones(r.shape[0], dtype=bool)
+
+    def nodal(self, r: np.ndarray, radius: float, feature=None):
+        """Surface contacts of nodes ``r`` ``(m, 3)``: gap ``|v| - (c + a)``, normal
+        ``nu = v/|v|``, ``d nu/d r = (I - nu nu^T) (dv/dr) / |v|``."""
+        v, J = self.offset(r)
+        d = np.sqrt(np.einsum("ij,ij->i", v, v))
+        if np.any(d < 1e-12 * max(1.0, self.radius)):
+            raise ContactError("the centreline crosses the pole axis: no contact normal")
+        nu = v / d[:, None]
+        N_r = (_I3 - nu[:, :, None] * nu[:, None, :]) @ J / d[:, None, None]
+        return d - (self.radius + radius), nu, N_r
+
+    def proximity(self, shape: RodShape, gamma=1.0, radius: float = 0.0) -> Proximity:
+        """Closest approach of the stem of radius ``radius`` (see :class:`~rod.Proximity`):
+        the Hermite point closest to the axis line, the gap the least of its gap and the
+        nodes' (the same for an infinite pole)."""
+        gamma = np.broadcast_to(np.asarray(gamma, float), shape.S.shape)
+        p, P = np.asarray(self.point, float), self._projector()
+        node_gap = float(self.node_gaps(shape.r, radius).min())
+
+        def gap_of(r):
+            gap = float(self.node_gaps(r[None], radius)[0])
+            return min(gap, node_gap), gap
+
+        return _proximity(shape, gamma, closest_to_line(shape, gamma, p, P), p, P, gap_of)
+
+    def point_like(self, r: np.ndarray, dr: np.ndarray, ddr: np.ndarray, radius: float) -> bool:
+        """Whether a rod touching the pole at ``r`` (tangent ``dr``, ``ddr = d2r/dS2``)
+        touches at an isolated point: it curves towards the axis less than the surface
+        of radius ``c + a`` does in its direction (normal curvature ``|P t|^2/(c + a)`` of
+        the cylinder, ``1/(c + a)`` of a cap), so that it leaves the surface on both
+        sides. Otherwise it wraps onto the surface."""
+        v, J = self.offset(r[None])
+        nu = v[0] / np.linalg.norm(v[0])
+        d3 = dr / np.linalg.norm(dr)
+        kappa = (ddr - (ddr @ d3) * d3) / (dr @ dr)
+        t = d3 - (d3 @ nu) * nu
+        t /= np.linalg.norm(t)
+        surface = (t @ J[0] @ t) / (self.radius + radius)
+        return bool(-(kappa @ nu) < surface)
+
+    def classify(self, shape: RodShape, gamma: np.ndarray, radius: float, run: np.ndarray,
+                 depth: float, gap_tol: float):
+        """A new contact for a run of penetrating nodes: a sliding point contact at the
+        rod's point closest to the axis when the touch is point-like (:meth:`point_like`)
+        and between nodes, else nodal contacts on the run."""
+        gaps = self.node_gaps(shape.r[run], radius)
+        j = int(run[np.argmin(gaps)]) if run.size else None
+        S = closest_to_line(shape, gamma, np.asarray(self.point, float), self._projector(),
+                            near=j)
+        h = shape.S[1] - shape.S[0]
+        if not shape.S[0] + 0.5 * h < S < shape.S[-1] - 1e-6 * h:
+            return "nodal", None, None  # at the tip (or the base): an end contact
+        _, _, r, dr, ddr = point_at(shape, gamma, S)
+        if self.point_like(r, dr, ddr, radius):
+            return "sliding", 0, S
+        return "nodal", None, None
+
+    def constraint(self, r: np.ndarray, d3: np.ndarray, radius: float = 0.0, feature: int = 0):
+        """``c = (|v| - (a + c), v.d3)`` with ``v`` the offset from the axis: the centreline
+        at distance ``a + c`` from the axis, at its point of closest approach. Returns ``c``
+        and the derivatives ``(2, 3)`` in ``r`` and ``d3``."""
+        v, J = self.offset(r[None])
+        v, J = v[0], J[0]
+        d = np.linalg.norm(v)
+        c = np.array([d - (self.radius + radius), v @ d3])
+        return c, np.stack([v / d, J @ d3]), np.stack([np.zeros(3), v])
+
+    def direction(self, r: np.ndarray, d3: np.ndarray, feature: int = 0):
+        _, nu, N_r = self.nodal(r[None], 0.0)
+        return nu[0], N_r[0], np.zeros((3, 3))

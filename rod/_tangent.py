@@ -1,0 +1,280 @@
+"""The Newton tangent of the discrete equilibrium: linear shooting with transfer matrices.
+
+Linearising the residual of :mod:`rod._residual` gives a linear two-point problem for the
+spatial rotation ``dpsi`` (``dR = [dpsi]_x R``), position ``dr``, moment ``dm`` and force
+``dN`` of the nodal point loads:
+
+    dpsi' = C (dm + m x dpsi) - gamma R K^-1 F,      C = gamma R K^-1 R^T,
+    dr'   = gamma dpsi x d3,
+    dm'   = gamma ((n.d3) I - d3 n^T) dpsi - gamma d3 x dN,      dN' = 0 between nodes,
+
+``dpsi(0) = dr(0) = 0``, ``dm(L) = dN(L+) = 0``, ``du = K^-1 (R^T (dm + m x dpsi) - F)``
+(from ``dF = -F``). A nodal contact at node ``i`` makes ``dN`` jump by
+``-(dlambda_i nu_i + lambda_i (d nu/d r) dr_i)`` and adds the row ``nu_i . dr_i = -g_i``;
+a sliding contact adds ``(dr_c - dr) x F_c + (r_c - r) x dF_c`` to ``dm`` before ``S_c``
+and eight rows (the definitions of ``dr_c``, ``dF_c`` and its two linearised conditions).
+
+Each segment gets a second-order transfer matrix (``I + h A + h^2 A^2 / 2`` with ``A`` the
+mean of its end values); prefix products by a Hillis-Steele scan (``log2 n`` batched
+products, no loop over nodes), restarted at the *breakpoints* (contact nodes, the nodes
+around a sliding contact, the tip) by a segmented scan. A loop over the breakpoints then
+carries the state as an affine function of the unknowns ``(dm(0), dN(0), sliding, dlambda)``
+and one dense solve of ``6 + 8 n_sliding + n_nodal`` unknowns closes the problem: cost
+``O(n log n + n_A^2)`` per iteration, never a dense ``3n x 3n`` solve. Without contact
+the state is ``(dpsi, dm)`` and the system ``3 x 3``, as before.
+
+The tangent is the continuum one discretised at second order, not the exact derivative
+of the fourth-order residual: Newton converges linearly at a rate ``O(h^2)`` (~1e-4 for
+200 nodes), two or three iterations per quasi-static step.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._errors import EquilibriumError
+from ._lie import cross, hat, prefix_compose
+from ._residual import Eval, Problem
+
+__all__ = ["tangent"]
+
+_I3 = np.eye(3)
+
+
+def _times_hat(C: np.ndarray, v: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """``C @ [v]_x`` for stacks ``C`` ``(n, 3, 3)`` and ``v`` ``(n, 3)`` or ``(3,)``,
+    column by column (``[v]_x e_j = v x e_j``), written into ``out`` ``(n, 3, 3)``."""
+    v = np.broadcast_to(v, (C.shape[0], 3))
+    x, y, z = v[:, 0, None], v[:, 1, None], v[:, 2, None]
+    out[:, :, 0] = z * C[:, :, 1] - y * C[:, :, 2]
+    out[:, :, 1] = x * C[:, :, 2] - z * C[:, :, 0]
+    out[:, :, 2] = y * C[:, :, 0] - x * C[:, :, 1]
+    return out
+
+
+def _hat_into(out: np.ndarray, v: np.ndarray) -> None:
+    """Write ``[v]_x`` ``(n, 3, 3)`` for ``v`` ``(n, 3)`` into a zeroed ``out``."""
+    out[:, 0, 1], out[:, 0, 2] = -v[:, 2], v[:, 1]
+    out[:, 1, 0], out[:, 1, 2] = v[:, 2], -v[:, 0]
+    out[:, 2, 0], out[:, 2, 1] = -v[:, 1], v[:, 0]
+
+
+def segmented_block_scan(A: np.ndarray, B: np.ndarray, start: np.ndarray):
+    """Segmented prefix products of ``T_k = [[A_k, 0], [B_k, I]]`` (``A`` ``(m, d, d)``,
+    ``B`` ``(m, q, d)``), restarted where ``start`` ``(m,)`` is ``True``:
+    ``P_j = T_s ... T_j`` with ``s`` the last start ``<= j``.
+
+    The Hillis-Steele scan of :func:`rod._lie.prefix_compose` on the two nonzero blocks,
+    ``[[A1, 0], [B1, I]] [[A2, 0], [B2, I]] = [[A1 A2, 0], [B1 A2 + B2, I]]``, where an
+    element stops absorbing its left neighbours once its product reaches a start.
+    """
+    A, B, done = A.copy(), B.copy(), np.asarray(start, dtype=bool).copy()
+    k, m = 1, A.shape[0]
+    while k < m:
+        idx = np.flatnonzero(~done[k:]) + k
+        if idx.size:
+            B[idx] = B[idx - k] @ A[idx] + B[idx]
+            A[idx] = A[idx - k] @ A[idx]
+        done[k:] = done[k:] | done[:-k]
+        k *= 2
+    return A, B
+
+
+def _segments(eq, A: np.ndarray, Bq: np.ndarray):
+    """Second-order transfer ``z_{k+1} = Phi_k z_k + Psi_k xi`` of every segment."""
+    h, d = eq.h, A.shape[1]
+    Ab, Bb = 0.5 * (A[:-1] + A[1:]), 0.5 * (Bq[:-1] + Bq[1:])
+    return Ab, Bb, h, d
+
+
+def _transfer(Ab, Bb, h, d):
+    Phi = h * Ab + (0.5 * h * h) * (Ab @ Ab)
+    Phi[:, np.arange(d), np.arange(d)] += 1.0
+    Psi = h * Bb + (0.5 * h * h) * (Ab @ Bb)
+    return Phi, Psi
+
+
+def tangent(eq, p: Problem, ev: Eval):
+    """Newton direction ``(du (n, 3), dlambda (n_A,), dsliding (n_s, 2))``, the last
+    holding ``(dS_c, df_c)`` of each sliding contact."""
+    if ev.active is None or not ev.active:
+        return _free(eq, p, ev), np.zeros(0), np.zeros((0, 2))
+    return _contact(eq, p, ev)
+
+
+def _common(eq, p: Problem, ev: Eval):
+    R, g = ev.shape.R, p.gamma
+    Kinv = 1.0 / eq.K
+    C = (R * (g[:, None, None] * Kinv)) @ R.transpose(0, 2, 1)
+    fpsi = -g[:, None] * np.einsum("nij,nj->ni", R, ev.F * Kinv)
+    return R, R[:, :, 2], g, Kinv, C, fpsi
+
+
+def _free(eq, p: Problem, ev: Eval) -> np.ndarray:
+    """State ``(dpsi, dm)``, one ``7 x 7`` prefix product and a ``3 x 3`` solve."""
+    n = eq.n
+    R, d3, g, Kinv, C, fpsi = _common(eq, p, ev)
+    nd = np.einsum("ni,ni->n", ev.n, d3)
+    A = np.zeros((n, 6, 6))
+    _times_hat(C, ev.m, A[:, :3, :3])
+    A[:, :3, 3:] = C
+    A[:, 3:, :3] = g[:, None, None] * (nd[:, None, None] * _I3 - d3[:, :, None] * ev.n[:, None, :])
+    Bq = np.zeros((n, 6, 1))
+    Bq[:, :3, 0] = fpsi
+    Phi, Psi = _transfer(*_segments(eq, A, Bq))
+    # (M_j ... M_0)^T with M = [[Phi, Psi], [0, I]]: one prefix product of 7 x 7
+    T = np.zeros((n - 1, 7, 7))
+    T[:, :6, :6] = Phi.transpose(0, 2, 1)
+    T[:, 6:, :6] = Psi.transpose(0, 2, 1)
+    T[:, 6, 6] = 1.0
+    P = prefix_compose(T, inplace=True)
+    X, Y = P[:, :6, :6], P[:, 6:, :6]
+    w = np.zeros(7)
+    w[6] = 1.0
+    try:
+        w[3:6] = np.linalg.solve(X[-1][3:6, 3:6].T, -Y[-1][0, 3:6])
+    except np.linalg.LinAlgError:
+        raise EquilibriumError("singular tangent (a buckling point?)", ev.residual) from None
+    z = np.empty((n, 6))
+    z[0] = w[:6]
+    z[1:] = np.einsum("a,jai->ji", w[:6], X) + w[6] * Y[:, 0]
+    dpsi, dm = z[:, :3], z[:, 3:]
+    return (np.einsum("nji,nj->ni", R, dm + cross(ev.m, dpsi)) - ev.F) * Kinv
+
+
+def _contact(eq, p: Problem, ev: Eval):
+    """State ``(dpsi, dr, dm[, dN])``; see the module docstring."""
+    n = eq.n
+    a, sl = ev.active, ev.sliding
+    R, d3, g, Kinv, C, fpsi = _common(eq, p, ev)
+    r, m = ev.shape.r, ev.m
+    nA, ns = a.n_nodal, len(sl)
+    d = 12 if nA else 9
+    q = 1 + 6 * ns
+    gd = g[:, None] * d3
+    A = np.zeros((n, d, d))
+    _times_hat(C, m, A[:, 0:3, 0:3])
+    A[:, 0:3, 6:9] = C
+    _hat_into(A[:, 3:6, 0:3], -gd)
+    nw = p.n_w
+    nd = np.einsum("ni,ni->n", nw, d3)
+    A[:, 6:9, 0:3] = g[:, None, None] * (nd[:, None, None] * _I3 - d3[:, :, None] * nw[:, None, :])
+    if nA:
+        _hat_into(A[:, 6:9, 9:12], -gd)
+    Bq = np.zeros((n, d, q))
+    Bq[:, 0:3, 0] = fpsi
+    if ns:
+        Fs = sum(s.H[:, None] * (s.f * s.nu)[None, :] for s in sl)
+        _times_hat(C, Fs, A[:, 0:3, 3:6])
+        tmp = np.empty((n, 3, 3))
+        for k, s in enumerate(sl):
+            CH = C * s.H[:, None, None]
+            Bq[:, 0:3, 1 + 6 * k:4 + 6 * k] = -_times_hat(CH, s.f * s.nu, tmp)
+            _times_hat(CH, s.r[None, :] - r, Bq[:, 0:3, 4 + 6 * k:7 + 6 * k])
+    Ab, Bb, h, _ = _segments(eq, A, Bq)
+    if ev.N_seg is not None:  # the nodal point loads: constant force on each segment
+        gdb, N = 0.5 * (gd[:-1] + gd[1:]), ev.N_seg
+        Ab[:, 6:9, 0:3] += (np.einsum("ji,ji->j", N, gdb)[:, None, None] * _I3
+                            - gdb[:, :, None] * N[:, None, :])
+    Phi, Psi = _transfer(Ab, Bb, h, d)
+
+    bps = sorted(({int(k) for k in a.node} | {s.k for s in sl} | {s.k + 1 for s in sl}
+                  | {n - 1}) - {0})
+    start = np.zeros(n - 1, dtype=bool)
+    start[0] = True
+    start[[b for b in bps if b < n - 1]] = True
+    X, Y = segmented_block_scan(Phi.transpose(0, 2, 1), Psi.transpose(0, 2, 1), start)
+
+    # unknowns: dm(0), [dN(0)], per sliding (dr_c, dF_c, dS_c, df_c), dlambda
+    c_sl = 6 if nA else 3
+    c_lam = c_sl + 8 * ns
+    nx = c_lam + nA
+    Xi = np.zeros((q, nx + 1))  # forcing columns xi = (1, dr_c, dF_c, ...) from x~ = (x, 1)
+    Xi[0, nx] = 1.0
+    for k in range(ns):
+        Xi[1 + 6 * k:7 + 6 * k, c_sl + 8 * k:c_sl + 8 * k + 6] = np.eye(6)
+    V = np.zeros((d, nx + 1))
+    V[6:9, 0:3] = _I3
+    if nA:
+        V[9:12, 3:6] = _I3
+    Vm, Vp = {}, {0: V}
+    at_node: dict[int, list[int]] = {}
+    for i, k in enumerate(a.node.tolist()):
+        at_node.setdefault(k, []).append(i)
+    prev = 0
+    for b in bps:
+        Vb = X[b - 1].T @ Vp[prev] + Y[b - 1].T @ Xi
+        Vm[b] = Vb
+        if b in at_node:
+            Vb = Vb.copy()
+            for i in at_node[b]:
+                Vb[9:12] -= a.lam[i] * (ev.nodal_N[i] @ Vm[b][3:6])
+                Vb[9:12, c_lam + i] -= ev.nodal_nu[i]
+        Vp[b] = Vb
+        prev = b
+
+    M = np.zeros((nx, nx))
+    rhs = np.zeros(nx)
+    row = 0
+
+    def put(E):
+        nonlocal row
+        k = E.shape[0]
+        M[row:row + k] = E[:, :nx]
+        rhs[row:row + k] = -E[:, nx]
+        row += k
+
+    put(Vp[n - 1][6:9])  # dm(L) = 0
+    if nA:
+        put(Vp[n - 1][9:12])  # dN(L+) = 0
+    for k, s in enumerate(sl):
+        cr, cF, cS, cf = (c_sl + 8 * k + o for o in (0, 3, 6, 7))
+        zc = (1 - s.x) * Vp[s.k] + s.x * Vm[s.k + 1] if s.k else \
+            (1 - s.x) * V + s.x * Vm[1]
+        Dpsi = -hat(s.d3)  # dpsi -> dpsi x d3_c
+        dd3 = Dpsi @ zc[0:3]
+        E = -zc[3:6].copy()  # dr_c = dr(S_c) + r'(S_c) dS_c
+        E[:, cr:cr + 3] += _I3
+        E[:, cS] -= s.t
+        put(E)
+        E = -s.f * (s.N_d @ dd3)  # dF_c = df nu + f (N_r dr_c + N_d dd3_c)
+        E[:, cF:cF + 3] += _I3
+        E[:, cr:cr + 3] -= s.f * s.N_r
+        E[:, cS] -= s.f * (s.N_d @ s.dd3)
+        E[:, cf] -= s.nu
+        put(E)
+        E = s.Dc_d @ dd3  # Dc_r dr_c + Dc_d dd3_c = -c
+        E[:, cr:cr + 3] += s.Dc_r
+        E[:, cS] += s.Dc_d @ s.dd3
+        E[:, nx] += s.c
+        put(E)
+    if nA:
+        E = np.einsum("ia,iab->ib", ev.nodal_nu, np.stack([Vm[int(k)][3:6] for k in a.node]))
+        E[:, nx] += ev.nodal_g
+        put(E)
+    try:
+        x = np.linalg.solve(M, rhs)
+    except np.linalg.LinAlgError:
+        end_on = nA and np.abs(np.einsum("ia,ia->i", ev.nodal_nu, d3[a.node])).max() > 1 - 1e-9
+        raise EquilibriumError("singular contact tangent" + (
+            ": a contact normal along the rod (a straight rod pushed end-on against a face "
+            "buckles, a bifurcation without a preferred side)" if end_on else ""),
+            ev.residual) from None
+    xt = np.append(x, 1.0)
+
+    Z = np.zeros((n, d))
+    for b, Vb in Vp.items():
+        Z[b] = Vb @ xt
+    seg_start = np.maximum.accumulate(np.where(start, np.arange(n - 1), 0))
+    z = np.empty((n, d))
+    z[0] = Z[0]
+    z[1:] = np.einsum("ja,jab->jb", Z[seg_start], X) + np.einsum("a,jab->jb", Xi @ xt, Y)
+    dpsi, dr, dm = z[:, 0:3], z[:, 3:6], z[:, 6:9].copy()
+    for k, s in enumerate(sl):
+        drc, dFc = x[c_sl + 8 * k:c_sl + 8 * k + 3], x[c_sl + 8 * k + 3:c_sl + 8 * k + 6]
+        extra = cross(drc[None, :] - dr, (s.f * s.nu)[None, :]) + cross(s.r[None, :] - r,
+                                                                         dFc[None, :])
+        dm[s.H] += extra[s.H]
+    du = (np.einsum("nji,nj->ni", R, dm + cross(m, dpsi)) - ev.F) * Kinv
+    dsl = np.array([[x[c_sl + 8 * k + 6], x[c_sl + 8 * k + 7]] for k in range(ns)]).reshape(ns, 2)
+    return du, x[c_lam:], dsl
