@@ -118,23 +118,21 @@ def _runs(mask: np.ndarray) -> list[np.ndarray]:
 
 
 def refresh(eq, shape, gamma, active: ActiveSet, obstacles, *, release: bool,
-            between: bool) -> bool:
+            between: bool, single: bool = False, depth: float = 0.0, shift=None) -> bool:
     """Update ``active`` in place from the iterate ``shape``; ``True`` if it changed.
 
-    ``release``: drop contacts with a negative multiplier. ``between``: also look for
-    penetrations between nodes (Hermite closest points; done once converged, it costs a
-    polynomial root search per obstacle).
+    ``release``: drop contacts with a negative multiplier. ``between``: the iterate is
+    converged: also look for penetrations between nodes (Hermite closest points, a
+    polynomial root search per obstacle), spread sliding pole contacts whose neighbours
+    penetrate, and collapse a pole's only nodal contact into a sliding one. ``single``:
+    one change at a time, the deepest penetration first, else the most pulling contact
+    (used once bulk updates have cycled). ``depth``: only
+    penetrations deeper than this are added (mid-Newton, ten times the current contact
+    residual: a step's overshoot is not a contact). ``shift``: per obstacle, the
+    penetration each node is still allowed (a cold start's continuation).
     """
     changed = False
-    n, h, S, r, tol = eq.n, eq.h, eq.S, shape.r, eq.gap_tol
-    if release:
-        pull = active.lam < 0
-        if pull.any():
-            active.keep(~pull)
-            changed = True
-        kept = [s for s in active.sliding if s.f >= 0]
-        changed |= len(kept) < len(active.sliding)
-        active.sliding = kept
+    n, S, r, tol = eq.n, eq.S, shape.r, eq.gap_tol
     for j, ob in enumerate(obstacles):
         mine = active.ob == j
         if mine.any():
@@ -144,58 +142,166 @@ def refresh(eq, shape, gamma, active: ActiveSet, obstacles, *, release: bool,
                 active.keep(~off)
                 changed = True
     for s in list(active.sliding):
-        if s.S >= S[-1] - 1e-9 * h:  # slid onto the tip: an end contact
+        if s.S >= S[-1] - 1e-9 * eq.h:  # slid onto the tip: an end contact
             active.sliding.remove(s)
             feat = obstacles[s.ob].face_of(r[-1:])
             active.add_nodal(s.ob, [n - 1], feat, [max(s.f, 0.0)])
             changed = True
+    gaps = []
     for j, ob in enumerate(obstacles):
         g = ob.node_gaps(r, eq.radius)
         if g[0] < -tol:
             raise ContactError(f"the clamped base is inside obstacle {j} (gap {g[0]:.3g})")
-        on = np.zeros(n, dtype=bool)
-        on[active.node[active.ob == j]] = True
-        pen = (g < -tol) & ~on
-        pen[0] = False
-        mine = [s for s in active.sliding if s.ob == j]
-        if pen.any():
-            for s in mine if between else ():  # once converged: the rod wraps on
-                near = pen & (np.abs(S - s.S) <= 1.5 * h)
-                if near.any() and ob.wraps:
-                    changed |= _spread(active, s, ob, shape, on, pen)
-            mine = [s for s in active.sliding if s.ob == j]
-            if not between:  # mid-Newton, a sliding contact covers its neighbourhood
-                for s in mine:
-                    pen &= np.abs(S - s.S) > 1.5 * h
-            for run in _runs(pen):
-                lo, hi = max(run[0] - 1, 0), min(run[-1] + 1, n - 1)
-                by_edge = any(S[lo] - h <= s.S <= S[hi] + h for s in mine)
-                if on[lo] or on[hi] or by_edge:
-                    kind = "nodal"
-                else:
-                    kind, feat, Sc = ob.classify(shape, gamma, eq.radius, run, -g[run].min(),
-                                                 tol)
-                if kind == "sliding":
-                    active.sliding.append(Sliding(j, feat, Sc, 0.0))
-                    mine.append(active.sliding[-1])
-                else:
-                    if not getattr(ob, "faces", True):
-                        raise ob.refuse(-g[run].min(), f"at S = {S[run[0]]:.4g} (next to "
-                                        "its edge contact)")
-                    active.add_nodal(j, run, ob.face_of(r[run]))
-                    on[run] = True
+        gaps.append(g if shift is None else g + shift[j])
+    if single:  # one change: the deepest penetration, else the most pulling contact
+        worst = None
+        for j, g in enumerate(gaps):
+            pen = np.where(~_on(active, j, n) & (np.arange(n) > 0), g, np.inf)
+            k = int(np.argmin(pen))
+            if pen[k] < -tol and (worst is None or pen[k] < worst[2]):
+                worst = (j, k, pen[k])
+        if worst is not None:
+            pen = np.zeros(n, dtype=bool)
+            pen[worst[1]] = True
+            _add(eq, shape, gamma, active, worst[0], obstacles[worst[0]], gaps[worst[0]], pen,
+                 between)
+            return True
+        if release and active.n_nodal and active.lam.min() < 0:
+            active.keep(np.arange(active.n_nodal) != int(np.argmin(active.lam)))
+            return True
+        if release and any(s.f < 0 for s in active.sliding):
+            active.sliding.remove(min(active.sliding, key=lambda s: s.f))
+            return True
+        if changed or not between:
+            return changed
+    else:
+        if release:
+            pull = active.lam < 0
+            if pull.any():
+                active.keep(~pull)
                 changed = True
-        elif between:
+            kept = [s for s in active.sliding if s.f >= 0]
+            changed |= len(kept) < len(active.sliding)
+            active.sliding = kept
+        for j, ob in enumerate(obstacles):
+            pen = (gaps[j] < -max(tol, depth)) & ~_on(active, j, n)
+            pen[0] = False
+            if pen.any():
+                changed |= _add(eq, shape, gamma, active, j, ob, gaps[j], pen, between)
+    if between and shift is None:
+        for j, ob in enumerate(obstacles):
+            if (gaps[j][1:] < -tol).any():
+                continue
+            mine = [s for s in active.sliding if s.ob == j]
             pr = ob.proximity(shape, gamma, eq.radius)
-            if pr.gap < -tol and not any(abs(s.S - pr.S) <= 2 * h for s in mine):
-                k = int(np.clip(round((pr.S - S[0]) / h), 1, n - 1))
-                if not on[max(k - 1, 1):k + 2].any():
+            if pr.gap < -tol and not any(abs(s.S - pr.S) <= 2 * eq.h for s in mine):
+                k = int(np.clip(round((pr.S - S[0]) / eq.h), 1, n - 1))
+                on = _on(active, j, n)
+                # next to nodal contacts this is the O(h^2) sag of a wrapped rod
+                if not on[max(k - 2, 1):k + 3].any():
                     kind, feat, Sc = ob.classify(shape, gamma, eq.radius, np.array([k]),
-                                                 -pr.gap, tol)
+                                                 -pr.gap, tol, between=True)
                     if kind == "sliding":
                         active.sliding.append(Sliding(j, feat, Sc, 0.0))
                         changed = True
+    if between and shift is None and not changed and not single:  # (single: it would cycle)
+        for j, ob in enumerate(obstacles):
+            if ob.wraps:
+                changed |= _collapse(eq, shape, gamma, active, j, ob)
     return changed
+
+
+def _on(active: ActiveSet, j: int, n: int) -> np.ndarray:
+    on = np.zeros(n, dtype=bool)
+    on[active.node[active.ob == j]] = True
+    return on
+
+
+def _add(eq, shape, gamma, active: ActiveSet, j: int, ob, g: np.ndarray, pen: np.ndarray,
+         between: bool) -> bool:
+    """Contacts with obstacle ``j`` for the penetrating nodes ``pen`` ``(n,)``."""
+    n, h, S, r, tol = eq.n, eq.h, eq.S, shape.r, eq.gap_tol
+    on = _on(active, j, n)
+    mine = [s for s in active.sliding if s.ob == j]
+    changed = False
+    for s in mine if between else ():  # once converged: the rod wraps on
+        near = pen & (np.abs(S - s.S) <= 1.5 * h)
+        if near.any() and ob.wraps:
+            changed |= _spread(active, s, ob, shape, on, pen)
+    mine = [s for s in active.sliding if s.ob == j]
+    if not between:  # mid-Newton, a sliding contact covers its neighbourhood
+        for s in mine:
+            pen &= np.abs(S - s.S) > 1.5 * h
+    for run in _runs(pen):
+        lo, hi = max(run[0] - 1, 0), min(run[-1] + 1, n - 1)
+        by_edge = any(S[lo] - h <= s.S <= S[hi] + h for s in mine)
+        if (on[lo] or on[hi]) and _moved(eq, shape, gamma, active, j, ob, run, on):
+            changed = True
+            continue
+        if on[lo] or on[hi] or by_edge:
+            kind = "nodal"
+        else:
+            kind, feat, Sc = ob.classify(shape, gamma, eq.radius, run, -g[run].min(), tol)
+        if kind == "sliding":
+            active.sliding.append(Sliding(j, feat, Sc, 0.0))
+            mine.append(active.sliding[-1])
+        else:
+            if not getattr(ob, "faces", True):
+                raise ob.refuse(-g[run].min(), f"at S = {S[run[0]]:.4g} (next to its edge "
+                                "contact)")
+            if not (on[lo] or on[hi]):  # a new contact region
+                run = ob.seed(shape, gamma, eq.radius, run)
+            active.add_nodal(j, run, ob.face_of(r[run]))
+            on[run] = True
+        changed = True
+    return changed
+
+
+def _moved(eq, shape, gamma, active: ActiveSet, j: int, ob, run: np.ndarray, on) -> bool:
+    """A single nodal contact next to a run of penetrating nodes, where the touch is
+    point-like: the contact moves to the deepest node (keeping its force) instead of
+    the run joining it (holding a nearly straight rod on the surface at adjacent nodes
+    takes large forces of both signs)."""
+    n = eq.n
+    side = run[0] - 1 if run[0] > 0 and on[run[0] - 1] else run[-1] + 1
+    if (side - 1 >= 0 and on[side - 1] and side - 1 not in run) or \
+            (side + 1 < n and on[side + 1] and side + 1 not in run):
+        return False  # the neighbouring contact is part of a larger cluster
+    both = np.union1d(run, [side])
+    seed = ob.seed(shape, gamma, eq.radius, both)
+    if seed.size != 1 or seed[0] == side:
+        return False
+    i = int(np.flatnonzero((active.ob == j) & (active.node == side))[0])
+    lam = float(active.lam[i])
+    active.keep(np.arange(active.n_nodal) != i)
+    on[side] = False
+    active.add_nodal(j, seed, ob.face_of(shape.r[seed]), [lam])
+    on[seed] = True
+    return True
+
+
+def _collapse(eq, shape, gamma, active: ActiveSet, j: int, ob) -> bool:
+    """The only contact on a pole, a node whose neighbours are clear, becomes a sliding
+    point contact at the rod's point closest to the axis if the touch is point-like (the
+    force then sits where the rod touches, not at the nearest node)."""
+    mine = np.flatnonzero(active.ob == j)
+    # the obstacle's only contact: a point among nodal contacts would sit in a wrap, where
+    # the nodal discretisation of the line load is the consistent one
+    if mine.size != 1 or any(s.ob == j for s in active.sliding):
+        return False
+    i = int(mine[0])
+    k = int(active.node[i])
+    if k >= eq.n - 1 or active.lam[i] < 0:
+        return False
+    g = ob.node_gaps(shape.r, eq.radius)
+    if g[k - 1] <= 0 or g[k + 1] <= 0:
+        return False
+    Sc = ob.touch_point(shape, gamma, eq.radius, k)
+    if Sc is None:
+        return False
+    active.sliding.append(Sliding(j, 0, Sc, float(active.lam[i])))
+    active.keep(np.arange(active.n_nodal) != i)
+    return True
 
 
 def _spread(active: ActiveSet, s: Sliding, ob, shape, on, pen) -> bool:

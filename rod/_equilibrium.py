@@ -25,10 +25,16 @@ from ._active_set import ActiveSet, contact_sets, refresh
 from ._contact import Contact
 from ._errors import EquilibriumError
 from ._frames import FrameIntegrator, RodShape
+from ._kinematics import Kinematics
 from ._newton import contact_solve, free_solve
 from ._residual import Eval, Problem, disk_stiffness, evaluate, tail_quadrature
 
 __all__ = ["Equilibrium", "EquilibriumState", "disk_stiffness"]
+
+# A cold start that fails, its free rod penetrating an obstacle deeper than this (times L),
+# is tried again by _STEPS steps of penetration continuation.
+_SHALLOW = 1e-3
+_STEPS = 6
 
 
 @dataclass(frozen=True)
@@ -118,6 +124,7 @@ class Equilibrium:
         self.radius = float(radius)
         self.tol, self.max_iter, self.gap_tol = tol, max_iter, gap_tol
         self.W = tail_quadrature(self.n, self.h)
+        self.kinematics = Kinematics(self.n, self.h, self.frames.order)
         self.length = float(S[-1] - S[0])
 
     def _problem(self, uhat, gamma, G, g_dir, base_R, base_r, tip_force=None) -> Problem:
@@ -249,12 +256,43 @@ class Equilibrium:
         if not refresh(self, ev.shape, p.gamma, active, obstacles, release=False,
                        between=True):
             return self._state(ev, obstacles, total)
+        depth = [np.maximum(-ob.node_gaps(ev.shape.r, self.radius), 0.0) for ob in obstacles]
+        free = ev
         try:
             ev, it = contact_solve(self, p, ev.u, active, obstacles)
+            return self._state(ev, obstacles, total + it)
         except EquilibriumError as err:
-            err.iterations += total
-            raise
+            total += err.iterations
+            if not max(float(d.max()) for d in depth) >= _SHALLOW * self.length:
+                raise
+            first = err
+        try:  # a deep penetration: reach the contact gradually
+            ev, it = self._penetration_continuation(p, free, obstacles, depth, _STEPS)
+        except EquilibriumError as err:
+            raise type(first)(f"{first.reason}; penetration continuation failed too "
+                              f"({err.reason})", first.residual,
+                              total + err.iterations) from None
         return self._state(ev, obstacles, total + it)
+
+    def _penetration_continuation(self, p: Problem, ev: Eval, obstacles, depth, steps: int):
+        """Contact from a free rod that penetrates the obstacles deeply (a cold start):
+        the nodes may first keep ``(1 - t)`` of their initial penetration ``depth``, ``t =
+        1/steps .. 1``, each solve warm-started from the previous one, so that the contact
+        set grows as in a quasi-static loading rather than appearing all at once."""
+        spent = 0
+        active = ActiveSet()
+        for k in range(1, steps + 1):
+            pk = p.shifted(tuple((1.0 - k / steps) * d for d in depth)) if k < steps else p
+            refresh(self, ev.shape, p.gamma, active, obstacles, release=False,
+                    between=k == steps, shift=pk.shift)
+            try:
+                ev, it = contact_solve(self, pk, ev.u, active, obstacles)
+            except EquilibriumError as err:
+                err.iterations += spent
+                raise
+            spent += it
+            active = ev.active
+        return ev, spent
 
     def _state(self, ev: Eval, obstacles, total: int) -> EquilibriumState:
         shape, gamma = ev.shape, ev.gamma

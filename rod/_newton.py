@@ -1,9 +1,13 @@
 """Newton iterations of the equilibrium: backtracking line search, the exact-Jacobian
 fallback, load continuation, and the contact solve with its active set.
 
-The merit of an iterate is ``max(max|F_j| / scale, max|c| / L)``: the moment residual
+The merit of an iterate is ``max(max|F_j| / scale, max|c| / c_ref)``: the moment residual
 relative to the moment scale (the larger of the two iterates compared: a contact creates
-the moment) and the contact conditions relative to the rod's length.
+the moment) and the contact conditions relative to ``c_ref``, the penetration the current
+active set started from but at least ``_CREF L``. (Measured against the whole length, a
+rod pressed onto a pole at many nodes accepts steps that trade the wrap's gaps for the
+moment and stalls; measured against round-off-sized initial gaps, a warm start would
+refuse a good step for its small new gaps.)
 """
 
 from __future__ import annotations
@@ -29,8 +33,13 @@ _CONTINUATION = (4, 16)
 # Cold starts take load steps of at most this much G l^3 (l the current length): a
 # quarter of Greenhill's 7.84, so that each step stays on the branch it starts from.
 _DIRECT = 2.0
-# Active-set updates allowed in one solve (each adds or releases contacts).
+# Active-set updates allowed in one solve (each adds or releases contacts), or one per
+# node if more: a cold start onto a long wrap pivots node by node at the end.
 _MAX_UPDATES = 60
+# Bulk (primal-dual) active-set updates before changes go one at a time.
+_BULK = 16
+# Floor of the scale of the contact conditions in the merit, times L.
+_CREF = 1e-3
 # A Newton step that reduces the merit at least this much is in the convergent regime.
 _CONTRACTING = 0.1
 
@@ -49,8 +58,10 @@ def stalled(eq, ev: Eval) -> bool:
             and ev.c_abs <= _STALL * (eq.tol + ROUND_OFF) * eq.length)
 
 
-def _step(eq, p: Problem, ev: Eval, obstacles):
-    """One damped Newton step from ``ev``; ``None`` when the line search fails."""
+def _step(eq, p: Problem, ev: Eval, obstacles, cref: float | None = None):
+    """One damped Newton step from ``ev``; ``None`` when the line search fails.
+    ``cref``: the scale of the contact conditions in the merit (default ``L``)."""
+    cref = eq.length if cref is None else cref
     du, dlam, dsl = tangent(eq, p, ev)
     alpha = 1.0
     a = ev.active
@@ -68,9 +79,9 @@ def _step(eq, p: Problem, ev: Eval, obstacles):
                 alpha *= 0.5
                 continue
         scale = max(ev.scale, trial.scale) if np.isfinite(trial.scale) else ev.scale
-        merit = trial.merit(scale, eq.length)
-        if np.isfinite(merit) and (merit < ev.merit(scale, eq.length) or converged(eq, trial)):
-            trial.contraction = merit / ev.merit(scale, eq.length) if alpha == 1.0 else 1.0
+        merit, old = trial.merit(scale, cref), ev.merit(scale, cref)
+        if np.isfinite(merit) and (merit < old or converged(eq, trial)):
+            trial.contraction = merit / old if alpha == 1.0 and old > 0 else 1.0
             return trial
         alpha *= 0.5
     return None
@@ -171,10 +182,12 @@ def _continuation(eq, p: Problem, steps: int):
 
 
 def contact_solve(eq, p: Problem, u: np.ndarray, active: ActiveSet, obstacles):
-    """Newton with the contact active set (a primal-dual active-set iteration, see
-    :mod:`rod._active_set`): after every step penetrating nodes are added and pulling
-    contacts released; once converged, between-node penetrations are checked too. If an
-    active set recurs (cycling), releases wait for convergence and then go one at a time.
+    """Newton with the contact active set (see :mod:`rod._active_set`): a primal-dual
+    active-set iteration first (after each contracting step penetrating nodes are added
+    and pulling contacts released; once converged, between-node penetrations are checked
+    too); after ``_BULK`` bulk updates, or as soon as an active set recurs, one change at
+    a time once converged (principal pivoting: near where a wrapped rod leaves a pole the
+    nodal multipliers and gaps both vanish, and bulk updates chase each other).
 
     Returns ``(Eval, iterations)``; raises :class:`EquilibriumError` (Newton failed) or
     :class:`ContactError` (no admissible active set found).
@@ -182,30 +195,28 @@ def contact_solve(eq, p: Problem, u: np.ndarray, active: ActiveSet, obstacles):
     ev = evaluate(eq, p, u, active, obstacles)
     it, since, updates = 0, 0, 0
     seen = {active.signature()}
-    careful = accept = False
+    single = accept = False
+    cref = max(ev.c_abs, _CREF * eq.length)
 
     def changed_set():
-        nonlocal careful, updates, since, ev, accept
+        nonlocal single, updates, since, ev, accept, cref
         updates += 1
-        accept = False
         since = 0
+        accept = False
         sig = active.signature()
-        if sig in seen:
-            careful = True
+        if sig in seen or updates >= _BULK:
+            single = True
         seen.add(sig)
-        if updates > _MAX_UPDATES:
-            raise ContactError(f"the contact active set did not settle in {_MAX_UPDATES} "
+        if updates > max(_MAX_UPDATES, eq.n):
+            raise ContactError(f"the contact active set did not settle in {updates - 1} "
                                "updates", ev.residual, it)
         ev = evaluate(eq, p, ev.u, active, obstacles)
+        cref = max(cref, ev.c_abs)
 
     while True:
         if accept or converged(eq, ev):
-            if careful and np.any(active.lam < 0):
-                worst = int(np.argmin(active.lam))
-                active.keep(np.arange(active.n_nodal) != worst)
-                changed_set()
-                continue
-            if refresh(eq, ev.shape, p.gamma, active, obstacles, release=True, between=True):
+            if refresh(eq, ev.shape, p.gamma, active, obstacles, release=True, between=True,
+                       single=single, shift=p.shift):
                 changed_set()
                 continue
             return ev, it
@@ -213,7 +224,7 @@ def contact_solve(eq, p: Problem, u: np.ndarray, active: ActiveSet, obstacles):
             raise EquilibriumError(f"no convergence in {since} Newton iterations with "
                                    f"{active.n_nodal + len(active.sliding)} contacts",
                                    ev.residual, it)
-        trial = _step(eq, p, ev, obstacles)
+        trial = _step(eq, p, ev, obstacles, cref)
         if trial is None:
             if stalled(eq, ev):
                 accept = True  # converged to round-off a little above the tolerance
@@ -225,6 +236,7 @@ def contact_solve(eq, p: Problem, u: np.ndarray, active: ActiveSet, obstacles):
         since += 1
         # mid-Newton updates once the iteration contracts (a full step that cut the
         # residual tenfold): earlier iterates wander through obstacles transiently
-        if trial.contraction < _CONTRACTING and refresh(
-                eq, ev.shape, p.gamma, active, obstacles, release=not careful, between=False):
+        if not single and trial.contraction < _CONTRACTING and refresh(
+                eq, ev.shape, p.gamma, active, obstacles, release=True, between=False,
+                depth=10.0 * ev.c_abs, shift=p.shift):
             changed_set()

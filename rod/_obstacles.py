@@ -125,6 +125,20 @@ class Corner:
         a, b = self._ab(r)
         return np.where(np.asarray(feature) == 1, b >= -_ON_BOUNDARY, a >= -_ON_BOUNDARY)
 
+    def seed(self, shape: RodShape, gamma: np.ndarray, radius: float,
+             run: np.ndarray) -> np.ndarray:
+        """Nodes of a new run of face penetrations to put in contact first: the whole run
+        if the rod curves into the face on average (it lies on it), else the deepest
+        node alone (it touches at a point)."""
+        into = []
+        for k, nu in zip(run, self._normal(self.face_of(shape.r[run])), strict=True):
+            _, _, _, dr, ddr = point_at(shape, gamma, float(shape.S[k]))
+            d3 = dr / np.linalg.norm(dr)
+            into.append(-((ddr - (ddr @ d3) * d3) @ nu))
+        if np.mean(into) > 0:
+            return run
+        return np.array([int(run[np.argmin(self.node_gaps(shape.r[run]))])])
+
     def proximity(self, shape: RodShape, gamma=1.0, radius: float = 0.0) -> Proximity:
         """Closest approach (see :class:`~rod.Proximity`). ``gap`` is the least signed
         distance of the nodes to the region, and of the rod's point closest to the edge
@@ -143,13 +157,15 @@ class Corner:
         return _proximity(shape, gamma, closest_to_line(shape, gamma, p, P), p, P, gap_of)
 
     def classify(self, shape: RodShape, gamma: np.ndarray, radius: float, run: np.ndarray,
-                 depth: float, gap_tol: float):
+                 depth: float, gap_tol: float, between: bool = False):
         """A new contact for a run of penetrating nodes (``depth`` the deepest): the edge
         (``("sliding", 0, S)``) when the rod cuts the corner near the edge, else the faces
         (``("nodal", None, None)``)."""
         pr = self.proximity(shape, gamma)
         h = shape.S[1] - shape.S[0]
         near = shape.S[run[0]] - 2 * h <= pr.S <= shape.S[run[-1]] + 2 * h if run.size else True
+        # the depth of the cut: the nodes', or the edge's inside the rod's chord
+        depth = max(depth, -pr.gap) if near else depth
         if near and abs(pr.feature_gap) <= _LOCAL * depth + gap_tol:
             return "sliding", 0, pr.S
         if not self.faces:
@@ -270,36 +286,62 @@ class Pole:
 
         return _proximity(shape, gamma, closest_to_line(shape, gamma, p, P), p, P, gap_of)
 
-    def point_like(self, r: np.ndarray, dr: np.ndarray, ddr: np.ndarray, radius: float) -> bool:
-        """Whether a rod touching the pole at ``r`` (tangent ``dr``, ``ddr = d2r/dS2``)
-        touches at an isolated point: it curves towards the axis less than the surface
-        of radius ``c + a`` does in its direction (normal curvature ``|P t|^2/(c + a)`` of
-        the cylinder, ``1/(c + a)`` of a cap), so that it leaves the surface on both
-        sides. Otherwise it wraps onto the surface."""
+    def touch_point(self, shape: RodShape, gamma: np.ndarray, radius: float,
+                    near: int) -> float | None:
+        """``S`` of a sliding point contact for a touch near node ``near``: the rod's point
+        closest to the axis, if it lies strictly between the neighbouring nodes (not at
+        an end of the rod) and the touch is point-like (:meth:`point_like`); else
+        ``None`` (a nodal contact fits)."""
+        S = closest_to_line(shape, gamma, np.asarray(self.point, float), self._projector(),
+                            near=near)
+        Sn = shape.S
+        lo, hi = Sn[max(near - 1, 0)], Sn[min(near + 1, Sn.size - 1)]
+        h = Sn[1] - Sn[0]
+        if not (lo < S < hi and Sn[0] + 0.5 * h < S < Sn[-1] - 1e-6 * h):
+            return None
+        _, _, r, dr, ddr = point_at(shape, gamma, S)
+        return S if self.point_like(r, dr, ddr, radius) else None
+
+    def excess_curvature(self, r: np.ndarray, dr: np.ndarray, ddr: np.ndarray,
+                         radius: float) -> float:
+        """How much more the rod at ``r`` (tangent ``dr``, ``ddr = d2r/dS2``) curves
+        towards the axis than the surface of radius ``c + a`` does in its direction
+        (normal curvature ``|P t|^2/(c + a)`` of the cylinder, ``1/(c + a)`` of a cap):
+        negative where a touch is point-like (the rod leaves the surface on both sides),
+        positive where the rod wraps onto it."""
         v, J = self.offset(r[None])
         nu = v[0] / np.linalg.norm(v[0])
         d3 = dr / np.linalg.norm(dr)
         kappa = (ddr - (ddr @ d3) * d3) / (dr @ dr)
         t = d3 - (d3 @ nu) * nu
         t /= np.linalg.norm(t)
-        surface = (t @ J[0] @ t) / (self.radius + radius)
-        return bool(-(kappa @ nu) < surface)
+        return float(-(kappa @ nu) - (t @ J[0] @ t) / (self.radius + radius))
+
+    def point_like(self, r: np.ndarray, dr: np.ndarray, ddr: np.ndarray, radius: float) -> bool:
+        """Whether a touch at ``r`` is point-like (:meth:`excess_curvature` < 0)."""
+        return self.excess_curvature(r, dr, ddr, radius) < 0
+
+    def seed(self, shape: RodShape, gamma: np.ndarray, radius: float,
+             run: np.ndarray) -> np.ndarray:
+        """Nodes of a new run of penetrating nodes to put in contact first: the whole run
+        if the rod curves more than the surface there on average (it wraps), else its
+        deepest node alone (a point touch: holding a flatter rod on the surface at every
+        node would ask for large forces of both signs, mostly released)."""
+        excess = [self.excess_curvature(*point_at(shape, gamma, float(shape.S[k]))[2:],
+                                        radius) for k in run]
+        if np.mean(excess) > 0:
+            return run
+        return np.array([int(run[np.argmin(self.node_gaps(shape.r[run], radius))])])
 
     def classify(self, shape: RodShape, gamma: np.ndarray, radius: float, run: np.ndarray,
-                 depth: float, gap_tol: float):
-        """A new contact for a run of penetrating nodes: a sliding point contact at the
-        rod's point closest to the axis when the touch is point-like (:meth:`point_like`)
-        and between nodes, else nodal contacts on the run."""
-        gaps = self.node_gaps(shape.r[run], radius)
-        j = int(run[np.argmin(gaps)]) if run.size else None
-        S = closest_to_line(shape, gamma, np.asarray(self.point, float), self._projector(),
-                            near=j)
-        h = shape.S[1] - shape.S[0]
-        if not shape.S[0] + 0.5 * h < S < shape.S[-1] - 1e-6 * h:
-            return "nodal", None, None  # at the tip (or the base): an end contact
-        _, _, r, dr, ddr = point_at(shape, gamma, S)
-        if self.point_like(r, dr, ddr, radius):
-            return "sliding", 0, S
+                 depth: float, gap_tol: float, between: bool = False):
+        """A new contact: nodal contacts on a run of penetrating nodes (an isolated one
+        becomes a sliding point once converged, see :mod:`rod._active_set`); for a rod
+        cutting the pole between nodes (``between``), a sliding point contact if
+        point-like."""
+        if between:
+            S = self.touch_point(shape, gamma, radius, int(run[0]))
+            return ("sliding", 0, S) if S is not None else (None, None, None)
         return "nodal", None, None
 
     def constraint(self, r: np.ndarray, d3: np.ndarray, radius: float = 0.0, feature: int = 0):

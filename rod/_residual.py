@@ -76,11 +76,18 @@ class Problem:
     Gamma: np.ndarray  # int_S^L gamma, (n,)
     n_w: np.ndarray  # weight part of n, (n, 3)
     tip: np.ndarray | None = None  # dead tip force (3,)
+    # per obstacle, how deep each node may still penetrate ((n,) each), or None: the
+    # penetration continuation of a cold start (rod._equilibrium)
+    shift: tuple | None = None
 
     def scaled(self, G: float, tip_scale: float = 1.0) -> Problem:
         tip = None if self.tip is None else tip_scale * self.tip
         return Problem(self.uhat, self.gamma, G, self.e_g, self.base_R, self.base_r,
-                       self.Gamma, G * self.Gamma[:, None] * self.e_g, tip)
+                       self.Gamma, G * self.Gamma[:, None] * self.e_g, tip, self.shift)
+
+    def shifted(self, shift) -> Problem:
+        return Problem(self.uhat, self.gamma, self.G, self.e_g, self.base_R, self.base_r,
+                       self.Gamma, self.n_w, self.tip, shift)
 
 
 @dataclass
@@ -166,6 +173,8 @@ def evaluate(eq, p: Problem, u: np.ndarray, active: ActiveSet | None = None,
             sel = active.ob == j
             g_A[sel], nu_A[sel], N_A[sel] = obstacles[j].nodal(
                 r[active.node[sel]], eq.radius, active.feature[sel])
+            if p.shift is not None:
+                g_A[sel] += p.shift[j][active.node[sel]]
         if Fn is None:
             Fn = np.zeros((n, 3))
         np.add.at(Fn, active.node, active.lam[:, None] * nu_A)

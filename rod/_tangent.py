@@ -70,12 +70,11 @@ def segmented_block_scan(A: np.ndarray, B: np.ndarray, start: np.ndarray):
     """
     A, B, done = A.copy(), B.copy(), np.asarray(start, dtype=bool).copy()
     k, m = 1, A.shape[0]
-    while k < m:
-        idx = np.flatnonzero(~done[k:]) + k
-        if idx.size:
-            B[idx] = B[idx - k] @ A[idx] + B[idx]
-            A[idx] = A[idx - k] @ A[idx]
-        done[k:] = done[k:] | done[:-k]
+    while k < m and not done[k:].all():
+        keep = done[k:, None, None]
+        np.copyto(B[k:], B[:-k] @ A[k:] + B[k:], where=~keep)
+        np.copyto(A[k:], A[:-k] @ A[k:], where=~keep)
+        done[k:] |= done[:-k].copy()
         k *= 2
     return A, B
 
@@ -92,6 +91,22 @@ def _transfer(Ab, Bb, h, d):
     Phi[:, np.arange(d), np.arange(d)] += 1.0
     Psi = h * Bb + (0.5 * h * h) * (Ab @ Bb)
     return Phi, Psi
+
+
+def _spans(eq, nodes: np.ndarray):
+    """The nodes where the exact kinematics serves the nodal contacts:
+    ``[(lo, hi, s0, members)]`` with the stencil nodes ``lo..hi`` of the segments from
+    ``s0`` (the node before the first contact, its state from the continuum tangent) to
+    the last contact, ``members`` indices into ``nodes``. One span over all contacts: a
+    contact after another region would inherit that region's node-scale error through
+    the continuum state."""
+    if not nodes.size:
+        return []
+    first, last = int(nodes[0]), int(nodes[-1])
+    s0 = max(first - 1, 0)
+    lo = int(eq.kinematics.index[s0].min())
+    hi = int(eq.kinematics.index[max(last - 1, s0)].max())
+    return [(lo, max(hi, last), s0, np.arange(nodes.size))]
 
 
 def tangent(eq, p: Problem, ev: Eval):
@@ -178,8 +193,11 @@ def _contact(eq, p: Problem, ev: Eval):
                             - gdb[:, :, None] * N[:, None, :])
     Phi, Psi = _transfer(Ab, Bb, h, d)
 
-    bps = sorted(({int(k) for k in a.node} | {s.k for s in sl} | {s.k + 1 for s in sl}
-                  | {n - 1}) - {0})
+    spans = _spans(eq, a.node)
+    bps = set(a.node.tolist()) | {s.k for s in sl} | {s.k + 1 for s in sl} | {n - 1}
+    for lo, hi, _, _ in spans:
+        bps |= set(range(lo, hi + 1))
+    bps = sorted(bps - {0})
     start = np.zeros(n - 1, dtype=bool)
     start[0] = True
     start[[b for b in bps if b < n - 1]] = True
@@ -197,21 +215,45 @@ def _contact(eq, p: Problem, ev: Eval):
     V[6:9, 0:3] = _I3
     if nA:
         V[9:12, 3:6] = _I3
-    Vm, Vp = {}, {0: V}
+    Vm, Vp = {0: V}, {0: V}
     at_node: dict[int, list[int]] = {}
     for i, k in enumerate(a.node.tolist()):
         at_node.setdefault(k, []).append(i)
     prev = 0
-    for b in bps:
-        Vb = X[b - 1].T @ Vp[prev] + Y[b - 1].T @ Xi
+    live = c_lam  # columns that can be nonzero before the next impulse: dm0, dN0, sliding
+    XT, YT = X.transpose(0, 2, 1), Y.transpose(0, 2, 1)
+    for b in bps:  # the state at each breakpoint, an affine map (d, nx + 1) of x~ = (x, 1)
+        Vb = np.zeros((d, nx + 1))
+        Vb[:, :live] = XT[b - 1] @ Vp[prev][:, :live]
+        Vb[:, nx] = XT[b - 1] @ Vp[prev][:, nx] + YT[b - 1, :, 0]
+        for k in range(ns):
+            Vb[:, c_sl + 8 * k:c_sl + 8 * k + 6] += YT[b - 1, :, 1 + 6 * k:7 + 6 * k]
         Vm[b] = Vb
         if b in at_node:
             Vb = Vb.copy()
             for i in at_node[b]:
                 Vb[9:12] -= a.lam[i] * (ev.nodal_N[i] @ Vm[b][3:6])
                 Vb[9:12, c_lam + i] -= ev.nodal_nu[i]
+                live = max(live, c_lam + i + 1)
         Vp[b] = Vb
         prev = b
+
+    def du_map(nodes):
+        """``du`` at ``nodes`` as affine maps ``(m, 3, nx + 1)`` of ``x~``."""
+        Z = np.stack([Vm[int(k)] for k in nodes])
+        dm = Z[:, 6:9].copy()
+        for k, s in enumerate(sl):  # the sliding contacts' moments before S_c
+            h_ = s.H[nodes]
+            if h_.any():
+                cr, cF = c_sl + 8 * k, c_sl + 8 * k + 3
+                Fc = hat(s.f * s.nu)
+                ex = Fc @ Z[h_, 3:6]  # (dr_c - dr) x F = F x dr - F x dr_c
+                ex[:, :, cr:cr + 3] -= Fc
+                ex[:, :, cF:cF + 3] += hat(s.r[None, :] - r[nodes[h_]])
+                dm[h_] += ex
+        D = R[nodes].transpose(0, 2, 1) @ (dm + hat(m[nodes]) @ Z[:, 0:3])
+        D[:, :, nx] -= ev.F[nodes]
+        return D * Kinv[None, :, None]
 
     M = np.zeros((nx, nx))
     rhs = np.zeros(nx)
@@ -229,8 +271,7 @@ def _contact(eq, p: Problem, ev: Eval):
         put(Vp[n - 1][9:12])  # dN(L+) = 0
     for k, s in enumerate(sl):
         cr, cF, cS, cf = (c_sl + 8 * k + o for o in (0, 3, 6, 7))
-        zc = (1 - s.x) * Vp[s.k] + s.x * Vm[s.k + 1] if s.k else \
-            (1 - s.x) * V + s.x * Vm[1]
+        zc = (1 - s.x) * Vp[s.k] + s.x * Vm[s.k + 1]
         Dpsi = -hat(s.d3)  # dpsi -> dpsi x d3_c
         dd3 = Dpsi @ zc[0:3]
         E = -zc[3:6].copy()  # dr_c = dr(S_c) + r'(S_c) dS_c
@@ -248,8 +289,14 @@ def _contact(eq, p: Problem, ev: Eval):
         E[:, cS] += s.Dc_d @ s.dd3
         E[:, nx] += s.c
         put(E)
-    if nA:
-        E = np.einsum("ia,iab->ib", ev.nodal_nu, np.stack([Vm[int(k)][3:6] for k in a.node]))
+    if nA:  # nu . dr_j = -g_j with dr_j of the discrete kinematics inside each span
+        E = np.empty((nA, nx + 1))
+        for lo, hi, s0, members in spans:
+            nodes = a.node[members]
+            G = eq.kinematics.sensitivities(ev.shape, ev.u, g, np.arange(s0, nodes.max()))
+            dr = eq.kinematics.span_positions(G, du_map(np.arange(lo, hi + 1)), lo, s0,
+                                              Vm[s0], r, nodes)
+            E[members] = np.einsum("ia,iaq->iq", ev.nodal_nu[members], dr)
         E[:, nx] += ev.nodal_g
         put(E)
     try:
@@ -261,14 +308,13 @@ def _contact(eq, p: Problem, ev: Eval):
             "buckles, a bifurcation without a preferred side)" if end_on else ""),
             ev.residual) from None
     xt = np.append(x, 1.0)
-
-    Z = np.zeros((n, d))
-    for b, Vb in Vp.items():
-        Z[b] = Vb @ xt
+    Zb = np.zeros((n, d))
+    keys = list(Vp)
+    Zb[keys] = np.stack([Vp[b] for b in keys]) @ xt
     seg_start = np.maximum.accumulate(np.where(start, np.arange(n - 1), 0))
     z = np.empty((n, d))
-    z[0] = Z[0]
-    z[1:] = np.einsum("ja,jab->jb", Z[seg_start], X) + np.einsum("a,jab->jb", Xi @ xt, Y)
+    z[0] = Zb[0]
+    z[1:] = (Zb[seg_start, None, :] @ X)[:, 0] + (Xi @ xt) @ Y
     dpsi, dr, dm = z[:, 0:3], z[:, 3:6], z[:, 6:9].copy()
     for k, s in enumerate(sl):
         drc, dFc = x[c_sl + 8 * k:c_sl + 8 * k + 3], x[c_sl + 8 * k + 3:c_sl + 8 * k + 6]

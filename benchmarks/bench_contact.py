@@ -1,0 +1,110 @@
+"""Wall and CPU time of warm equilibrium solves with contact against the contact-free one.
+
+    python benchmarks/bench_contact.py [--repeat 100] [--nodes 201]
+
+What is measured, per grid size, the median over ``--repeat`` calls in-process (wall time
+by ``perf_counter``, CPU time by ``process_time``: on a shared machine the CPU time is the
+steadier of the two), each a quasi-static step warm-started from the previous state:
+
+- free: the Fig. 7 setting of ``bench_equilibrium.py`` (heavy stem, G = 2.5, gamma = 1.2,
+  uhat2 = 0.3, uhat changed by ~1e-3, the base turned by 1e-3 rad), no obstacle;
+- pole, point: a horizontal cantilever (G = 0) pushed sideways by a pole (one sliding
+  point contact), uhat changed by ~1e-3;
+- pole, wrap: a rod with intrinsic curvature tighter than a pole, clamped on its surface
+  (the planar wrap of ``tests/test_wrap.py``: a contact arc of ~90 nodes at 201 nodes),
+  uhat changed by 0.1 %;
+- corner: a vertical stem (G = 0.1) pushed by the canopy corner (SI Sec. 6).
+
+The solver object is built once per grid (outside the timing). The ratio of each median to
+the free one is printed; Newton iterations and contact counts too.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+
+import numpy as np
+
+from rod import Corner, Equilibrium, Pole, rotation_about
+
+HORIZONTAL = np.column_stack([[0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]])
+UP = np.column_stack([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+ALONG_X = HORIZONTAL
+# the planar wrap: d1 = -e_x, d2 = e_z, d3 = e_y at (a + c, 0, 0), curving about e_z
+WRAP_BASE = np.column_stack([[-1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]])
+
+
+def _median(f, repeat: int) -> tuple[float, float]:
+    f()
+    wall, cpu = [], []
+    for _ in range(repeat):
+        t0, c0 = time.perf_counter(), time.process_time()
+        f()
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    return statistics.median(wall), statistics.median(cpu)
+
+
+def cases(n: int):
+    """``name -> (solve, description)`` warm solves at ``n`` nodes."""
+    S = np.linspace(0.0, 1.0, n)
+    eq = Equilibrium(S, radius=0.02)
+    step = 1e-3 * np.stack([np.sin(3 * S), np.cos(2 * S), S], axis=1)
+    g, gy = (0.0, 0.0, -1.0), (0.0, -1.0, 0.0)
+    out = {}
+
+    uhat = np.zeros((n, 3))
+    uhat[:, 1] = 0.3
+    prev = eq.solve(uhat, 1.2, 2.5, g, HORIZONTAL)
+    base1 = rotation_about((0.0, 1.0, 0.2), 1e-3) @ HORIZONTAL
+    out["free"] = lambda: eq.solve(uhat + step, 1.201, 2.5, g, base1, guess=prev)
+
+    pole = [Pole((0.7, -0.065, 0.0), 0.05)]
+    pprev = eq.solve(np.zeros((n, 3)), 1.0, 0.0, g, ALONG_X, obstacles=pole)
+    out["pole, point"] = lambda: eq.solve(step, 1.0, 0.0, g, ALONG_X, obstacles=pole,
+                                          guess=pprev)
+
+    L, c, a = 0.25, 0.05, 0.02
+    Sw = np.linspace(0.0, L, n)
+    eqw = Equilibrium(Sw, radius=a)
+    kc, S2 = 1.0 / (a + c), 0.1513
+    wpole = [Pole((0.0, 0.0, 0.0), c)]
+    st = None
+    for beta in np.linspace(2.0, 20.0, 10):
+        uw = np.zeros((n, 3))
+        uw[:, 1] = kc + beta * (S2 - Sw)
+        st = eqw.solve(uw, 1.0, 0.0, g, WRAP_BASE, (a + c, 0.0, 0.0), wpole, guess=st)
+    uw2 = uw * 1.001
+    out["pole, wrap"] = lambda: eqw.solve(uw2, 1.0, 0.0, g, WRAP_BASE, (a + c, 0.0, 0.0),
+                                          wpole, guess=st)
+
+    corner = [Corner((0.02, 0.6, 0.0))]
+    cprev = eq.solve(np.zeros((n, 3)), 1.0, 0.1, gy, UP, obstacles=corner)
+    out["corner"] = lambda: eq.solve(step, 1.001, 0.1, gy, UP, obstacles=corner, guess=cprev)
+    return out
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--repeat", type=int, default=100)
+    p.add_argument("--nodes", type=int, nargs="+", default=[201])
+    args = p.parse_args(argv)
+    print(f"{'nodes':>5} {'case':<12} {'wall [ms]':>9} {'cpu [ms]':>9} {'cpu/free':>8} "
+          f"{'iterations':>10} {'contacts':>8}")
+    for n in args.nodes:
+        free_cpu = None
+        for name, f in cases(n).items():
+            wall, cpu = _median(f, args.repeat)
+            free_cpu = cpu if free_cpu is None else free_cpu
+            st = f()
+            k = sum(cs.count for cs in st.contacts)
+            print(f"{n:5d} {name:<12} {1e3 * wall:9.3f} {1e3 * cpu:9.3f} {cpu / free_cpu:8.2f} "
+                  f"{st.iterations:10d} {k:8d}", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
