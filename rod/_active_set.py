@@ -167,7 +167,9 @@ def refresh(eq, shape, gamma, active: ActiveSet, obstacles, *, release: bool,
                  between)
             return True
         if release and active.n_nodal and active.lam.min() < 0:
-            active.keep(np.arange(active.n_nodal) != int(np.argmin(active.lam)))
+            ends = _ends(active)
+            lam = np.where(ends, active.lam, np.inf) if ends.any() else active.lam
+            active.keep(np.arange(active.n_nodal) != int(np.argmin(lam)))
             return True
         if release and any(s.f < 0 for s in active.sliding):
             active.sliding.remove(min(active.sliding, key=lambda s: s.f))
@@ -176,7 +178,7 @@ def refresh(eq, shape, gamma, active: ActiveSet, obstacles, *, release: bool,
             return changed
     else:
         if release:
-            pull = active.lam < 0
+            pull = _ends(active)  # (negative ones inside runs: see contact_solve)
             if pull.any():
                 active.keep(~pull)
                 changed = True
@@ -209,6 +211,21 @@ def refresh(eq, shape, gamma, active: ActiveSet, obstacles, *, release: bool,
             if ob.wraps:
                 changed |= _collapse(eq, shape, gamma, active, j, ob)
     return changed
+
+
+def _ends(active: ActiveSet) -> np.ndarray:
+    """``(n_A,)`` bool: nodal contacts with a negative multiplier among the two nodes at
+    either end of their run (a node within two free on that obstacle). Releases peel
+    runs from their ends:
+    held at a node it should not be, a rod's multipliers oscillate in sign from there
+    into the run, and releasing every negative one at once leaves every other node (a
+    checkerboard that then flickers)."""
+    key = active.ob * (int(active.node.max(initial=0)) + 5) + active.node
+    have = set(key.tolist())
+    # the two nodes at each end: a rod pressed onto a surface up to its tip rings there
+    end = np.array([any(k + d not in have for d in (-2, -1, 1, 2)) for k in key.tolist()],
+                   dtype=bool)
+    return end & (active.lam < 0)
 
 
 def _on(active: ActiveSet, j: int, n: int) -> np.ndarray:

@@ -166,11 +166,20 @@ def proximity(shape: RodShape, obstacles, gamma=1.0, radius: float = 0.0) -> tup
 
 
 def clearance(shape: RodShape, obstacles, gamma=1.0, radius: float = 0.0) -> float:
-    """Signed clearance of a shape: ``min`` over obstacles of :attr:`Proximity.gap` (the
-    nodes' signed gaps and the closest Hermite point to each pole axis and corner edge,
-    any axis direction, the block's faces included), ``inf`` without obstacles.
+    """Signed clearance of a shape: the least signed gap (distance to the obstacle's
+    surface, ``c + a`` subtracted for a pole; minus the depth inside) over the obstacles,
+    of the nodes and of the rod's Hermite point closest to each pole axis and corner edge
+    (any axis direction, finite poles, the block's faces included); ``inf`` without
+    obstacles.
 
     Continuous in the shape, negative when the rod penetrates: a time loop locates the
     onset of contact by bisecting in time on ``clearance(shape(t)) = 0``.
     """
-    return min((p.gap for p in proximity(shape, obstacles, gamma, radius)), default=np.inf)
+    out = np.inf
+    for ob in obstacles:
+        pr = ob.proximity(shape, gamma, radius)
+        # the signed distance at the Hermite point (for the block the depth below the
+        # nearer face: Proximity.gap holds the distance to its edge there)
+        at = float(ob.node_gaps(pr.point[None], radius)[0])
+        out = min(out, float(ob.node_gaps(shape.r, radius).min()), at)
+    return out

@@ -12,6 +12,7 @@ refuse a good step for its small new gaps.)
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -181,6 +182,24 @@ def _continuation(eq, p: Problem, steps: int):
     return ev, spent
 
 
+def _force_scale(eq, p: Problem) -> float:
+    return 0.5 * eq.gap_tol / p.compliance if p.compliance else 0.0
+
+
+def _compliant(eq, p: Problem, active: ActiveSet) -> Problem:
+    """The problem with the contact compliance ``eps = gap_tol / (2 Lambda)``, ``Lambda``
+    the largest nodal force (or a nominal one, ``G L + |F_L| + 1e-3``, before any), so
+    that ``g = -eps lambda >= -gap_tol / 2``: far below the tolerance, and enough to
+    determine the node-to-node oscillation of the multipliers, to which the nodal gaps
+    are nearly blind (the nodal positions see an alternating curvature only at O(h^2));
+    without it, multipliers and gaps both near zero at many nodes make the active set
+    flip node by node."""
+    lam = float(active.lam.max()) if active.n_nodal else 0.0
+    tip = 0.0 if p.tip is None else float(np.linalg.norm(p.tip))
+    scale = max(lam, p.G * eq.length + tip, 1e-3)
+    return dataclasses.replace(p, compliance=0.5 * eq.gap_tol / scale)
+
+
 def contact_solve(eq, p: Problem, u: np.ndarray, active: ActiveSet, obstacles):
     """Newton with the contact active set (see :mod:`rod._active_set`): a primal-dual
     active-set iteration first (after each contracting step penetrating nodes are added
@@ -192,6 +211,7 @@ def contact_solve(eq, p: Problem, u: np.ndarray, active: ActiveSet, obstacles):
     Returns ``(Eval, iterations)``; raises :class:`EquilibriumError` (Newton failed) or
     :class:`ContactError` (no admissible active set found).
     """
+    p = _compliant(eq, p, active)
     ev = evaluate(eq, p, u, active, obstacles)
     it, since, updates = 0, 0, 0
     seen = {active.signature()}
@@ -199,7 +219,7 @@ def contact_solve(eq, p: Problem, u: np.ndarray, active: ActiveSet, obstacles):
     cref = max(ev.c_abs, _CREF * eq.length)
 
     def changed_set():
-        nonlocal single, updates, since, ev, accept, cref
+        nonlocal single, updates, since, ev, accept, cref, p
         updates += 1
         since = 0
         accept = False
@@ -210,6 +230,7 @@ def contact_solve(eq, p: Problem, u: np.ndarray, active: ActiveSet, obstacles):
         if updates > max(_MAX_UPDATES, eq.n):
             raise ContactError(f"the contact active set did not settle in {updates - 1} "
                                "updates", ev.residual, it)
+        p = _compliant(eq, p, active)
         ev = evaluate(eq, p, ev.u, active, obstacles)
         cref = max(cref, ev.c_abs)
 
@@ -218,6 +239,9 @@ def contact_solve(eq, p: Problem, u: np.ndarray, active: ActiveSet, obstacles):
             if refresh(eq, ev.shape, p.gamma, active, obstacles, release=True, between=True,
                        single=single, shift=p.shift):
                 changed_set()
+                continue
+            if active.n_nodal and active.lam.min() < 0:
+                single = True  # pulling contacts inside runs: release them one by one
                 continue
             return ev, it
         if since >= eq.max_iter:
@@ -229,11 +253,19 @@ def contact_solve(eq, p: Problem, u: np.ndarray, active: ActiveSet, obstacles):
             if stalled(eq, ev):
                 accept = True  # converged to round-off a little above the tolerance
                 continue
+            end_on = active.n_nodal and np.abs(np.einsum(
+                "ia,ia->i", ev.nodal_nu, ev.shape.R[active.node, :, 2])).max() > 1 - 1e-6
             raise EquilibriumError("the Newton step does not reduce the residual (with "
-                                   "contact)", ev.residual, it)
+                                   "contact)" + (": a contact normal along the rod, end-on (a "
+                                                 "straight rod pushed end-on against a face "
+                                                 "buckles, a bifurcation without a preferred "
+                                                 "side)" if end_on else ""), ev.residual, it)
         ev, active = trial, trial.active
         it += 1
         since += 1
+        if active.n_nodal and active.lam.max() > 2.0 * _force_scale(eq, p):
+            p = _compliant(eq, p, active)  # the forces outgrew the compliance's scale
+            ev = evaluate(eq, p, ev.u, active, obstacles)
         # mid-Newton updates once the iteration contracts (a full step that cut the
         # residual tenfold): earlier iterates wander through obstacles transiently
         if not single and trial.contraction < _CONTRACTING and refresh(

@@ -164,8 +164,8 @@ class Corner:
         pr = self.proximity(shape, gamma)
         h = shape.S[1] - shape.S[0]
         near = shape.S[run[0]] - 2 * h <= pr.S <= shape.S[run[-1]] + 2 * h if run.size else True
-        # the depth of the cut: the nodes', or the edge's inside the rod's chord
-        depth = max(depth, -pr.gap) if near else depth
+        # the depth of the cut: the nodes', or that of the rod's point nearest the edge
+        depth = max(depth, -float(self.node_gaps(pr.point[None])[0])) if near else depth
         if near and abs(pr.feature_gap) <= _LOCAL * depth + gap_tol:
             return "sliding", 0, pr.S
         if not self.faces:

@@ -21,6 +21,7 @@ conditions (gaps of the nodal contacts, two conditions per sliding one, length u
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -79,15 +80,17 @@ class Problem:
     # per obstacle, how deep each node may still penetrate ((n,) each), or None: the
     # penetration continuation of a cold start (rod._equilibrium)
     shift: tuple | None = None
+    # contact compliance eps: a nodal contact holds g + eps lambda = 0 (see rod._newton)
+    compliance: float = 0.0
 
     def scaled(self, G: float, tip_scale: float = 1.0) -> Problem:
         tip = None if self.tip is None else tip_scale * self.tip
         return Problem(self.uhat, self.gamma, G, self.e_g, self.base_R, self.base_r,
-                       self.Gamma, G * self.Gamma[:, None] * self.e_g, tip, self.shift)
+                       self.Gamma, G * self.Gamma[:, None] * self.e_g, tip, self.shift,
+                       self.compliance)
 
     def shifted(self, shift) -> Problem:
-        return Problem(self.uhat, self.gamma, self.G, self.e_g, self.base_R, self.base_r,
-                       self.Gamma, self.n_w, self.tip, shift)
+        return dataclasses.replace(self, shift=shift)
 
 
 @dataclass
@@ -125,7 +128,7 @@ class Eval:
     n: np.ndarray
     F: np.ndarray
     active: ActiveSet | None
-    nodal_g: np.ndarray  # gaps of the nodal contacts (n_A,)
+    nodal_g: np.ndarray  # gaps of the nodal contacts plus eps lambda (n_A,)
     nodal_nu: np.ndarray  # (n_A, 3)
     nodal_N: np.ndarray  # d nu / d r, (n_A, 3, 3)
     N_seg: np.ndarray | None  # force of the nodal point loads on each segment, (n-1, 3)
@@ -178,6 +181,8 @@ def evaluate(eq, p: Problem, u: np.ndarray, active: ActiveSet | None = None,
         if Fn is None:
             Fn = np.zeros((n, 3))
         np.add.at(Fn, active.node, active.lam[:, None] * nu_A)
+        if p.compliance:
+            g_A = g_A + p.compliance * active.lam
         c_abs = float(np.abs(g_A).max())
     if Fn is not None:
         N = _rcumsum(Fn)  # N[j] = sum_{i >= j} F_i

@@ -298,6 +298,7 @@ def _contact(eq, p: Problem, ev: Eval):
                                               Vm[s0], r, nodes)
             E[members] = np.einsum("ia,iaq->iq", ev.nodal_nu[members], dr)
         E[:, nx] += ev.nodal_g
+        E[np.arange(nA), c_lam + np.arange(nA)] += p.compliance
         put(E)
     try:
         x = np.linalg.solve(M, rhs)

@@ -163,3 +163,128 @@ def kirchhoff_rod_3d(G: float, e_g, R0, K, uhat, gamma: float = 1.0, length: flo
     if not sol.success:
         raise RuntimeError(sol.message)
     return sol
+
+
+def propped_cantilever(P: float, a: float, w_a: float, L: float = 1.0, EI: float = 1.0):
+    """Cantilever of length ``L`` with a transverse tip load ``P``, propped at ``x = a``
+    where its deflection is ``w_a`` (linear beam theory, superposition): the prop's
+    reaction ``R`` and the tip deflection ``w_L``.
+
+    A tip load alone deflects ``x = a`` by ``P a^2 (3L - a) / (6 EI)``, a load ``R`` at
+    ``a`` by ``R a^3 / (3 EI)`` (:func:`cantilever_green`), so
+    ``R = 3 EI (P a^2 (3L - a) / (6 EI) - w_a) / a^3`` and
+    ``w_L = P L^3 / (3 EI) - R a^2 (3L - a) / (6 EI)``.
+    """
+    R = 3.0 * EI * (P * a * a * (3.0 * L - a) / (6.0 * EI) - w_a) / a**3
+    return R, P * L**3 / (3.0 * EI) - R * a * a * (3.0 * L - a) / (6.0 * EI)
+
+
+def tight_wrap(K: float, k0: float, rho: float):
+    """A planar rod with intrinsic curvature ``k0 > 1/rho``, clamped tangent to a circle
+    of radius ``rho`` (the centreline's distance ``a + c`` from a pole's axis), curling
+    onto it, free tip.
+
+    On a contact arc the curvature is ``1/rho``: the moment is ``M = K (1/rho - k0)``
+    (constant), so ``m' + d3 x n = 0`` gives ``n = T d3`` (no shear) and ``n' + q nu = 0``
+    (``nu`` outward) ``T' = 0``, ``q = T / rho``. A load-free tail beyond the arc would
+    be the intrinsic circle of radius ``1/k0 < rho``, inside the pole: the tip touches the
+    pole, with a force ``P nu_L``, and the rod leaves the arc at ``S_1`` over a lifted
+    segment. Beyond ``S_1`` the force is ``P nu_L``; on the circle ``r_L - r_1 = rho
+    (nu_L - nu_1)``, so the moment at ``S_1`` is ``-P rho sin(Delta)`` (``Delta`` the angle
+    between the radii through ``S_1`` and the tip) and equals ``M``; the force balance at
+    ``S_1``, ``T d3_1 = P nu_L + f_1 nu_1``, gives ``T = P sin(Delta)``, ``f_1 = -P
+    cos(Delta)``. Hence ``T = K (k0 - 1/rho) / rho`` and ``q = T / rho`` whatever
+    ``Delta``, and ``f_1 >= 0, T >= 0`` need ``pi/2 <= Delta <= pi``.
+
+    Returns ``(M, T, q)``.
+    """
+    M = K * (1.0 / rho - k0)
+    T = K * (k0 - 1.0 / rho) / rho
+    return M, T, T / rho
+
+
+def wrap_with_departure(K: float, beta: float, rho: float, S2: float, L: float,
+                        rtol: float = 1e-13):
+    """A planar rod clamped tangent to a circle of radius ``rho`` at ``(rho, 0)``,
+    counter-clockwise, with ``uhat(S) = 1/rho + beta (S2 - S)``: tighter than the circle
+    before ``S2``, looser after.
+
+    Solution: the arc ``[0, S2]`` on the circle, then the intrinsic shape (a clothoid)
+    beyond. On the arc ``M = K (1/rho - uhat) = -K beta (S2 - S)``; ``M' = -d3 x n`` gives
+    the normal force ``n.N = K uhat' = -K beta`` (``N`` the inward normal), and ``n' =
+    q N`` (a load ``q`` pushing outwards) gives ``T' = -K beta / rho`` and ``q = T/rho``;
+    at ``S2`` the tail carries nothing (``m = n = 0``: the rod leaves where ``uhat =
+    1/rho``), so ``T(S) = K beta (S2 - S) / rho`` (tension), ``q(S) = K beta (S2 - S) /
+    rho^2 >= 0``, and the jump of the normal force is a point force ``K beta`` outwards at
+    ``S2``. The base moment is ``M(0) = -K beta S2``.
+
+    Returns a dict: ``M0``, ``tension(S)``, ``line_load(S)``, ``point_force``, ``total``
+    (the resultant contact force ``(2,)``: ``int q nu ds + K beta nu(S2)``), ``tip``
+    ``(2,)`` (by quadrature of the clothoid).
+    """
+    from scipy.integrate import quad
+
+    k = 1.0 / rho
+
+    def nu(s):
+        return np.array([np.cos(k * s), np.sin(k * s)])
+
+    th2 = k * S2 + np.pi / 2
+
+    def th(s):
+        return th2 + k * (s - S2) - 0.5 * beta * (s - S2) ** 2
+
+    tip = rho * nu(S2) + np.array([quad(lambda s: np.cos(th(s)), S2, L, epsabs=0, epsrel=rtol)[0],
+                                   quad(lambda s: np.sin(th(s)), S2, L, epsabs=0, epsrel=rtol)[0]])
+    def load(s, i):
+        return K * beta * (S2 - s) / rho**2 * nu(s)[i]
+
+    total = np.array([quad(load, 0, S2, args=(i,), epsabs=0, epsrel=rtol)[0]
+                      for i in (0, 1)]) + K * beta * nu(S2)
+    return {"M0": -K * beta * S2, "tension": lambda S: K * beta * (S2 - S) / rho,
+            "line_load": lambda S: K * beta * (S2 - S) / rho**2, "point_force": K * beta,
+            "total": total, "tip": tip}
+
+
+def helix_radius(kappa: float, tau: float) -> float:
+    """Radius ``kappa / (kappa^2 + tau^2)`` of the helix with curvature ``kappa`` and
+    torsion ``tau`` (its pitch parameter is ``tau / (kappa^2 + tau^2)``)."""
+    return kappa / (kappa * kappa + tau * tau)
+
+
+def pole_helix(a: float, c: float, omega: float, U: float, si_formula: bool = False):
+    """The helix of SI Sec. 8F wound on a pole: radius ``alpha = a + c``, torsion
+    ``tau = omega / U`` (SI Eq. 60). A helix of radius ``alpha`` and angle ``phi``
+    (``tan phi`` = pitch / radius) has ``kappa = cos^2 phi / alpha``, ``tau = sin phi cos
+    phi / alpha = sin(2 phi) / (2 alpha)``, so ``sin(2 phi) = 2 alpha omega / U``. The SI
+    writes ``sin(2 phi) = omega (a + c) / U``, a factor 2 short (``si_formula = True``):
+    with that angle, ``kappa = cos^2 phi / alpha`` and ``tau`` describe a helix of radius
+    ``alpha / (1 + 3 sin^2 phi)``, inside the pole.
+
+    Returns ``(phi, khat)``, ``khat = cos^2 phi / alpha`` the frozen curvature."""
+    alpha = a + c
+    phi = 0.5 * np.arcsin((1.0 if si_formula else 2.0) * alpha * omega / U)
+    return phi, np.cos(phi) ** 2 / alpha
+
+
+def mechanical_pole_helix_angle(K: float, K3: float, kappa_hat: float, tau_hat: float,
+                                alpha: float) -> float:
+    """Angle of the uniform helix of radius ``alpha`` that a rod of bending and twisting
+    stiffnesses ``K, K3`` with intrinsic curvature ``kappa_hat`` and torsion ``tau_hat``
+    (``uhat3 = 0``) takes on a frictionless infinite pole, away from its ends.
+
+    On the helix, with the curvature aligned with the intrinsic one, ``m = M_b B + M_t
+    T``, ``M_b = K (cos^2 phi/alpha - kappa_hat)``, ``M_t = K3 (sin phi cos phi/alpha -
+    tau_hat)``. A frictionless pole exerts radial forces only: no force along the axis
+    and no moment about it, so ``n.e_z = 0`` and ``(m + r x n).e_z = 0`` on every section;
+    with ``n = n_T T + n_B B``, ``n_B = M_t kappa - M_b tau`` (moment balance) these give
+    ``M_b sin(2 phi) = M_t cos(2 phi)``, the same as minimising the energy per length over
+    ``phi``. It is the SI's kinematic angle (torsion ``tau_hat``) only for ``K3 -> inf``.
+    """
+    from scipy.optimize import brentq
+
+    def f(ph):
+        return (K * (np.cos(ph) ** 2 / alpha - kappa_hat) * np.sin(2 * ph)
+                - K3 * (np.sin(ph) * np.cos(ph) / alpha - tau_hat) * np.cos(2 * ph))
+
+    return brentq(f, 1e-9, np.pi / 4 - 1e-9)

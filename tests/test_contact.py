@@ -9,7 +9,16 @@ Frames (columns d1, d2, d3, right-handed):
 import numpy as np
 import pytest
 
-from rod import ContactError, Corner, Equilibrium, FrameIntegrator, Pole, proximity
+from rod import (
+    ContactError,
+    Corner,
+    Equilibrium,
+    EquilibriumError,
+    FrameIntegrator,
+    Pole,
+    clearance,
+    proximity,
+)
 from rod._hermite import point_at
 
 from .analytical import helix
@@ -17,6 +26,7 @@ from .analytical_rod import (
     point_load_for_deflection,
     point_load_tip_deflection,
     point_loads_for_deflections,
+    propped_cantilever,
 )
 
 UP = np.column_stack([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
@@ -294,3 +304,195 @@ def test_two_poles_pressing_on_opposite_sides_against_beam_theory():
         assert st.gap >= -eq.gap_tol
     assert abs(_fit(eps, errs) - 2.0) < 0.2
     assert errs[0] < 6e-3
+
+
+# -- distributed contact, faces, robustness -----------------------------------------------
+
+def test_propped_cantilever_with_a_tip_load_against_euler_bernoulli():
+    """A horizontal cantilever (L = 1, EI = 1) pushed by a tip load P e_y against a pole
+    that just touches it at x = 0.6 (radius 0.05, stem radius 0.02). Linear beam theory
+    at the actual contact point (x_c, w_c) (analytical_rod.propped_cantilever):
+    R = 3 (P x_c^2 (3L - x_c)/6 - w_c)/x_c^3, w_L = P L^3/3 - R x_c^2 (3L - x_c)/6.
+    The prop's reaction is a sliding point contact: its geometric error is O(w'^2)
+    (fitted order 2 +- 0.2 in P at 321 nodes, 2.5e-5 at P = 0.08). The tip deflection
+    converges to the geometrically exact one at O(h^2), the curvature kinking at the
+    point load between nodes (fitted 2 +- 0.2 on the differences between 81, 161, 321
+    and 641 nodes, P = 0.02)."""
+    a, c, xp = 0.02, 0.05, 0.6
+    pole = Pole((xp, a + c, 0.0), c)
+
+    def solve(n, P):
+        eq = Equilibrium(np.linspace(0, 1, n), radius=a)
+        st = eq.solve(np.zeros((n, 3)), 1.0, 0.0, (0.0, 0.0, -1.0), ALONG_X, obstacles=[pole],
+                      tip_force=(0.0, P, 0.0))
+        cs = st.contacts[0]
+        assert cs.count == 1 and cs.nodes[0] == -1 and cs.force[0] > 0
+        assert st.gap >= -eq.gap_tol
+        return st, cs
+
+    Ps = np.array([0.08, 0.04, 0.02, 0.01])
+    errs = []
+    for P in Ps:
+        st, cs = solve(321, P)
+        xc, wc = cs.point[0, 0], cs.point[0, 1]
+        R, _ = propped_cantilever(P, xc, wc)
+        errs.append(abs(-cs.total[1] / R - 1))
+        assert abs(np.hypot(xc - xp, wc - (a + c)) - (a + c)) < 1e-10
+    assert abs(_fit(Ps, errs) - 2.0) < 0.2 and errs[0] < 3e-5
+    ns = np.array([81, 161, 321, 641])
+    tip = np.array([solve(n, 0.02)[0].shape.r[-1, 1] for n in ns])
+    assert abs(-_fit(ns[:-1] - 1.0, np.abs(np.diff(tip))) - 2.0) < 0.2
+
+
+def test_heavy_rod_lies_flat_on_a_face():
+    """A heavy rod (G = 10) clamped horizontally on the top face of a block (the region
+    x <= 5, y <= 0; gravity -e_y), loaded from G = 0.01 (warm-started). Exact: it lies
+    flat, u = 0, the face carrying the weight node by node, lambda_j = G h (G h/2 at the
+    tip: the trapezoid weights, for which the nodal moments cancel the weight's exactly),
+    the clamp the rest: total G (L - h/2). Checked to the level of the contact compliance
+    (rod._newton: each node sinks by eps lambda ~ 1e-11, which bends the rod by ~1e-7 and
+    shifts the nodal forces near the clamp and the tip by up to 1e-4 relative, measured
+    3.4e-5; 1e-7 away from the ends, measured 1e-8)."""
+    XY = np.column_stack([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
+    table = Corner((5.0, 0.0, 0.0), signs=(-1.0, -1.0), faces=True)
+    n, G = 41, 10.0
+    eq = Equilibrium(np.linspace(0, 1, n))
+    st = None
+    for g in np.geomspace(0.01, G, 12):
+        st = eq.solve(np.zeros((n, 3)), 1.0, g, GRAVITY_Y, XY, obstacles=[table], guess=st)
+        assert st.gap >= -eq.gap_tol
+    cs = st.contacts[0]
+    assert np.array_equal(cs.active_nodes, np.arange(1, n))
+    assert np.all(cs.feature == 2) and np.allclose(cs.direction, [0.0, 1.0, 0.0])
+    w = np.full(n - 1, eq.h)
+    w[-1] *= 0.5
+    rel = np.abs(cs.force / (G * w) - 1)
+    assert rel.max() < 1e-4 and rel[8:-8].max() < 1e-7
+    assert np.abs(st.u).max() < 1e-7 * G
+    assert abs(cs.total[1] / (G * (1 - eq.h / 2)) - 1) < 1e-6
+
+
+def test_end_on_push_into_a_solid_face_is_refused_with_the_reason():
+    """With the block's faces solid, the vertical rod whose tip reaches 0.01 into the
+    underside (see the test above) would have to buckle sideways: a perfectly straight
+    rod pressed end-on has no preferred side, and the contact tangent is singular there.
+    A clear EquilibriumError naming it, not a traceback."""
+    n = 61
+    eq = Equilibrium(np.linspace(0, 1.21, n))
+    corner = Corner((1.0, 1.2, 0.0), faces=True)
+    with pytest.raises(EquilibriumError, match="end-on"):
+        eq.solve(np.zeros((n, 3)), 1.0, 0.05, GRAVITY_Y, UP, (0.5, 0.0, 0.0),
+                 obstacles=[corner])
+
+
+def test_clearance_covers_any_pole_axis_finite_poles_and_the_faces():
+    """clearance = min over obstacles and nodes (and Hermite points) of the signed gap:
+    a straight rod along e_x at height 0.3 next to an oblique pole, a finite pole (a
+    capsule: beyond its end the distance is to the end point), the block's face."""
+    S, shape = _straight(41, 1.0, ALONG_X, (0.0, 0.3, 0.0))
+    axis = np.array([0.0, 1.0, 1.0]) / np.sqrt(2)
+    pole = Pole((0.5, 0.0, -0.3), 0.05, tuple(axis))  # the axis passes through (0.5,0.3,0)
+    assert abs(clearance(shape, [pole], radius=0.02) + 0.07) < 1e-12
+    capsule = Pole((0.5, 0.5, 0.0), 0.05, (0.0, 1.0, 0.0), length=1.0)  # from y = 0.5 up
+    assert abs(capsule.node_gaps(np.array([[0.5, 0.3, 0.0]]))[0] - 0.15) < 1e-15
+    assert abs(clearance(shape, [capsule], radius=0.02) - 0.13) < 1e-12
+    block = Corner((2.0, 0.5, 0.0), signs=(-1.0, -1.0), faces=True)  # y <= 0.5: rod inside
+    assert abs(clearance(shape, [block]) + 0.2) < 1e-12
+    assert clearance(shape, []) == np.inf
+
+
+def test_rod_exports_what_a_user_needs_not_the_internals():
+    import rod
+
+    for name in ("Equilibrium", "EquilibriumState", "Pole", "Corner", "ContactSet",
+                 "Contact", "clearance", "proximity", "FrameIntegrator", "metrics"):
+        assert name in rod.__all__ and hasattr(rod, name)
+    for name in ("hat", "se3_exp", "prefix_compose", "trapezoid", "tail_quadrature",
+                 "point_at"):
+        assert name not in rod.__all__ and not hasattr(rod, name)
+
+
+def test_discrete_kinematics_linearisation_matches_finite_differences(rng):
+    """rod._kinematics linearises the nodal positions of FrameIntegrator (Magnus steps of
+    order 4 and 2) in u: against central differences (step 1e-6: error ~1e-10), relative
+    error below 1e-7 at 41 nodes (the left Jacobian's series, truncated at fifth order,
+    errs by |xi|^6/5040 ~ 1e-9 here). Guards the contact tangent against a change of the
+    integrator."""
+    from rod import rotation_about
+    from rod._kinematics import Kinematics
+
+    for order in (4, 2):
+        n = 41
+        S = np.linspace(0, 1.3, n)
+        fr = FrameIntegrator(S, order)
+        u, g = 2 * rng.normal(size=(n, 3)), 1 + 0.3 * rng.random(n)
+        R0, r0 = rotation_about(rng.normal(size=3), 0.7), rng.normal(size=3)
+        kin = Kinematics(n, fr.h, fr.order)
+        sh = fr(u, g, R0, r0)
+        s0, nodes = 2, np.arange(3, n)
+        G = kin.sensitivities(sh, u, g, np.arange(s0, n - 1))
+        du = rng.normal(size=(n, 3))
+        eps = 1e-6
+        s1, sm = fr(u + eps * du, g, R0, r0), fr(u - eps * du, g, R0, r0)
+        drfd = (s1.r - sm.r) / (2 * eps)
+        dR = (s1.R[s0] - sm.R[s0]) / (2 * eps) @ sh.R[s0].T
+        V0 = np.zeros((6, 1))
+        V0[0:3, 0] = (dR[2, 1], dR[0, 2], dR[1, 0])
+        V0[3:6, 0] = drfd[s0]
+        lo = int(kin.index[s0].min())
+        dr = kin.span_positions(G, du[lo:, :, None], lo, s0, V0, sh.r, nodes)[:, :, 0]
+        assert np.abs(dr - drfd[nodes]).max() < 1e-7 * np.abs(drfd).max()
+
+
+def test_a_pole_swept_past_a_rod_never_penetrates_it():
+    """A pole (any axis: tilted 0.3 rad) moves across the path of a horizontal heavy
+    cantilever in 30 quasi-static steps: it touches, pushes and passes. After every
+    converged solve every node's gap is >= -gap_tol (1e-9), every contact force >= 0,
+    the residual converged, warm steps take at most 8 iterations."""
+    n = 81
+    eq = Equilibrium(np.linspace(0, 1, n), radius=0.02)
+    axis = (np.sin(0.3), 0.0, np.cos(0.3))
+    st, touched = None, 0
+    for y in np.linspace(-0.15, 0.02, 30):
+        pole = Pole((0.6, y, 0.0), 0.05, axis)
+        st = eq.solve(np.zeros((n, 3)), 1.0, 0.5, (0.0, 0.0, -1.0), ALONG_X, obstacles=[pole],
+                      guess=st)
+        assert st.gap >= -eq.gap_tol
+        assert all(cs.force.min(initial=0.0) >= 0 for cs in st.contacts)
+        assert st.residual < 1e-9
+        touched += st.contacts[0].count > 0
+        if st.contacts[0].count:
+            assert st.iterations <= 8
+    assert 5 <= touched <= 29
+
+
+def test_random_poles_and_loads_fail_cleanly_or_not_at_all():
+    """Property-style (seeded): random poles (position, radius, axis) around a rod with
+    random intrinsic curvature, self-weight, tip load. Each solve either succeeds with a
+    finite state that penetrates nothing (gaps >= -gap_tol, forces >= 0) or raises an
+    EquilibriumError (ContactError included) with a message; never another exception,
+    never a NaN."""
+    rng = np.random.default_rng(7)
+    n = 41
+    eq = Equilibrium(np.linspace(0, 1, n), radius=0.02)
+    ok = failed = 0
+    for _ in range(40):
+        uhat = np.zeros((n, 3))
+        uhat[:, :2] = rng.normal(scale=1.0, size=2)
+        axis = rng.normal(size=3)
+        pole = Pole(tuple(np.array([rng.uniform(0.2, 1.0), rng.normal(scale=0.15),
+                                    rng.normal(scale=0.15)])), float(rng.uniform(0.01, 0.1)),
+                    tuple(axis))
+        G = float(rng.choice([0.0, rng.uniform(0, 3)]))
+        tip = rng.normal(scale=0.5, size=3) if rng.random() < 0.3 else None
+        try:
+            st = eq.solve(uhat, 1.0, G, (0.0, 0.0, -1.0), ALONG_X, obstacles=[pole],
+                          tip_force=tip)
+        except EquilibriumError as err:
+            assert str(err) and err.reason
+            failed += 1
+            continue
+        assert np.all(np.isfinite(st.u)) and np.isfinite(st.residual)
+        assert st.gap >= -eq.gap_tol and st.contacts[0].force.min(initial=0.0) >= 0
+        ok += 1
+    assert ok >= 20
