@@ -11,24 +11,29 @@ steadier of the two), each a quasi-static step warm-started from the previous st
 - pole, point: a horizontal cantilever (G = 0) pushed sideways by a pole (one sliding
   point contact), uhat changed by ~1e-3;
 - pole, wrap: a rod with intrinsic curvature tighter than a pole, clamped on its surface
-  (the planar wrap of ``tests/test_wrap.py``: a contact arc of ~90 nodes at 201 nodes),
-  uhat changed by 0.1 %;
+  (the planar wrap of ``tests/test_wrap.py``, uhat = 1/(a+c) + beta (S2 - S): a contact
+  arc of ~110 nodes at 201 nodes), the next step of its loading, beta from 20 to 20.2;
 - corner: a vertical stem (G = 0.1) pushed by the canopy corner (SI Sec. 6).
 
 The solver object is built once per grid (outside the timing). The ratio of each median to
-the free one is printed; Newton iterations and contact counts too.
+the free one is printed; Newton iterations and contact counts too. OpenBLAS runs with one
+thread (``OPENBLAS_NUM_THREADS=1`` unless set): on a shared 2-core machine its threads
+make a 116 x 116 solve (the wrap's contact system) take 17 ms instead of 0.35.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import time
 
-import numpy as np
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from rod import Corner, Equilibrium, Pole, rotation_about
+import numpy as np  # noqa: E402
+
+from rod import Corner, Equilibrium, Pole, rotation_about  # noqa: E402
 
 HORIZONTAL = np.column_stack([[0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]])
 UP = np.column_stack([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
@@ -77,7 +82,8 @@ def cases(n: int):
         uw = np.zeros((n, 3))
         uw[:, 1] = kc + beta * (S2 - Sw)
         st = eqw.solve(uw, 1.0, 0.0, g, WRAP_BASE, (a + c, 0.0, 0.0), wpole, guess=st)
-    uw2 = uw * 1.001
+    uw2 = np.zeros((n, 3))
+    uw2[:, 1] = kc + 20.2 * (S2 - Sw)  # the next step of the loading: beta up by 1 %
     out["pole, wrap"] = lambda: eqw.solve(uw2, 1.0, 0.0, g, WRAP_BASE, (a + c, 0.0, 0.0),
                                           wpole, guess=st)
 

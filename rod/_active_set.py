@@ -192,8 +192,9 @@ def refresh(eq, shape, gamma, active: ActiveSet, obstacles, *, release: bool,
                 changed |= _add(eq, shape, gamma, active, j, ob, gaps[j], pen, between)
     if between and shift is None:
         for j, ob in enumerate(obstacles):
-            if (gaps[j][1:] < -tol).any():
-                continue
+            if (gaps[j][1:] < -tol).any() or (active.ob == j).any() or \
+                    any(s.ob == j for s in active.sliding):
+                continue  # (already in contact: its contacts cover it)
             mine = [s for s in active.sliding if s.ob == j]
             pr = ob.proximity(shape, gamma, eq.radius)
             if pr.gap < -tol and not any(abs(s.S - pr.S) <= 2 * eq.h for s in mine):
@@ -220,11 +221,13 @@ def _ends(active: ActiveSet) -> np.ndarray:
     held at a node it should not be, a rod's multipliers oscillate in sign from there
     into the run, and releasing every negative one at once leaves every other node (a
     checkerboard that then flickers)."""
-    key = active.ob * (int(active.node.max(initial=0)) + 5) + active.node
-    have = set(key.tolist())
+    key = np.sort(active.ob * (int(active.node.max(initial=0)) + 5) + active.node)
+    raw = active.ob * (int(active.node.max(initial=0)) + 5) + active.node
     # the two nodes at each end: a rod pressed onto a surface up to its tip rings there
-    end = np.array([any(k + d not in have for d in (-2, -1, 1, 2)) for k in key.tolist()],
-                   dtype=bool)
+    end = np.zeros(active.n_nodal, dtype=bool)
+    for d in (-2, -1, 1, 2):
+        at = np.searchsorted(key, raw + d)
+        end |= key[np.minimum(at, key.size - 1)] != raw + d
     return end & (active.lam < 0)
 
 
@@ -348,20 +351,17 @@ def contact_sets(eq, ev, obstacles) -> tuple[ContactSet, ...]:
     shape, gamma, a = ev.shape, ev.gamma, ev.active
     out = []
     for j, ob in enumerate(obstacles):
-        S, nodes, f, nu, pts, feat, psi, trib = [], [], [], [], [], [], [], []
         mine = np.flatnonzero(a.ob == j) if a is not None else np.zeros(0, dtype=int)
-        for i in mine:
-            k = int(a.node[i])
-            R = shape.R[k]
-            v = -ev.nodal_nu[i]
-            S.append(shape.S[k])
-            nodes.append(k)
-            f.append(a.lam[i])
-            nu.append(ev.nodal_nu[i])
-            pts.append(shape.r[k])
-            feat.append(a.feature[i])
-            psi.append(math.atan2(v @ R[:, 1], v @ R[:, 0]))
-            trib.append(gamma[k] * eq.h * (0.5 if k == eq.n - 1 else 1.0))
+        k = a.node[mine] if a is not None else mine
+        v = -ev.nodal_nu[mine] if a is not None else np.zeros((0, 3))
+        R = shape.R[k]
+        S, nodes = list(shape.S[k]), list(k)
+        f = list(a.lam[mine]) if a is not None else []
+        nu, pts = list(-v), list(shape.r[k])
+        feat = list(a.feature[mine]) if a is not None else []
+        psi = list(np.arctan2(np.einsum("ia,ia->i", v, R[:, :, 1]),
+                              np.einsum("ia,ia->i", v, R[:, :, 0])))
+        trib = list(gamma[k] * eq.h * np.where(k == eq.n - 1, 0.5, 1.0))
         for s in ev.sliding if a is not None else ():
             if s.index != j:
                 continue

@@ -200,7 +200,8 @@ def _contact(eq, p: Problem, ev: Eval):
     bps = sorted(bps - {0})
     start = np.zeros(n - 1, dtype=bool)
     start[0] = True
-    start[[b for b in bps if b < n - 1]] = True
+    if nA:  # (without nodal contacts the state has no jumps: one prefix from the base)
+        start[[b for b in bps if b < n - 1]] = True
     X, Y = segmented_block_scan(Phi.transpose(0, 2, 1), Psi.transpose(0, 2, 1), start)
 
     # unknowns: dm(0), [dN(0)], per sliding (dr_c, dF_c, dS_c, df_c), dlambda
@@ -222,19 +223,26 @@ def _contact(eq, p: Problem, ev: Eval):
     prev = 0
     live = c_lam  # columns that can be nonzero before the next impulse: dm0, dN0, sliding
     XT, YT = X.transpose(0, 2, 1), Y.transpose(0, 2, 1)
-    for b in bps:  # the state at each breakpoint, an affine map (d, nx + 1) of x~ = (x, 1)
-        Vb = np.zeros((d, nx + 1))
-        Vb[:, :live] = XT[b - 1] @ Vp[prev][:, :live]
-        Vb[:, nx] = XT[b - 1] @ Vp[prev][:, nx] + YT[b - 1, :, 0]
+    store = np.zeros((2 * len(bps), d, nx + 1))  # Vm and Vp of each breakpoint
+    for q_, b in enumerate(bps):  # the state at each breakpoint: a map (d, nx + 1) of x~
+        Vb = store[2 * q_]
+        if not nA:
+            prev = 0
+        P = Vp[prev]
+        Vb[:, :live] = XT[b - 1] @ P[:, :live]
+        Vb[:, nx] = XT[b - 1] @ P[:, nx] + YT[b - 1, :, 0]
         for k in range(ns):
             Vb[:, c_sl + 8 * k:c_sl + 8 * k + 6] += YT[b - 1, :, 1 + 6 * k:7 + 6 * k]
         Vm[b] = Vb
         if b in at_node:
-            Vb = Vb.copy()
+            Vn = store[2 * q_ + 1]
+            Vn[:, :live] = Vb[:, :live]
+            Vn[:, nx] = Vb[:, nx]
             for i in at_node[b]:
-                Vb[9:12] -= a.lam[i] * (ev.nodal_N[i] @ Vm[b][3:6])
-                Vb[9:12, c_lam + i] -= ev.nodal_nu[i]
+                Vn[9:12] -= a.lam[i] * (ev.nodal_N[i] @ Vb[3:6])
+                Vn[9:12, c_lam + i] -= ev.nodal_nu[i]
                 live = max(live, c_lam + i + 1)
+            Vb = Vn
         Vp[b] = Vb
         prev = b
 

@@ -7,7 +7,15 @@ order; Greenhill's self-buckling load 7.837 where an eigenvalue of the discrete
 Jacobian crosses zero; a cantilever pushed by the canopy corner and by a pole against
 linear beam theory; the continuum balance m' + gamma d3 x n = 0 on the solution; a
 quasi-static heavy stem and a canopy-like contact sequence: residual and Newton
-iterations at every step. Exit status 1 when any error exceeds its tolerance.
+iterations at every step. Solid poles and faces (SI Secs. 6, 8F-8G): a cantilever
+propped by a pole under a tip load against Euler-Bernoulli (orders in the load and in
+h), a rod with intrinsic curvature tighter than a pole wrapping it (tension, line load,
+moment in closed form), a wrap leaving the pole where uhat = 1/(a + c) (tension, base
+moment, tail, resultant and its order), the frozen-curvature helix of SI Sec. 8F and a
+helix wound on a coaxial pole (radius; its pitch against the SI's, a finding), a heavy
+rod lying on a face, and every node's gap >= -gap_tol throughout. Exit status 1 when
+any error exceeds its tolerance. (One script for the rod's mechanics, free and in contact,
+as the validation test runs it: a little over 450 lines.)
 """
 
 from __future__ import annotations
@@ -25,9 +33,15 @@ from _common import Check, fitted_order, parser, report  # noqa: E402
 from analytical_rod import (  # noqa: E402
     cantilever_tip_deflection,
     greenhill_critical_load,
+    helix_radius,
     kirchhoff_rod_3d,
+    mechanical_pole_helix_angle,
     planar_heavy_rod,
     point_load_for_deflection,
+    pole_helix,
+    propped_cantilever,
+    tight_wrap,
+    wrap_with_departure,
 )
 
 from rod import Corner, Equilibrium, Pole, rotation_about  # noqa: E402
@@ -222,6 +236,188 @@ def check_canopy_sequence() -> list[Check]:
                   f"min f_c = {fmin:.3g}")]
 
 
+# -- solid poles and faces ------------------------------------------------------------------
+
+# d1 = -e_x, d2 = e_z, d3 = e_y at (a + c, 0, 0): a planar rod curling about the pole's axis
+WRAP_R = np.column_stack([[-1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]])
+GAP_TOL = 1e-9  # Equilibrium's default: every converged node gap >= -GAP_TOL
+
+
+def check_propped_cantilever(quick: bool) -> list[Check]:
+    """Tip load P e_y, pole just touching at x = 0.6 (c = 0.05, a = 0.02)."""
+    a, c, xp = 0.02, 0.05, 0.6
+    pole = Pole((xp, a + c, 0.0), c)
+
+    def solve(n, P):
+        eq = solver(n, radius=a)
+        st = eq.solve(np.zeros((n, 3)), 1.0, 0.0, DOWN_Z, HORIZONTAL, obstacles=[pole],
+                      tip_force=(0.0, P, 0.0))
+        return st, st.contacts[0]
+
+    Ps = np.array([0.08, 0.04, 0.02, 0.01])
+    rel = []
+    for P in Ps:
+        st, cs = solve(321, P)
+        R, _ = propped_cantilever(P, cs.point[0, 0], cs.point[0, 1])
+        rel.append(abs(-cs.total[1] / R - 1))
+    pP = fitted_order(Ps, rel)
+    ns = np.array([81, 161, 321, 641] if not quick else [81, 161, 321])
+    tip = np.array([solve(n, 0.02)[0].shape.r[-1, 1] for n in ns])
+    ph = -fitted_order(ns[:-1] - 1.0, np.abs(np.diff(tip)))
+    _, t_lin = propped_cantilever(0.02, *solve(321, 0.02)[1].point[0, :2])
+    return [Check("propped cantilever, P = 0.08: prop force vs Euler-Bernoulli (rel.)", rel[0],
+                  3e-5, "at the actual contact point; geometric O(w'^2)"),
+            Check("propped cantilever: order of the force error in P", abs(pP - 2), 0.2,
+                  f"order {pP:.3f}, expected 2"),
+            Check("propped cantilever: order in h of the tip deflection", abs(ph - 2), 0.2,
+                  f"order {ph:.3f}, expected 2 (curvature kink at the point load)"),
+            Check("propped cantilever, P = 0.02, 321 nodes: tip vs Euler-Bernoulli (rel.)",
+                  abs(tip[2] / t_lin - 1), 2e-5, "O(h^2) + geometric")]
+
+
+def _wrap(n, L, uhats):
+    eq = solver(n, L, radius=0.02)
+    pole = Pole((0.0, 0.0, 0.0), 0.05)
+    st, worst, fmin, iters = None, np.inf, np.inf, 0
+    for k, uhat in enumerate(uhats):
+        st = eq.solve(uhat, 1.0, 0.0, DOWN_Z, WRAP_R, (0.07, 0.0, 0.0), [pole], guess=st)
+        worst = min(worst, st.gap)
+        fmin = min(fmin, st.contacts[0].force.min(initial=np.inf))
+        iters = max(iters, st.iterations) if k else iters
+    return eq, st, worst, fmin, iters
+
+
+def check_tight_wrap(quick: bool) -> list[Check]:
+    """uhat = 20 > 1/(a + c) = 14.29 on a rod of length 0.3 clamped on the pole."""
+    n, L, k0, rho = (51 if quick else 101), 0.3, 20.0, 0.07
+    eq, st, gap, fmin, iters = _wrap(n, L, [np.tile([0.0, k, 0.0], (n, 1))
+                                            for k in np.linspace(1.05 / rho, k0, 8)])
+    M, T, q = tight_wrap(1.0, k0, rho)
+    cs = st.contacts[0]
+    arc = cs.active_nodes[:-1]
+    quarter = (arc[-1] - arc[0]) // 4
+    mid = arc[(arc >= arc[0] + quarter) & (arc <= arc[-1] - quarter)]
+    eM = np.abs(st.m[mid, 2] / M - 1).max()
+    eT = np.abs(np.einsum("ij,ij->i", st.n[mid], st.shape.d3[mid]) / T - 1).max()
+    eq_ = np.abs(cs.line_load[np.isin(cs.nodes, mid)] / q - 1).max()
+    r = st.shape.r
+    ang = np.unwrap(np.arctan2(r[:, 1], r[:, 0]))
+    delta = ang[-1] - ang[arc[-1]]
+    return [Check(f"tight wrap, {n} nodes: moment on the arc vs K(1/rho - k0) (rel.)", eM, 2e-5,
+                  "central half of the arc"),
+            Check("tight wrap: tension vs K(k0 - 1/rho)/rho (rel.)", eT, 2e-5, "central half"),
+            Check("tight wrap: nodal line load vs T/rho (rel.)", eq_, 1e-2 if quick else 5e-4,
+                  "second difference of the moment"),
+            Check("tight wrap: tip in contact (0 = yes)", float(cs.active_nodes[-1] != n - 1),
+                  0.0, f"lift-off angle Delta = {delta:.3f} in [pi/2, pi]"),
+            Check("tight wrap: lift-off angle outside [pi/2, pi]",
+                  max(np.pi / 2 - delta, delta - np.pi, 0.0), 0.0, "f_1 >= 0, T >= 0"),
+            Check("tight wrap, whole loading: -min node gap", max(-gap, 0.0), GAP_TOL,
+                  f"max warm iterations {iters}, min force {fmin:.3g}")]
+
+
+def check_departure_wrap(quick: bool) -> list[Check]:
+    """uhat = 1/rho + 50 (0.1513 - S), L = 0.25: on the pole up to S2, clothoid beyond."""
+    L, S2, beta, rho = 0.25, 0.1513, 50.0, 0.07
+    ex = wrap_with_departure(1.0, beta, rho, S2, L)
+    ns = [51, 101] if quick else [51, 101, 201]
+    errs, hs, rows = [], [], {}
+    for n in ns:
+        S = np.linspace(0, L, n)
+        eq, st, gap, fmin, iters = _wrap(n, L, [np.stack([0 * S, 1 / rho + b * (S2 - S), 0 * S],
+                                                         axis=1)
+                                                for b in np.linspace(2.0, beta, 13)])
+        cs = st.contacts[0]
+        inner = (S > 0.2 * S2) & (S < 0.8 * S2)
+        T = np.einsum("ij,ij->i", st.n[inner], st.shape.d3[inner])
+        rows[n] = (abs(st.m[0, 2] / ex["M0"] - 1), np.abs(T / ex["tension"](S[inner]) - 1).max(),
+                   np.linalg.norm(st.shape.r[-1, :2] - ex["tip"]), abs(cs.S[-1] - S2) / eq.h,
+                   gap, iters)
+        errs.append(np.linalg.norm(cs.total[:2] - ex["total"]))
+        hs.append(eq.h)
+    p = fitted_order(hs, errs)
+    n = ns[-1]
+    m0, ten, tip, dep, gap, iters = rows[n]
+    return [Check(f"departure wrap, {n} nodes: base moment vs -K beta S2 (rel.)", m0, 1e-4,
+                  "point force at the node nearest S2"),
+            Check("departure wrap: tension on [0.2, 0.8] S2 vs K beta (S2 - S)/rho (rel.)", ten,
+                  1e-4, "nodal line load"),
+            Check("departure wrap: tip vs the exact clothoid tail", tip, 1e-5, "quadrature"),
+            Check("departure wrap: |end of contact - S2| / h", dep, 1.0, "leaves at a node"),
+            Check("departure wrap: order of the resultant contact force error", abs(p - 1), 0.2,
+                  f"order {p:.3f}, expected 1 ({errs[-1]:.3g} at {n} nodes)"),
+            Check("departure wrap, whole loading: -min node gap", max(-gap, 0.0), GAP_TOL,
+                  f"max warm iterations {iters}")]
+
+
+def _helix_frame(phi, psi0):
+    T = np.array([0.0, np.cos(phi), np.sin(phi)])
+    N = np.array([-1.0, 0.0, 0.0])
+    B = np.cross(T, N)
+    return np.column_stack([np.cos(psi0) * N - np.sin(psi0) * B,
+                            np.sin(psi0) * N + np.cos(psi0) * B, T])
+
+
+def check_helix(quick: bool) -> list[Check]:
+    """The pole dance's pole: c = 0.05, a = 0.025, omega/U = 0.77, K = (1, 1, 2/3)."""
+    a, c, tau = 0.025, 0.05, 0.77
+    alpha = a + c
+    phi_si, k_si = pole_helix(a, c, tau, 1.0, si_formula=True)
+    phi_kin, khat = pole_helix(a, c, tau, 1.0)
+    n = 101 if quick else 201
+    S = np.linspace(0, 1.0, n)
+    eq = solver(n, K=(1.0, 1.0, 2.0 / 3.0), radius=a)
+    pole = Pole((0.0, 0.0, 0.0), c)
+    st, gap = None, np.inf
+    for k in np.linspace(1.002 * khat, 1.3 * khat, 8):
+        phi = mechanical_pole_helix_angle(1.0, 2.0 / 3.0, k, tau, alpha)
+        th = 0.3 + tau * S
+        uhat = np.stack([-k * np.sin(th), k * np.cos(th), 0 * S], axis=1)
+        st = eq.solve(uhat, 1.0, 0.0, DOWN_Z, _helix_frame(phi, 0.3), (alpha, 0.0, 0.0),
+                      [pole], guess=st)
+        gap = min(gap, st.gap)
+    cs = st.contacts[0]
+    r = st.shape.r
+    rad = np.abs(np.hypot(r[cs.active_nodes, 0], r[cs.active_nodes, 1]) - alpha).max()
+    near = eq.S <= 0.1
+    phi_near = np.arcsin(st.shape.d3[near, 2])
+    return [Check("frozen curvature, SI formula: helix radius vs a + c", abs(helix_radius(k_si, tau)
+                                                                             - alpha),
+                  np.inf, f"a finding: {helix_radius(k_si, tau):.5f} < {alpha} (the SI's sin 2phi "
+                  "= omega(a+c)/U is a factor 2 short)"),
+            Check("frozen curvature, sin 2phi = 2(a+c)omega/U: helix radius vs a + c",
+                  abs(helix_radius(khat, tau) - alpha), 1e-15, "closed form"),
+            Check(f"wound helix, {n} nodes: contact nodes' distance from the axis - (a + c)", rad,
+                  GAP_TOL, f"{cs.count} contacts, winding {cs.winding:.2f} rad"),
+            Check("wound helix (1.3 khat): angle near the clamp vs the mechanical uniform one",
+                  float(np.abs(phi_near / phi - 1).max()), 0.02,
+                  f"phi_mech = {phi:.4f}; the free tip's ringing travels undamped"),
+            Check("wound helix: SI kinematic angle / mechanical angle", phi_kin / phi, np.inf,
+                  f"a finding: SI {phi_kin:.4f} (twist-rigid limit) vs {phi:.4f} with K3 = 2/3"),
+            Check("wound helix, whole loading: -min node gap", max(-gap, 0.0), GAP_TOL, "")]
+
+
+def check_face() -> list[Check]:
+    """A heavy rod clamped on the top face of a block, G loaded to 10."""
+    XY = np.column_stack([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
+    table = Corner((5.0, 0.0, 0.0), signs=(-1.0, -1.0), faces=True)
+    n, G = 41, 10.0
+    eq = solver(n)
+    st, gap = None, np.inf
+    for g in np.geomspace(0.01, G, 12):
+        st = eq.solve(np.zeros((n, 3)), 1.0, g, DOWN_Y, XY, obstacles=[table], guess=st)
+        gap = min(gap, st.gap)
+    cs = st.contacts[0]
+    w = np.full(n - 1, eq.h)
+    w[-1] *= 0.5
+    rel = np.abs(cs.force / (G * w) - 1)
+    return [Check("heavy rod on a face: nodal forces vs G h away from the ends (rel.)",
+                  float(rel[8:-8].max()), 1e-7, "trapezoid weights; contact compliance"),
+            Check("heavy rod on a face: max |u| / G (flat)", float(np.abs(st.u).max() / G), 1e-7,
+                  f"{cs.count} nodes on the face"),
+            Check("heavy rod on a face: -min node gap", max(-gap, 0.0), GAP_TOL, "")]
+
+
 def figure(outdir: Path) -> None:
     import matplotlib
 
@@ -256,7 +452,9 @@ def main(argv=None) -> int:
     checks = [*check_euler_bernoulli(), *check_heavy_cantilever(args.quick), check_grown_rod(),
               *check_3d(args.quick), *check_greenhill(args.quick), *check_contact(),
               check_continuum_balance(), *check_quasi_static(args.quick),
-              *check_canopy_sequence()]
+              *check_canopy_sequence(), *check_propped_cantilever(args.quick),
+              *check_tight_wrap(args.quick), *check_departure_wrap(args.quick),
+              *check_helix(args.quick), *check_face()]
     if args.outdir is not None:
         figure(args.outdir)
     return report("Rod mechanics", checks, args.outdir)
