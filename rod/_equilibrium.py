@@ -17,7 +17,8 @@ column past Greenhill's load stays straight.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -55,7 +56,8 @@ class EquilibriumState:
         The contact carrying the largest force (:class:`~rod.Contact`), or ``None``: the
         single contact of the point-contact model (SI Sec. 6); see ``contacts`` for all.
     proximity
-        Closest approach to each obstacle, ``tuple[Proximity, ...]`` in the order given.
+        Closest approach to each obstacle, ``tuple[Proximity, ...]`` in the order given
+        (a property, computed on first access).
     residual
         ``max_j |K (u_j - uhat_j) - R_j^T m_j|`` and the contact conditions (closed
         gaps, ``r(S_c) = p``-type conditions): the equilibrium residual; the tip
@@ -76,11 +78,20 @@ class EquilibriumState:
     n: np.ndarray
     m: np.ndarray
     contact: Contact | None
-    proximity: tuple
     residual: float
     iterations: int
     contacts: tuple = ()
     gap: float = float("inf")
+    _obstacles: tuple = field(default=(), repr=False)
+    _gamma: np.ndarray | None = field(default=None, repr=False)
+    _radius: float = field(default=0.0, repr=False)
+
+    @cached_property
+    def proximity(self) -> tuple:
+        """Closest approach to each obstacle, ``tuple[Proximity, ...]`` in the order given
+        (computed on first access: a root search per obstacle)."""
+        return tuple(ob.proximity(self.shape, self._gamma, self._radius)
+                     for ob in self._obstacles)
 
 
 class Equilibrium:
@@ -296,7 +307,6 @@ class Equilibrium:
 
     def _state(self, ev: Eval, obstacles, total: int) -> EquilibriumState:
         shape, gamma = ev.shape, ev.gamma
-        prox = tuple(ob.proximity(shape, gamma, self.radius) for ob in obstacles)
         sets = contact_sets(self, ev, obstacles)
         primary = None
         best = -1.0
@@ -307,5 +317,5 @@ class Equilibrium:
         gap = min((float(ob.node_gaps(shape.r, self.radius).min()) for ob in obstacles),
                   default=float("inf"))
         return EquilibriumState(u=ev.u, shape=shape, n=ev.n, m=ev.m, contact=primary,
-                                proximity=prox, residual=ev.residual, iterations=total,
-                                contacts=sets, gap=gap)
+                                residual=ev.residual, iterations=total, contacts=sets, gap=gap,
+                                _obstacles=obstacles, _gamma=gamma, _radius=self.radius)
