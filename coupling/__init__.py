@@ -13,6 +13,7 @@ the application's (:mod:`tropism`).
 from ._errors import ScenarioError as ScenarioError
 from ._errors import SimulationError as SimulationError
 from ._errors import TropismError as TropismError
+from ._events import ONSET_TOL as ONSET_TOL
 from ._events import ContactEvents as ContactEvents
 from ._growth import GrowthField as GrowthField
 from ._growth import SectionMoments as SectionMoments
@@ -23,7 +24,9 @@ from ._laws import tip_growth_rate as tip_growth_rate
 from ._loop import Observer as Observer
 from ._loop import Simulation as Simulation
 from ._loop import output_times as output_times
+from ._mechanics import EQUILIBRIUM_LOG as EQUILIBRIUM_LOG
 from ._mechanics import StemMechanics as StemMechanics
+from ._mechanics import contact_summary as contact_summary
 from ._result import Frame as Frame
 from ._result import Result as Result
 from ._signals import DelayLine as DelayLine
@@ -68,6 +71,8 @@ def __getattr__(name: str):
 
 
 __all__ = [
+    "EQUILIBRIUM_LOG",
+    "ONSET_TOL",
     "STIMULI",
     "AuxinSource",
     "AxialSource",
@@ -106,6 +111,7 @@ __all__ = [
     "build_section",
     "build_sources",
     "check_cross",
+    "contact_summary",
     "gravity_in_sections",
     "inradius",
     "make_law",

@@ -88,7 +88,8 @@ class Simulation:
         self.sources = list(sources or [])
         fem_types = {src.stimulus_type for src in self.sources}
         specs = [st for st in sc.stimulus if st.type not in fem_types]
-        self.contact = ContactEvents(sc, self.S, specs)
+        poles = [self.mechanics.obstacles[i] for i in self.mechanics.poles]
+        self.contact = ContactEvents(sc, self.S, specs, poles)
         self.laws = self.contact.initial_laws(specs)
         self.growth_field = growth_field
         self.xi = sc.growth.autotropism
@@ -126,6 +127,10 @@ class Simulation:
             uh, gbar = self.growth_field.curvature(y["B"])
             uhat = uhat + uh
             gamma = gamma + gbar
+        if self.contact.held_gamma is not None:
+            # below a pole contact the stem holds its length (SI Sec. 8G)
+            gamma = gamma.copy()
+            gamma[self.contact.held] = self.contact.held_gamma
         return uhat, gamma
 
     @property
@@ -152,7 +157,7 @@ class Simulation:
         if accepted:
             if self.mechanics.loaded:
                 self.mechanics.record(t)
-            self.laws = self.contact.check(ctx, self.laws, self.sources)
+            self.laws = self.contact.check(ctx, self.laws, self.sources, self.mechanics.last)
         du = np.zeros_like(uhat)
         for law in self.laws:
             du += law.rate(ctx)
@@ -171,7 +176,7 @@ class Simulation:
                 du[:, :2] -= self.xi * (u[:, :2] - (uhat[:, :2] - y["uhat"][:, :2]))
         elif self.xi:
             du[:, :2] -= self.xi * u[:, :2]
-        if self.contact.khat is not None:
+        if self.contact.khat is not None or self.contact.events:
             for v in d.values():
                 v[self.contact.frozen] = 0.0
         if self.tip_growth:
@@ -196,12 +201,17 @@ class Simulation:
                 self.state["uhat"][hit, :2] += excess
             frozen |= hit
 
-    def step(self, dt: float) -> None:
-        """Advance the state by ``dt`` (Heun or forward Euler, ``time.scheme``)."""
+    def step(self, dt: float) -> float:
+        """Advance the state by ``dt`` (Heun or forward Euler, ``time.scheme``), or by less
+        when the first stage predicts a pole contact within the step (the step then lands
+        on it); return the step taken."""
         t, y = self.t, self.state
+        k1 = self.rates(t, y, accepted=True)
+        onset = self.contact.onset
+        if onset is not None and t + BREAKPOINT_SNAP * self.sc.time.dt < onset < t + dt:
+            dt = onset - t
         for src in self.sources:
             src.advance(t, dt)
-        k1 = self.rates(t, y, accepted=True)
         if self.sc.time.scheme == "euler":
             new = {key: y[key] + dt * k1[key] for key in y}
         else:
@@ -219,14 +229,19 @@ class Simulation:
             src.accept()
         self.t, self.state = t + dt, new
         self._project()
+        return dt
 
     def breakpoints(self) -> list[float]:
-        """Times after now where a rate switches on (a latency ending), sorted: the loop
-        lands a step on each, so that the time scheme keeps its order across the jump.
+        """Times after now where a rate switches on (a latency ending, a predicted pole
+        contact), sorted: the loop lands a step on each, so that the time scheme keeps its
+        order across the jump.
         (The kinks such a jump leaves at later multiples of the latency in a delayed
         response cost a second-order scheme nothing.)"""
         starts = [law.lag.start for law in self.laws if getattr(law, "lag", None)]
         starts += [src.lag.start for src in self.sources if getattr(src, "lag", None)]
+        onset = self.contact.onset  # a pole contact predicted (ContactEvents)
+        if onset is not None and onset > self.t + BREAKPOINT_SNAP * self.sc.time.dt:
+            starts.append(onset)
         return sorted(t for t in starts if t > self.t and math.isfinite(t))
 
     def advance_to(self, target: float, observers: Sequence[Observer] = ()) -> None:
@@ -242,10 +257,11 @@ class Simulation:
             n_sub = max(1, math.ceil((stop - self.t) / dt - 1e-9))
             h = (stop - self.t) / n_sub
             for _ in range(n_sub):
-                self.step(h)
+                taken = self.step(h)
                 _notify(observers, "step", self)
-                if any(b < stop - snap and b not in known for b in self.breakpoints()):
-                    break  # an event made a breakpoint inside this stretch: plan again
+                if taken < h or any(b < stop - snap and b not in known
+                                    for b in self.breakpoints()):
+                    break  # an event ahead cut the step or made a breakpoint: plan again
             else:
                 self.t = float(stop)
         self.t = float(target)

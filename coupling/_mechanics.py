@@ -2,8 +2,9 @@
 
 At every time the rod is in equilibrium (the elastic time scale is far shorter than
 growth). Without loads ``u = uhat`` and the shape follows by integrating SI Eqs. 3-4 from
-the clamped base; with self-weight (SI Eq. 56) or a corner obstacle (SI Sec. 6, Eq. 51)
-the Kirchhoff equilibrium is solved (:class:`rod.Equilibrium`), warm-started from the
+the clamped base; with self-weight (SI Eq. 56) or obstacles (the canopy block of SI Sec.
+6, Eq. 51, and poles, SI Secs. 8F-8G, all solid: frictionless unilateral contact) the
+Kirchhoff equilibrium is solved (:class:`rod.Equilibrium`), warm-started from the
 previous solve. The base may rotate (SI Eqs. 53-55).
 """
 
@@ -13,18 +14,28 @@ import math
 
 import numpy as np
 
-from rod import Corner, Equilibrium, FrameIntegrator, RodError, RodShape, disk_stiffness
+from rod import (
+    Corner,
+    Equilibrium,
+    FrameIntegrator,
+    Pole,
+    RodError,
+    RodShape,
+    disk_stiffness,
+)
 
 from ._errors import SimulationError
 from ._specs import Scenario
 
-__all__ = ["StemMechanics", "EQUILIBRIUM_LOG"]
+__all__ = ["StemMechanics", "EQUILIBRIUM_LOG", "contact_summary", "obstacle"]
 
 # Largest move of any rod point between two equilibrium solves, relative to the length,
 # before the run stops: a quasi-static step at the presets' dt moves the tip < 2 %.
 _JUMP = 0.25
 
-EQUILIBRIUM_LOG = ("t", "residual", "iterations", "contact_S", "contact_force")
+EQUILIBRIUM_LOG = ("t", "residual", "iterations", "contact_S", "contact_force",
+                   "contact_count", "contact_S_min", "contact_S_max", "contact_total",
+                   "winding")
 
 
 class StemMechanics:
@@ -48,10 +59,10 @@ class StemMechanics:
         mech = sc.mechanics
         self.G = mech.self_weight
         self.g = mech.g
-        self.corners = [Corner(point=tuple(ob.point)) for ob in sc.obstacle
-                        if ob.type == "corner"]
+        self.obstacles = [obstacle(ob) for ob in sc.obstacle]
+        self.poles = [i for i, ob in enumerate(sc.obstacle) if ob.type == "pole"]
         self.equilibrium = None
-        if self.G > 0 or self.corners:
+        if self.G > 0 or self.obstacles:
             self.equilibrium = Equilibrium(S, K=disk_stiffness(mech.poisson),
                                            radius=sc.rod.radius)
         self._guess = None
@@ -60,7 +71,7 @@ class StemMechanics:
 
     @property
     def loaded(self) -> bool:
-        """Whether the equilibrium is solved (self-weight or a corner), else ``u = uhat``."""
+        """Whether the equilibrium is solved (self-weight or obstacles), else ``u = uhat``."""
         return self.equilibrium is not None
 
     def base_frame(self, t: float) -> np.ndarray:
@@ -72,14 +83,14 @@ class StemMechanics:
     def configuration(self, t: float, uhat: np.ndarray,
                       gamma: np.ndarray) -> tuple[np.ndarray, RodShape]:
         """Equilibrium curvature ``(n, 3)`` and shape at time ``t``: without loads
-        ``u = uhat``; with self-weight or a corner, the Kirchhoff equilibrium (SI Eqs.
+        ``u = uhat``; with self-weight or obstacles, the Kirchhoff equilibrium (SI Eqs.
         8-13, 51, 56), warm started from the previous solve."""
         R0 = self.base_frame(t)
         if self.equilibrium is None:
             return uhat, self.frames(uhat, gamma, base_R=R0, base_r=self.base_r)
         try:
             st = self.equilibrium.solve(uhat, gamma, self.G, self.g, R0, self.base_r,
-                                        self.corners, guess=self._guess)
+                                        self.obstacles, guess=self._guess)
         except RodError as err:
             raise SimulationError(f"equilibrium failed at t = {t:.6g}: {err}") from None
         if self._guess is not None:
@@ -95,13 +106,37 @@ class StemMechanics:
         return st.u, st.shape
 
     def record(self, t: float) -> None:
-        """Log the last equilibrium (residual, iterations, contact) at time ``t``."""
-        st = self.last
-        c = st.contact
-        self.log.append((t, st.residual, st.iterations, c.S if c else math.nan,
-                         c.force if c else math.nan))
+        """Log the last equilibrium at time ``t``: :data:`EQUILIBRIUM_LOG`."""
+        self.log.append((t, *contact_summary(self.last)))
 
     def log_table(self) -> dict[str, np.ndarray]:
         """The log as columns :data:`EQUILIBRIUM_LOG`, each ``(entries,)``."""
         log = np.array(self.log, dtype=float).reshape(-1, len(EQUILIBRIUM_LOG))
         return {k: log[:, i] for i, k in enumerate(EQUILIBRIUM_LOG)}
+
+
+def obstacle(spec):
+    """The :mod:`rod` obstacle of an obstacle spec (a resolved one: a pole has its axis)."""
+    if spec.type == "corner":
+        return Corner(point=tuple(spec.point), faces=True)
+    return Pole(point=tuple(spec.point), radius=spec.radius, axis=tuple(spec.axis),
+                length=spec.length)
+
+
+def contact_summary(st) -> tuple:
+    """``residual, iterations`` and the contact of an equilibrium state: the strongest
+    contact's ``S`` and force, then over all obstacles the count of contacts, their ``S``
+    range, the total force, and the winding angle about the pole wound most (``nan``
+    where there is no contact)."""
+    c = st.contact
+    sets = [cs for cs in (getattr(st, "contacts", None) or ()) if cs.count]
+    if sets:
+        count = sum(cs.count for cs in sets)
+        S_min = min(float(cs.S.min()) for cs in sets)
+        S_max = max(float(cs.S.max()) for cs in sets)
+        total = sum(float(cs.force.sum()) for cs in sets)
+        winding = max((cs.winding for cs in sets), key=abs)
+    else:
+        count, S_min, S_max, total, winding = 0, math.nan, math.nan, 0.0, math.nan
+    return (st.residual, st.iterations, c.S if c else math.nan, c.force if c else math.nan,
+            count, S_min, S_max, total, winding)

@@ -383,8 +383,16 @@ class Nutation:
 @dataclass(frozen=True)
 class Thigmotropism:
     """SI Eqs. 57-58 about the contact ``S_c`` at angle ``psi_c``, signal ``exp(-decay t)``
-    (SI Eq. 61); curvature frozen at the pole-limited ``khat`` when ``pole_radius`` is
-    given (SI Sec. 8F)."""
+    (SI Eq. 61).
+
+    How the stem wraps a pole, ``wrap``:
+
+    - ``"contact"`` (the default when the scenario has a pole): the curvature keeps
+      evolving and the solid pole's reaction keeps the stem outside it;
+    - ``"freeze"`` (the default with a ``pole_radius`` and no pole obstacle): the SI's
+      rule, Sec. 8F: the curvature of a node is frozen once it reaches the pole-limited
+      ``khat`` (:func:`~coupling.pole_limited_curvature`).
+    """
 
     C: float = spec_field(doc="C_thig")
     U: float = spec_field(check=positive)
@@ -397,6 +405,9 @@ class Thigmotropism:
     from_contact: bool = spec_field(False, doc="switched on at the first pole contact, with "
                                     "contact and angle taken from it; the stem below S_c "
                                     "then holds its shape (SI Sec. 8G)")
+    wrap: str | None = spec_field(None, check=one_of("contact", "freeze"),
+                                  doc="'contact': a solid pole limits the wrap; 'freeze': "
+                                      "the curvature freezes at khat (SI Sec. 8F)")
     latency: float = spec_field(0.0, check=nonnegative, doc="lag before the response starts: "
                                 "none before t = latency (counted from the stimulus' start), "
                                 "then the response to the stimulus as it was latency earlier")
@@ -414,20 +425,33 @@ STIMULI = {
 
 @dataclass(frozen=True)
 class Obstacle:
-    """A rigid obstacle: ``corner`` (the region ``x <= px, y >= py`` of SI Sec. 6, a
-    frictionless point contact solved with the rod's equilibrium) or a vertical ``pole``
-    through ``point`` of radius ``radius`` (drawn, and detected for contact events; its
-    wrapping is the SI's pole-limited curvature, Sec. 8F, not a contact force)."""
+    """A rigid, solid obstacle in the Kirchhoff equilibrium (frictionless unilateral
+    contact, :class:`rod.Equilibrium`).
+
+    - ``corner``: the canopy block ``x <= px, y >= py`` of SI Sec. 6 through ``point``:
+      its edge and both faces are solid (the SI's point contact at the corner is the
+      edge's sliding contact).
+    - ``pole``: the cylinder of radius ``radius`` (the SI's ``c``) about the line through
+      ``point`` along ``axis`` (default: vertical, against gravity), infinite, or with a
+      ``length`` the capsule over the axis segment from ``point`` (SI Secs. 8F-8G). The
+      centreline keeps at least ``radius + a`` from the axis (``a`` the rod radius).
+    """
 
     type: str = spec_field(check=one_of("corner", "pole"))
     point: Vec3 = spec_field(length=3)
     radius: float | None = spec_field(None, check=positive)
+    axis: Vec3 | None = spec_field(None, length=3, check=_nonzero3,
+                                   doc="pole: axis direction (default vertical)")
+    length: float | None = spec_field(None, check=positive,
+                                      doc="pole: length of a finite pole (default infinite)")
 
     def __post_init__(self):
         if self.type == "pole" and self.radius is None:
             raise ScenarioError("radius", "missing required key for a pole")
-        if self.type == "corner" and self.radius is not None:
-            raise ScenarioError("radius", "a corner has no radius")
+        if self.type == "corner":
+            for k in ("radius", "axis", "length"):
+                if getattr(self, k) is not None:
+                    raise ScenarioError(k, "a corner has no " + k)
 
 
 @dataclass(frozen=True)
@@ -470,6 +494,14 @@ def check_cross(sc: Scenario) -> None:
     if sc.growth.model == "uniform" and g_end <= 0:
         raise ScenarioError("growth.rate", f"gives gamma = {g_end:.3g} <= 0 by time.end")
     poles = [ob for ob in sc.obstacle if ob.type == "pole"]
+    for i, st in enumerate(sc.stimulus):
+        if isinstance(st, Thigmotropism):
+            if st.wrap == "contact" and not poles:
+                raise ScenarioError(f"stimulus.{i}.wrap", "'contact' needs a pole "
+                                    "([[obstacle]] type = 'pole')")
+            if st.wrap == "freeze" and st.pole_radius is None:
+                raise ScenarioError(f"stimulus.{i}.wrap", "'freeze' needs pole_radius (the "
+                                    "pole's c of khat = cos^2 phi/(a + c), SI Sec. 8F)")
     for i, st in enumerate(sc.stimulus):
         waits = getattr(st, "until", None) == "contact" or getattr(st, "from_contact", False)
         if waits and not poles:
@@ -539,7 +571,10 @@ def resolve(sc: Scenario) -> Scenario:
     - ``time.output_every``: ``time.end / 100``;
     - gravitropism ``r0`` and ``Q`` (:func:`section_defaults`; on a meshed section they
       wait for the mesh, whose inradius is known only once it is read);
-    - nutation ``source``: the tip, ``rod.length``.
+    - nutation ``source``: the tip, ``rod.length``;
+    - thigmotropism ``wrap``: ``"contact"`` with a pole, else ``"freeze"`` with a
+      ``pole_radius``, else none (nothing limits the curvature);
+    - a pole's ``axis``: vertical, against gravity.
 
     Idempotent; the values are those a run uses, so a resolved scenario runs the same.
     """
@@ -550,8 +585,15 @@ def resolve(sc: Scenario) -> Scenario:
             st = dataclasses.replace(st, r0=r0, Q=Q)
         elif isinstance(st, Nutation) and st.source is None:
             st = dataclasses.replace(st, source=sc.rod.length)
+        elif isinstance(st, Thigmotropism) and st.wrap is None:
+            poles = any(ob.type == "pole" for ob in sc.obstacle)
+            wrap = "contact" if poles else ("freeze" if st.pole_radius is not None else None)
+            st = dataclasses.replace(st, wrap=wrap)
         stimuli.append(st)
+    up = tuple(0.0 - float(x) for x in sc.mechanics.g)  # 0.0 - x: no -0.0 in the file
+    obstacles = tuple(dataclasses.replace(ob, axis=up) if ob.type == "pole" and ob.axis is None
+                      else ob for ob in sc.obstacle)
     time = sc.time
     if time.output_every is None:
         time = dataclasses.replace(time, output_every=time.output_interval)
-    return dataclasses.replace(sc, stimulus=tuple(stimuli), time=time)
+    return dataclasses.replace(sc, stimulus=tuple(stimuli), obstacle=obstacles, time=time)

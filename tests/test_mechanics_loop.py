@@ -88,14 +88,28 @@ def test_contact_events_need_a_pole():
         load_scenario({"time": {"end": 1.0}, "mechanics": {"poisson": 0.7}})
 
 
-def test_equilibrium_failure_is_a_simulation_error():
-    """A light straight above the canopy drives the stem into the canopy's face, which the
-    point-contact model refuses: one clear error with the time, not a traceback."""
-    from coupling import SimulationError
+# A converged contact leaves no node deeper than the equilibrium's gap tolerance (1e-9)
+# inside an obstacle; 2x that for the output frames' round-off.
+PENETRATION = 2e-9
 
-    with pytest.raises(SimulationError, match=r"equilibrium failed at t = "):
-        simulate(load_scenario("fig7de-canopy-escape",
-                               {"stimulus.0.light.position": [2.0, 4.0, 0.0]}))
+
+def test_the_canopy_block_is_solid_until_the_stem_snaps_past_its_edge():
+    """A light straight above the canopy drives the stem against the underside of the
+    block: it slides along the face to the edge (contact on the face, then the edge;
+    no node ever inside the block) and then snaps past the edge, a jump the
+    quasi-static model cannot follow: one clear error naming the time."""
+    from coupling import SimulationError
+    from rod import Corner
+
+    ov = {"stimulus.0.light.position": [2.0, 4.0, 0.0]}
+    sc = load_scenario("fig7de-canopy-escape", {**ov, "time.end": 4.6})
+    res = simulate(sc)
+    block = Corner(point=tuple(sc.obstacle[0].point), faces=True)
+    assert min(block.node_gaps(r).min() for r in res.r) > -PENETRATION
+    touching = res.equilibrium["contact_count"] > 0
+    assert touching[res.equilibrium["t"] > 2.0].all()
+    with pytest.raises(SimulationError, match=r"jumped by .* at t = 4\.6"):
+        simulate(load_scenario("fig7de-canopy-escape", ov))
 
 
 def test_heun_order_with_self_weight():
@@ -112,7 +126,8 @@ def test_mechanics_outputs(tmp_path):
     simulate(load_scenario("pole-dance", {"time.end": 3.2, "mechanics.self_weight": 0.01}),
              tmp_path)
     rows = (tmp_path / "mechanics.csv").read_text().splitlines()
-    assert rows[0] == "t,residual,iterations,contact_S,contact_force"
+    assert rows[0] == ("t,residual,iterations,contact_S,contact_force,contact_count,"
+                       "contact_S_min,contact_S_max,contact_total,winding")
     assert len(rows) == len((tmp_path / "tip.csv").read_text().splitlines())
     import json
 

@@ -14,7 +14,16 @@ from pathlib import Path
 
 import numpy as np
 
-from coupling import Frame, Result, Scenario, ScenarioError, Simulation, stem_grid
+from coupling import (
+    EQUILIBRIUM_LOG,
+    Frame,
+    Result,
+    Scenario,
+    ScenarioError,
+    Simulation,
+    contact_summary,
+    stem_grid,
+)
 from coupling import output_times as _output_times
 
 from ._scenario_io import load_scenario, scenario_to_toml
@@ -139,13 +148,13 @@ class RunWriter:
         write_pvd(self.outdir / "tissue.pvd", self._tissue_pvd)
 
     def write_mechanics(self, t: float, st) -> None:
-        """``mechanics.csv``: equilibrium residual, Newton iterations and the contact."""
+        """``mechanics.csv``: equilibrium residual, Newton iterations and the contact
+        (the strongest contact's ``S`` and force; all contacts' count, ``S`` range, total
+        force and winding angle about the pole), one row per output time."""
         if self._mech is None:
             self._mech = open(self.outdir / "mechanics.csv", "w", buffering=1)
-            self._mech.write("t,residual,iterations,contact_S,contact_force\n")
-        c = st.contact
-        row = (t, st.residual, st.iterations, c.S if c else float("nan"),
-               c.force if c else float("nan"))
+            self._mech.write(",".join(EQUILIBRIUM_LOG) + "\n")
+        row = (t, *contact_summary(st))
         self._mech.write(",".join(f"{v:.12g}" for v in row) + "\n")
 
     def write_events(self, events: list) -> None:

@@ -1,0 +1,90 @@
+"""Poles are solid in the time loop: the stem stays outside them, the first contact is
+located in time, and the stem below it holds its shape and length (SI Secs. 8F-8G)."""
+
+import numpy as np
+import pytest
+
+from coupling import ONSET_TOL, Simulation
+from rod import clearance
+from tropism import load_scenario, simulate
+
+# A converged contact leaves no node deeper than the equilibrium's gap tolerance (1e-9)
+# inside a pole; 2x that for the round-off of the output frames.
+PENETRATION = 2e-9
+
+
+def _axis_distance(res, i: int) -> np.ndarray:
+    ob = res.scenario.obstacle[0]
+    p, a = np.asarray(ob.point), np.asarray(ob.axis) / np.linalg.norm(ob.axis)
+    v = res.r[i] - p
+    v -= np.outer(v @ a, a)
+    return np.linalg.norm(v, axis=1)
+
+
+@pytest.fixture(scope="module")
+def dance():
+    return simulate(load_scenario("pole-dance", {"time.end": 3.4}))
+
+
+def test_the_pole_dance_stays_outside_and_on_the_pole(dance):
+    """Before: the centreline came within 0.060 of the axis with a + c = 0.075. Now it
+    keeps a + c at every output time, and once it touches it stays in contact."""
+    ob = dance.scenario.obstacle[0]
+    reach = ob.radius + dance.scenario.rod.radius
+    closest = np.array([_axis_distance(dance, i).min() for i in range(len(dance.t))])
+    assert closest.min() > reach - PENETRATION
+    t_c = dance.events[0]["t"]
+    log = dance.equilibrium
+    after = log["t"] > t_c + 1e-9
+    assert (log["contact_count"][after] > 0).all()
+
+
+def test_contact_onset_is_located_in_time(dance):
+    """The onset is where the clearance of the stem (its shape ignoring the pole: with no
+    weight u = uhat) crosses zero, to ONSET_TOL (a + c), wherever that falls in the step
+    grid; the located time then converges with the time step at second order (Heun).
+    (The SI reports t = 3, S_c = 0.8 for the contact from which it placed this pole; with
+    the pole there, the nutating stem first touches it earlier, at t = 2.909, S = 0.87.)"""
+    e = dance.events[0]
+    assert 2.9 < e["t"] < 2.92 and abs(e["S"] - 0.87) < 0.01
+    times = []
+    for dt in (0.01, 0.005, 0.0025):
+        sc = load_scenario("pole-dance", {"time.end": 2.95, "time.dt": dt})
+        sim = Simulation(sc)
+        sim.run()
+        times.append(sim.events[0]["t"])
+    d1, d2 = times[0] - times[1], times[1] - times[2]
+    assert abs(d2) < abs(d1) / 2.5  # order ~2: the difference shrinks ~4x per halving
+    # rerun the last to the located time and read the clearance of the free shape there
+    again = Simulation(sc)
+    again.advance_to(times[-1])
+    uhat, gamma = again.curvature_and_stretch(again.t, again.state)
+    mech = again.mechanics
+    free = mech.frames(uhat, gamma, base_R=mech.base_frame(again.t), base_r=mech.base_r)
+    poles = [mech.obstacles[i] for i in mech.poles]
+    reach = sc.obstacle[0].radius + sc.rod.radius
+    assert abs(clearance(free, poles, gamma, sc.rod.radius)) < ONSET_TOL * reach
+
+
+def test_below_the_contact_the_stem_holds_its_shape_and_length(dance):
+    """SI Sec. 8G evolves only S > S_c after contact: below it uhat and gamma stay as
+    they were at the contact (exactly), above it the stem keeps growing."""
+    t_c, S_c = dance.events[0]["t"], dance.events[0]["S"]
+    below = dance.S < S_c
+    k0 = int(np.searchsorted(dance.t, t_c))  # first output after the contact
+    assert np.array_equal(dance.gamma[k0:, below], np.broadcast_to(dance.gamma[k0, below],
+                                                                   dance.gamma[k0:, below].shape))
+    assert np.array_equal(dance.uhat[-1, below], dance.uhat[k0, below])
+    above = ~below
+    assert (dance.gamma[-1, above] > dance.gamma[k0, above] + 0.1 * (dance.t[-1] - t_c)).all()
+
+
+def test_mechanics_csv_reports_the_contact_set(tmp_path):
+    simulate(load_scenario("pole-dance", {"time.end": 3.0}), tmp_path)
+    import csv
+
+    rows = list(csv.DictReader(open(tmp_path / "mechanics.csv")))
+    last = rows[-1]
+    assert int(last["contact_count"]) >= 1
+    assert float(last["contact_S_min"]) <= float(last["contact_S_max"])
+    assert float(last["contact_total"]) >= 0.0
