@@ -1,0 +1,108 @@
+"""Where one time step of a closed-form preset goes: frames, laws, delay line, Heun, output.
+
+    python benchmarks/profile_step.py [--preset fig5-Q1-C2.5] [--repeat 15]
+
+Times each piece of ``Simulation.step`` in isolation, in-process, on a simulation warmed
+up to ``t = 2`` (the delay line filled), one BLAS thread (``threadpool_limits(1)``):
+median microseconds per call over ``--repeat`` batches, each long enough to dwarf the
+timer. The pieces are the calls the loop makes: per Heun step two stages, each
+``curvature_and_stretch`` + ``configuration`` (the frame integrator) + every law's
+``rate``; the rest of ``rates`` and of ``step`` (dict arithmetic, finiteness checks) is
+what remains of the measured totals. ``observe`` (an output time) is reported per call
+and amortised over ``time.output_every / time.dt`` steps.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+
+from threadpoolctl import threadpool_limits
+
+try:  # the loop is moving to the `tropism` package; read it where it is
+    from coupling import Simulation, load_scenario
+    from coupling._laws import Context
+except ImportError:  # pragma: no cover
+    from tropism import Simulation, load_scenario  # type: ignore[no-redef]
+    from tropism._laws import Context  # type: ignore[no-redef]
+
+
+def _interleaved_us(fns: dict, repeat: int, budget: float = 0.004) -> dict:
+    """Median microseconds per call of each ``fns[k]()``: ``repeat`` rounds, each round one
+    batch of ~``budget`` s per function in turn, so that a burst of load from other
+    processes hits every piece alike instead of one of them."""
+    k = {}
+    for name, fn in fns.items():
+        fn()
+        t0 = time.perf_counter()
+        fn()
+        k[name] = max(1, int(budget / max(time.perf_counter() - t0, 1e-7)))
+    out = {name: [] for name in fns}
+    for _ in range(repeat):
+        for name, fn in fns.items():
+            t0 = time.perf_counter()
+            for _ in range(k[name]):
+                fn()
+            out[name].append((time.perf_counter() - t0) / k[name])
+    return {name: 1e6 * statistics.median(v) for name, v in out.items()}
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--preset", default="fig5-Q1-C2.5")
+    p.add_argument("--repeat", type=int, default=41)
+    args = p.parse_args(argv)
+    sc = load_scenario(args.preset, {"output.vtk": False})
+    sim = Simulation(sc)
+    if sim.equilibrium is not None or sim.sources:
+        print("this profile is for closed-form presets without loads", file=sys.stderr)
+        return 2
+    dt = sc.time.dt
+    with threadpool_limits(1):
+        while sim.t < 2.0:
+            sim.step(dt)
+        t, y = sim.t, sim.state
+        uhat, gamma = sim.curvature_and_stretch(t, y)
+        u, shape = sim.configuration(t, uhat, gamma)
+        ctx = Context(t=t, shape=shape, u=u, uhat=uhat, gamma=gamma, accepted=False)
+        n = sim.S.size
+        fns = {
+            "step (whole Heun step)": lambda: sim.step(dt),
+            "rates (one stage)": lambda: sim.rates(t, y),
+            "  configuration (frames)": lambda: sim.configuration(t, uhat, gamma),
+            "  curvature_and_stretch": lambda: sim.curvature_and_stretch(t, y),
+        }
+        for law in sim.laws:
+            fns[f"  {type(law).__name__}.rate"] = lambda law=law: law.rate(ctx)
+            if hasattr(law, "delay"):
+                s = shape.s
+                tq = t - (s[-1] - s) / law.U
+                now = law.signal(t, shape)
+                fns["    DelayLine.sample"] = (
+                    lambda law=law, tq=tq, now=now: law.delay.sample(tq, t, now))
+                fns["    signal (tip)"] = lambda law=law: law.signal(t, shape)
+        fns["observe (per output)"] = sim.observe
+        rows = _interleaved_us(fns, args.repeat)
+    stage = rows["rates (one stage)"]
+    laws = sum(v for k, v in rows.items() if k.endswith(".rate"))
+    frames = rows["  configuration (frames)"]
+    cs = rows["  curvature_and_stretch"]
+    step = rows["step (whole Heun step)"]
+    every = max(1, round(sc.time.output_interval / dt))
+    per_step = step + rows["observe (per output)"] / every
+    print(f"{args.preset}: n = {n} nodes, dt = {dt}, scheme {sc.time.scheme}, "
+          f"one BLAS thread, median of {args.repeat} interleaved rounds")
+    print(f"{'piece':<36} {'us/call':>9}")
+    for k, v in rows.items():
+        print(f"{k:<36} {v:9.1f}")
+    print(f"{'  rest of rates (Context, zeros, dict)':<36} {stage - frames - laws - cs:9.1f}")
+    print(f"{'rest of step (Heun dicts, checks)':<36} {step - 2 * stage:9.1f}")
+    print(f"per step with an output every {every} steps: {per_step:.1f} us = "
+          f"{n / per_step:.3f} M node-steps/s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
