@@ -18,6 +18,7 @@ from ._errors import EquilibriumError as EquilibriumError
 from ._errors import RodError as RodError
 from ._frames import FrameIntegrator as FrameIntegrator
 from ._frames import RodShape as RodShape
+from ._frames import RodShapes as RodShapes
 from ._frames import frenet as frenet
 from ._lie import hat as hat
 from ._lie import prefix_compose as prefix_compose
@@ -41,6 +42,7 @@ __all__ = [
     "Proximity",
     "RodError",
     "RodShape",
+    "RodShapes",
     "disk_stiffness",
     "frenet",
     "hat",

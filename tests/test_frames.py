@@ -1,45 +1,65 @@
-"""Kinematics of the rod (SI Eqs. 3-4): exact helix, orthonormal frames, fitted orders."""
+"""Kinematics of the rod (SI Eqs. 3-4): exact helix, orthonormal frames, fitted orders.
+
+Every check runs on both paths of :class:`rod.FrameIntegrator`: the numpy reference and
+the compiled kernel (skipped where numba is not installed).
+"""
 
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from rod import FrameIntegrator, frenet, rotation_about
+from rod import FrameIntegrator, _jit, frenet, rotation_about
 
 from .analytical import clothoid, helix
 
 # A constant twist is integrated by its exact SE(3) exponential: only round-off remains,
-# ~1e-15 per segment, accumulated over ~log2(n) levels of the prefix product.
+# ~1e-15 per segment, accumulated over ~log2(n) levels of the prefix product (numpy) or
+# ~sqrt(n) .. n sequential compositions (compiled).
 ROUND_OFF = 1e-10
+
+
+@pytest.fixture(params=["numpy", "compiled"])
+def Frames(request):
+    """``FrameIntegrator`` forced onto one path."""
+    if request.param == "compiled" and not _jit.available():
+        pytest.skip(f"compiled kernel unavailable: {_jit.reason or 'disabled'}")
+    jit = request.param == "compiled"
+
+    def make(S, order=4):
+        fi = FrameIntegrator(S, order, jit=jit)
+        assert (fi._kernel() is not None) == jit
+        return fi
+
+    return make
 
 
 @pytest.mark.parametrize("order", [2, 4])
 @pytest.mark.parametrize("u", [(3.0, -1.0, 0.5), (0.0, 7.0, 0.0), (1e-9, 0.0, 0.0), (0, 0, 2.0)])
-def test_constant_curvature_gives_the_exact_helix(order, u):
+def test_constant_curvature_gives_the_exact_helix(Frames, order, u):
     S = np.linspace(0.0, 1.3, 57)
     gamma = 1.25
-    shape = FrameIntegrator(S, order)(np.tile(u, (S.size, 1)), gamma)
+    shape = Frames(S, order)(np.tile(u, (S.size, 1)), gamma)
     r, R = helix(S, u, gamma)
     assert np.abs(shape.r - r).max() < ROUND_OFF
     assert np.abs(shape.R - R).max() < ROUND_OFF
     assert np.allclose(shape.s, gamma * S, atol=ROUND_OFF)
 
 
-def test_base_frame_and_position_are_applied(rng):
+def test_base_frame_and_position_are_applied(Frames, rng):
     S = np.linspace(0.0, 1.0, 31)
     u = np.tile([0.4, 2.0, -0.3], (S.size, 1))
     R0 = rotation_about(rng.normal(size=3), 1.1)
     r0 = rng.normal(size=3)
-    shape = FrameIntegrator(S)(u, 1.0, base_R=R0, base_r=r0)
+    shape = Frames(S)(u, 1.0, base_R=R0, base_r=r0)
     r, R = helix(S, u[0])
     assert np.abs(shape.r - (r0 + r @ R0.T)).max() < ROUND_OFF
     assert np.abs(shape.R - R0 @ R).max() < ROUND_OFF
 
 
-def test_frames_stay_orthonormal(rng):
+def test_frames_stay_orthonormal(Frames, rng):
     S = np.linspace(0.0, 1.0, 401)
     u = 20 * rng.normal(size=(S.size, 3))
-    shape = FrameIntegrator(S)(u, 1.0 + rng.random(S.size))
+    shape = Frames(S)(u, 1.0 + rng.random(S.size))
     err = np.einsum("nki,nkj->nij", shape.R, shape.R) - np.eye(3)
     assert np.abs(err).max() < ROUND_OFF
     assert np.allclose(np.linalg.det(shape.R), 1.0, atol=ROUND_OFF)
@@ -50,7 +70,7 @@ def _fit_order(errors, ns):
 
 
 @pytest.mark.parametrize("order", [2, 4])
-def test_clothoid_convergence_rate(order):
+def test_clothoid_convergence_rate(Frames, order):
     """u = (0, b S, 0): tip error against the Fresnel closed form, order fitted."""
     b = 6.0
     ns = np.array([11, 21, 41, 81])
@@ -59,12 +79,12 @@ def test_clothoid_convergence_rate(order):
         S = np.linspace(0, 1.0, n)
         u = np.zeros((n, 3))
         u[:, 1] = b * S
-        errs.append(np.linalg.norm(FrameIntegrator(S, order)(u).r[-1] - clothoid(S, b)[-1]))
+        errs.append(np.linalg.norm(Frames(S, order)(u).r[-1] - clothoid(S, b)[-1]))
     assert abs(_fit_order(errs, ns - 1) - order) < 0.2
 
 
 @pytest.mark.parametrize("order", [2, 4])
-def test_3d_convergence_rate_against_an_independent_integrator(order):
+def test_3d_convergence_rate_against_an_independent_integrator(Frames, order):
     """Variable u(S) and gamma(S) in 3D, against scipy's DOP853 at rtol 1e-12."""
     uf = lambda S: np.array([np.sin(3 * S), 2 * np.cos(2 * S), S**2])  # noqa: E731
     gf = lambda S: 1 + 0.5 * S  # noqa: E731
@@ -81,7 +101,7 @@ def test_3d_convergence_rate_against_an_independent_integrator(order):
     errs = []
     for n in ns:
         S = np.linspace(0, 1.0, n)
-        shape = FrameIntegrator(S, order)(uf(S).T, gf(S))
+        shape = Frames(S, order)(uf(S).T, gf(S))
         errs.append(np.linalg.norm(shape.r[-1] - ref))
     assert abs(_fit_order(errs, ns - 1) - order) < 0.2
 

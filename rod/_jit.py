@@ -1,0 +1,60 @@
+"""When the compiled frame kernel is used: the switch, and the price of numba.
+
+numba costs a fixed start-up before the first compiled call saves anything (measured by
+``benchmarks/bench_frames.py``, 2-core Xeon VM): ``import numba`` ~0.2 s, loading the
+cached kernels and numba's first dispatch ~0.3-0.5 s more, and on a machine whose cache
+is cold (a fresh CI clone, a new numba) ~5 s of compilation, once. A short run must
+not pay that: :class:`rod.FrameIntegrator` with ``jit=None`` (the default) runs the numpy
+path first and loads the compiled kernel only after ``THRESHOLD`` node-calls, a count at
+which the numpy path has spent about the warm start-up cost (~0.5 s at n = 101: the
+ski-rental rule, at most twice the better of the two choices made in hindsight). The
+count is deterministic, so two runs of one scenario switch at the same call and agree
+bit for bit. Long runs known in advance (sweeps, fits, ensembles) pass ``jit=True``.
+
+Switches
+--------
+- the environment variable ``TROPISM_NO_JIT=1`` (read at import) and the module
+  attribute ``ENABLED`` (read at every call) turn the compiled path off everywhere;
+- numba missing, or failing to import: the numpy path, silently (``kernels()`` is
+  ``None``; ``reason`` says why).
+"""
+
+from __future__ import annotations
+
+import os
+
+__all__ = ["ENABLED", "THRESHOLD", "kernels", "available"]
+
+ENABLED: bool = os.environ.get("TROPISM_NO_JIT", "").strip().lower() not in (
+    "1", "true", "yes", "on")
+
+# Node-calls (nodes x calls) of the numpy path after which an auto integrator switches:
+# the warm start-up (~0.5 s) over the time the compiled kernel saves per node-call
+# (~1.3 us at n = 101, ~0.6 us at n = 1001), see benchmarks/bench_frames.py.
+THRESHOLD: int = 400_000
+
+_kernels = None
+_tried = False
+reason: str | None = None
+
+
+def kernels():
+    """The compiled kernel module :mod:`rod._kernels`, imported on first use; ``None`` when
+    disabled (``ENABLED`` false) or when numba cannot be imported."""
+    global _kernels, _tried, reason
+    if not ENABLED:
+        return None
+    if not _tried:
+        _tried = True
+        try:
+            from . import _kernels as k
+        except Exception as err:  # noqa: BLE001 - numba missing or broken: fall back
+            reason = f"{type(err).__name__}: {err}"
+        else:
+            _kernels = k
+    return _kernels
+
+
+def available() -> bool:
+    """Whether the compiled kernel can be used (imports numba if not done yet)."""
+    return kernels() is not None
