@@ -10,11 +10,24 @@ from ._frames import RodShape, frenet
 
 __all__ = ["Metrics", "metrics", "trapezoid"]
 
+# numpy's trapezoidal rule, the same formula as scipy.integrate.trapezoid: importing
+# scipy.integrate would cost every run ~0.1 s of start-up (it pulls in scipy.optimize,
+# scipy.linalg and scipy.special) for a three-line rule.
+_trapezoid = getattr(np, "trapezoid", None) or np.trapz  # noqa: NPY201 - numpy < 2
 
-def trapezoid(y: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """Trapezoidal rule along axis 0."""
-    dx = np.diff(x)
-    return np.tensordot(dx, 0.5 * (y[1:] + y[:-1]), axes=(0, 0))
+
+def trapezoid(y: np.ndarray, x: np.ndarray, axis: int = 0) -> np.ndarray:
+    """Trapezoidal rule ``int y dx`` along ``axis`` (default 0, the nodes), as
+    ``scipy.integrate.trapezoid(y, x, axis=axis)``.
+
+    Parameters
+    ----------
+    y
+        Samples, ``(n, ...)`` for ``axis = 0``.
+    x
+        Sample points, ``(n,)``.
+    """
+    return _trapezoid(y, x, axis=axis)
 
 
 @dataclass(frozen=True)
@@ -28,7 +41,8 @@ class Metrics:
 
 
 def metrics(shape: RodShape, u: np.ndarray, gamma: np.ndarray | float = 1.0,
-            vertical: np.ndarray = (0.0, 0.0, 1.0), floor: float = 1e-10) -> Metrics:
+            vertical: np.ndarray = (0.0, 0.0, 1.0), floor: float = 1e-10, *,
+            kappa_tau: tuple[np.ndarray, np.ndarray] | None = None) -> Metrics:
     """SI Sec. 5 metrics, integrals over the material arc length by the trapezoidal rule.
 
     - alignment ``= (1/L) int_0^L (d3 . e_z)^2 dS``;
@@ -38,20 +52,37 @@ def metrics(shape: RodShape, u: np.ndarray, gamma: np.ndarray | float = 1.0,
       no normal and contribute zero;
     - length: the current length ``l = int gamma dS``.
 
-    ``vertical`` is ``e_z`` of the alignment; pass the upward direction of the scene.
+    Parameters
+    ----------
+    shape
+        The configuration, ``n`` nodes.
+    u
+        Curvature, ``(n, 3)``.
+    gamma
+        Stretch, broadcast to ``(n,)``.
+    vertical
+        ``e_z`` of the alignment, ``(3,)``: pass the upward direction of the scene.
+    floor
+        Curvature below which the torsion is not defined (see :func:`rod.frenet`).
+    kappa_tau
+        ``frenet(S, u, gamma, floor)`` if the caller has it already (an output step
+        computes both): skips the second finite-difference pass.
     """
     S = shape.S
     L = S[-1] - S[0]
     u = np.asarray(u, dtype=float)
-    gamma = np.broadcast_to(np.asarray(gamma, dtype=float), S.shape)
     ez = np.asarray(vertical, dtype=float)
     ez = ez / np.linalg.norm(ez)
-    align = (shape.d3 @ ez) ** 2
-    kappa, tau = frenet(S, u, gamma, floor)
-    rate = tau - u[:, 2]
-    return Metrics(
-        length=float(shape.length),
-        alignment=float(trapezoid(align, S) / L),
-        curvature=float(trapezoid(kappa, S) / L),
-        torsion=float(trapezoid(rate**2, S) / L),
-    )
+    if kappa_tau is None:
+        gamma = np.broadcast_to(np.asarray(gamma, dtype=float), S.shape)
+        kappa_tau = frenet(S, u, gamma, floor)
+    kappa, tau = kappa_tau
+    f = np.empty((S.size, 3))
+    f[:, 0] = shape.d3 @ ez
+    f[:, 0] *= f[:, 0]
+    f[:, 1] = kappa
+    np.subtract(tau, u[:, 2], out=f[:, 2])
+    f[:, 2] *= f[:, 2]
+    align, curv, tors = trapezoid(f, S) / L  # one pass for the three integrals
+    return Metrics(length=float(shape.length), alignment=float(align),
+                   curvature=float(curv), torsion=float(tors))

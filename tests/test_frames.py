@@ -114,3 +114,26 @@ def test_frenet_of_a_helix():
     kappa, tau = frenet(S, u)
     assert np.allclose(kappa, k, atol=1e-12)
     assert np.abs(tau - w).max() < 1e-4  # second-order differences, h = 5e-4
+
+
+def test_frenet_torsion_is_second_order_on_a_graded_grid():
+    """The same helix on a non-uniform grid S = x^1.5: the three-point differences keep
+    second order, the edges included (fitted rate of the max torsion error)."""
+    k, w = 2.0, 5.0
+    ns = np.array([51, 101, 201, 401])
+    errs = []
+    for n in ns:
+        S = np.linspace(0, 1, n) ** 1.5
+        u = np.stack([k * np.cos(w * S), k * np.sin(w * S), np.zeros_like(S)], 1)
+        errs.append(np.abs(frenet(S, u)[1] - w).max())
+    assert abs(_fit_order(errs, ns - 1) - 2.0) < 0.2
+
+
+def test_frenet_leaves_straight_points_untwisted():
+    """Where kappa < floor the torsion is u3 (no normal), with no division warning."""
+    S = np.linspace(0, 1, 11)
+    u = np.zeros((11, 3))
+    u[:, 2] = 0.7
+    u[6:, 0] = 1.0
+    kappa, tau = frenet(S, u)
+    assert np.array_equal(tau[:5], u[:5, 2]) and np.all(np.isfinite(tau))

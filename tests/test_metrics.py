@@ -45,3 +45,28 @@ def test_straight_vertical_and_horizontal():
     R = np.array([[0.0, 0, 1], [0, 1, 0], [-1, 0, 0]])  # d3 along x
     flat = FrameIntegrator(S)(u, base_R=R)
     assert abs(metrics(flat, u).alignment) < 1e-14
+
+
+def test_trapezoid_is_the_library_rule_along_the_nodes(rng):
+    """rod.trapezoid integrates along axis 0 (the nodes) by the trapezoidal rule, the
+    rule of scipy.integrate.trapezoid: exact for a linear integrand."""
+    from scipy.integrate import trapezoid as scipy_trapezoid
+
+    from rod import trapezoid
+    from rod._metrics import trapezoid as same
+
+    assert same is trapezoid
+    x = np.sort(rng.random(17))
+    y = rng.normal(size=(17, 3))
+    assert np.allclose(trapezoid(y, x), scipy_trapezoid(y, x, axis=0), rtol=1e-14)
+    assert abs(trapezoid(2 * x + 1, x) - ((x[-1] ** 2 + x[-1]) - (x[0] ** 2 + x[0]))) < 1e-14
+
+
+def test_metrics_reuse_a_frenet_pass():
+    """Passing kappa_tau from rod.frenet gives the same metrics as computing them."""
+    from rod import frenet
+
+    S = np.linspace(0, 1, 101)
+    u = np.stack([np.cos(3 * S), 2 * np.sin(3 * S), S], 1)
+    shape = FrameIntegrator(S)(u, 1.2)
+    assert metrics(shape, u, 1.2, kappa_tau=frenet(S, u, 1.2)) == metrics(shape, u, 1.2)
