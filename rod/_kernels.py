@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from ._lie import _SMALL_ANGLE
@@ -29,15 +30,16 @@ __all__ = ["shape_into", "shapes_into", "CACHED"]
 def _jit(fn):
     """``(dispatcher, cached)``: cached on disk where numba finds a writable directory."""
     try:
-        return njit(cache=True, fastmath=False, nogil=True)(fn), True
+        return njit(cache=True, fastmath=False, nogil=True, error_model="numpy")(fn), True
     except RuntimeError:  # "no locator available": neither __pycache__ nor a user cache
-        return njit(cache=False, fastmath=False, nogil=True)(fn), False
+        return njit(cache=False, fastmath=False, nogil=True, error_model="numpy")(fn), False
 
 
-def _se3_step(w0, w1, w2, v0, v1, v2, R, r, j):
-    """``(R[j+1], r[j+1]) = (R[j], r[j]) exp((w, v))``: the SE(3) exponential (as
-    :func:`rod.se3_exp`, with the same small-angle series) composed on the right of the
-    frame of node ``j``. Indices, not row views: a view costs a reference count."""
+def _se3_exp(w0, w1, w2, v0, v1, v2):
+    """Rotation ``E`` (row-major, 9 values) and translation ``p`` (3) of the SE(3)
+    exponential of the twist ``(w, v)``: the formulas and small-angle series of
+    :func:`rod.se3_exp`, ``E = (1 - b t^2) I + b w w^T + a [w]_x``,
+    ``p = (1 - c t^2) v + b w x v + c (w . v) w``."""
     t2 = w0 * w0 + w1 * w1 + w2 * w2
     t = math.sqrt(t2)
     if t < _SMALL_ANGLE:
@@ -51,33 +53,17 @@ def _se3_step(w0, w1, w2, v0, v1, v2, R, r, j):
         b = (1.0 - math.cos(t)) / (t * t)
         c = (t - st) / (t * t * t)
     d = 1.0 - b * t2
-    # E = d I + b w w^T + a [w]_x
-    e00 = b * w0 * w0 + d
-    e11 = b * w1 * w1 + d
-    e22 = b * w2 * w2 + d
-    e01 = b * w0 * w1 - a * w2
-    e10 = b * w1 * w0 + a * w2
-    e02 = b * w0 * w2 + a * w1
-    e20 = b * w2 * w0 - a * w1
-    e12 = b * w1 * w2 - a * w0
-    e21 = b * w2 * w1 + a * w0
-    # p = (1 - c t^2) v + b w x v + c (w . v) w
     f = 1.0 - c * t2
     cwv = c * (w0 * v0 + w1 * v1 + w2 * v2)
-    p0 = f * v0 + b * (w1 * v2 - w2 * v1) + cwv * w0
-    p1 = f * v1 + b * (w2 * v0 - w0 * v2) + cwv * w1
-    p2 = f * v2 + b * (w0 * v1 - w1 * v0) + cwv * w2
-    for i in range(3):
-        x0 = R[j, i, 0]
-        x1 = R[j, i, 1]
-        x2 = R[j, i, 2]
-        R[j + 1, i, 0] = x0 * e00 + x1 * e10 + x2 * e20
-        R[j + 1, i, 1] = x0 * e01 + x1 * e11 + x2 * e21
-        R[j + 1, i, 2] = x0 * e02 + x1 * e12 + x2 * e22
-        r[j + 1, i] = r[j, i] + (x0 * p0 + x1 * p1 + x2 * p2)
+    return (b * w0 * w0 + d, b * w0 * w1 - a * w2, b * w0 * w2 + a * w1,
+            b * w1 * w0 + a * w2, b * w1 * w1 + d, b * w1 * w2 - a * w0,
+            b * w2 * w0 - a * w1, b * w2 * w1 + a * w0, b * w2 * w2 + d,
+            f * v0 + b * (w1 * v2 - w2 * v1) + cwv * w0,
+            f * v1 + b * (w2 * v0 - w0 * v2) + cwv * w1,
+            f * v2 + b * (w0 * v1 - w1 * v0) + cwv * w2)
 
 
-_se3_step = njit(inline="always", fastmath=False)(_se3_step)
+_se3_exp = njit(inline="always", fastmath=False, error_model="numpy")(_se3_exp)
 
 
 def shape_into(u, gamma, h, order, wts, first, R0, r0, s, r, R):
@@ -95,25 +81,37 @@ def shape_into(u, gamma, h, order, wts, first, R0, r0, s, r, R):
         :meth:`rod.FrameIntegrator._gauss_stencil`.
     R0, r0
         Base frame ``(3, 3)`` and position ``(3,)``.
+    s, r, R
+        Outputs: current arc length, positions and frames.
     """
     n = u.shape[0]
+    # the frame of the current node is carried in registers, T[j+1] = T[j] exp(xi_j)
+    x00, x01, x02 = R0[0, 0], R0[0, 1], R0[0, 2]
+    x10, x11, x12 = R0[1, 0], R0[1, 1], R0[1, 2]
+    x20, x21, x22 = R0[2, 0], R0[2, 1], R0[2, 2]
+    y0, y1, y2 = r0[0], r0[1], r0[2]
     R[0, :, :] = R0
     r[0, :] = r0
     s[0] = 0.0
+    q = np.empty((n, 4))  # nodal twist (gamma u, gamma): each node feeds four stencils
+    for i in range(n):
+        g = gamma[i]
+        q[i, 0] = g * u[i, 0]
+        q[i, 1] = g * u[i, 1]
+        q[i, 2] = g * u[i, 2]
+        q[i, 3] = g
     half = 0.5 * h
     # fourth-order Magnus term sqrt(3)/12 h^2 [X1, X2], as FrameIntegrator.twists
     cm = math.sqrt(3.0) / 12.0 * h * h
     acc = 0.0
     for j in range(n - 1):
         if order == 2:
-            g0 = gamma[j]
-            g1 = gamma[j + 1]
-            w0 = half * (g0 * u[j, 0] + g1 * u[j + 1, 0])
-            w1 = half * (g0 * u[j, 1] + g1 * u[j + 1, 1])
-            w2 = half * (g0 * u[j, 2] + g1 * u[j + 1, 2])
+            w0 = half * (q[j, 0] + q[j + 1, 0])
+            w1 = half * (q[j, 1] + q[j + 1, 1])
+            w2 = half * (q[j, 2] + q[j + 1, 2])
             v0 = 0.0
             v1 = 0.0
-            v2 = half * (g0 + g1)
+            v2 = half * (q[j, 3] + q[j + 1, 3])
         else:
             a0 = 0.0
             a1 = 0.0
@@ -126,27 +124,37 @@ def shape_into(u, gamma, h, order, wts, first, R0, r0, s, r, R):
             f0 = first[j]
             for k in range(4):
                 i = f0 + k
-                g = gamma[i]
-                q0 = g * u[i, 0]
-                q1 = g * u[i, 1]
-                q2 = g * u[i, 2]
                 wa = wts[j, 0, k]
                 wb = wts[j, 1, k]
-                a0 += wa * q0
-                a1 += wa * q1
-                a2 += wa * q2
-                a3 += wa * g
-                b0 += wb * q0
-                b1 += wb * q1
-                b2 += wb * q2
-                b3 += wb * g
+                a0 += wa * q[i, 0]
+                a1 += wa * q[i, 1]
+                a2 += wa * q[i, 2]
+                a3 += wa * q[i, 3]
+                b0 += wb * q[i, 0]
+                b1 += wb * q[i, 1]
+                b2 += wb * q[i, 2]
+                b3 += wb * q[i, 3]
             w0 = half * (a0 + b0) + cm * (a1 * b2 - a2 * b1)
             w1 = half * (a1 + b1) + cm * (a2 * b0 - a0 * b2)
             w2 = half * (a2 + b2) + cm * (a0 * b1 - a1 * b0)
             v0 = cm * (a1 * b3 - b1 * a3)
             v1 = -cm * (a0 * b3 - b0 * a3)
             v2 = half * (a3 + b3)
-        _se3_step(w0, w1, w2, v0, v1, v2, R, r, j)
+        e00, e01, e02, e10, e11, e12, e20, e21, e22, p0, p1, p2 = _se3_exp(
+            w0, w1, w2, v0, v1, v2)
+        y0 += x00 * p0 + x01 * p1 + x02 * p2
+        y1 += x10 * p0 + x11 * p1 + x12 * p2
+        y2 += x20 * p0 + x21 * p1 + x22 * p2
+        x00, x01, x02 = (x00 * e00 + x01 * e10 + x02 * e20, x00 * e01 + x01 * e11 + x02 * e21,
+                         x00 * e02 + x01 * e12 + x02 * e22)
+        x10, x11, x12 = (x10 * e00 + x11 * e10 + x12 * e20, x10 * e01 + x11 * e11 + x12 * e21,
+                         x10 * e02 + x11 * e12 + x12 * e22)
+        x20, x21, x22 = (x20 * e00 + x21 * e10 + x22 * e20, x20 * e01 + x21 * e11 + x22 * e21,
+                         x20 * e02 + x21 * e12 + x22 * e22)
+        R[j + 1, 0, 0], R[j + 1, 0, 1], R[j + 1, 0, 2] = x00, x01, x02
+        R[j + 1, 1, 0], R[j + 1, 1, 1], R[j + 1, 1, 2] = x10, x11, x12
+        R[j + 1, 2, 0], R[j + 1, 2, 1], R[j + 1, 2, 2] = x20, x21, x22
+        r[j + 1, 0], r[j + 1, 1], r[j + 1, 2] = y0, y1, y2
         acc += half * (gamma[j] + gamma[j + 1])
         s[j + 1] = acc
 
