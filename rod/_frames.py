@@ -132,8 +132,9 @@ class FrameIntegrator:
         for a constant twist.
     jit
         ``None`` (default): the numpy path until this integrator has done
-        :data:`rod._jit.THRESHOLD` node-calls, then the compiled kernel if numba is
-        available, so that short runs never import numba; ``True``: the compiled kernel
+        :data:`rod._jit.THRESHOLD` node-calls (``THRESHOLD_UNCACHED`` where numba has
+        no writable cache), then the compiled kernel if numba is available, so that
+        short runs never import numba; ``True``: the compiled kernel
         from the first call (when available); ``False``: always numpy. The switches of
         :mod:`rod._jit` (``TROPISM_NO_JIT=1``, ``ENABLED``) override ``None`` and ``True``.
     """
@@ -249,7 +250,8 @@ class FrameIntegrator:
         if self.jit is False or not _jit.ENABLED:
             return None
         if self._kernels is None:
-            if self.jit is None and self._work < _jit.THRESHOLD:
+            if self.jit is None and (self._work < _jit.THRESHOLD
+                                     or self._work < _jit.threshold()):
                 self._work += self.n
                 return None
             self._kernels = _jit.kernels() or False

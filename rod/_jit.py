@@ -16,14 +16,19 @@ Switches
 - the environment variable ``TROPISM_NO_JIT=1`` (read at import) and the module
   attribute ``ENABLED`` (read at every call) turn the compiled path off everywhere;
 - numba missing, or failing to import: the numpy path, silently (``kernels()`` is
-  ``None``; ``reason`` says why).
+  ``None``; ``reason`` says why);
+- no writable cache directory (a read-only install without a user cache, measured:
+  the kernels then compile in every process, ~5-10 s): an auto integrator waits for
+  ``THRESHOLD_UNCACHED`` node-calls instead. ``NUMBA_CACHE_DIR`` points numba at a
+  writable one; :func:`warm` fills the cache ahead of time (an image or CI step:
+  ``python -c "import rod._jit as j; print(j.warm())"``).
 """
 
 from __future__ import annotations
 
 import os
 
-__all__ = ["ENABLED", "THRESHOLD", "kernels", "available"]
+__all__ = ["ENABLED", "THRESHOLD", "THRESHOLD_UNCACHED", "kernels", "available", "warm"]
 
 ENABLED: bool = os.environ.get("TROPISM_NO_JIT", "").strip().lower() not in (
     "1", "true", "yes", "on")
@@ -32,6 +37,8 @@ ENABLED: bool = os.environ.get("TROPISM_NO_JIT", "").strip().lower() not in (
 # the warm start-up (~0.5 s) over the time the compiled kernel saves per node-call
 # (~1.3 us at n = 101, ~0.6 us at n = 1001), see benchmarks/bench_frames.py.
 THRESHOLD: int = 400_000
+# The same rule when every process compiles (~6 s over ~1.3 us saved per node-call).
+THRESHOLD_UNCACHED: int = 5_000_000
 
 _kernels = None
 _tried = False
@@ -58,3 +65,37 @@ def kernels():
 def available() -> bool:
     """Whether the compiled kernel can be used (imports numba if not done yet)."""
     return kernels() is not None
+
+
+def threshold() -> int:
+    """Node-calls after which an auto integrator switches, given the cache (imports
+    numba: call it only once the numpy path has done ``THRESHOLD`` node-calls)."""
+    k = kernels()
+    if k is None:
+        return THRESHOLD
+    return THRESHOLD if k.CACHED else THRESHOLD_UNCACHED
+
+
+def warm() -> dict:
+    """Compile (or load) every specialisation of the kernels now, so that later
+    processes load them from the cache; returns where the cache is.
+
+    Returns
+    -------
+    dict
+        ``{"available", "cached", "cache_dir", "reason"}``.
+    """
+    import numpy as np
+
+    from ._frames import FrameIntegrator
+
+    k = kernels()
+    if k is None:
+        return {"available": False, "cached": False, "cache_dir": None, "reason": reason}
+    for order in (2, 4):
+        fi = FrameIntegrator(np.linspace(0.0, 1.0, 5), order, jit=True)
+        fi(np.zeros((5, 3)))
+        fi.many(np.zeros((2, 5, 3)))
+    cache = getattr(k.shape_into, "_cache", None)
+    return {"available": True, "cached": bool(k.CACHED),
+            "cache_dir": getattr(cache, "cache_path", None), "reason": None}

@@ -155,3 +155,30 @@ def test_importing_rod_does_not_import_numba():
     out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True,
                          text=True)
     assert out.stdout.split() == ["False"]
+
+
+@needs_numba
+def test_without_a_cache_the_auto_integrator_waits_longer(monkeypatch):
+    """Where numba cannot cache (every process compiles) the switch comes later."""
+    import types
+
+    real = _jit.kernels()
+    monkeypatch.setattr(_jit, "_kernels", types.SimpleNamespace(
+        CACHED=False, shape_into=real.shape_into, shapes_into=real.shapes_into))
+    n = 11
+    monkeypatch.setattr(_jit, "THRESHOLD", 2 * n)
+    monkeypatch.setattr(_jit, "THRESHOLD_UNCACHED", 5 * n)
+    fi = FrameIntegrator(np.linspace(0.0, 1.0, n))
+    u = np.zeros((n, 3))
+    for _ in range(5):
+        fi(u)
+        assert fi._kernels is None
+    fi(u)
+    assert fi._kernels is not None
+
+
+def test_warm_reports_the_cache():
+    info = _jit.warm()
+    assert info["available"] == _jit.available()
+    if info["cached"]:
+        assert os.path.isdir(info["cache_dir"])
