@@ -15,6 +15,7 @@ and amortised over ``time.output_every / time.dt`` steps.
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import time
@@ -53,7 +54,15 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--preset", default="fig5-Q1-C2.5")
     p.add_argument("--repeat", type=int, default=41)
+    p.add_argument("--frames", choices=("auto", "numpy", "compiled"), default="auto",
+                   help="path of the frame integrator (auto: as a run would, from t = 0)")
     args = p.parse_args(argv)
+    from rod import _jit
+
+    if args.frames == "numpy":
+        _jit.ENABLED = False
+    elif args.frames == "compiled":
+        _jit.THRESHOLD = 0  # the auto integrator switches at its first call
     sc = load_scenario(args.preset, {"output.vtk": False})
     sim = Simulation(sc)
     if sim.equilibrium is not None or sim.sources:
@@ -93,7 +102,8 @@ def main(argv=None) -> int:
     every = max(1, round(sc.time.output_interval / dt))
     per_step = step + rows["observe (per output)"] / every
     print(f"{args.preset}: n = {n} nodes, dt = {dt}, scheme {sc.time.scheme}, "
-          f"one BLAS thread, median of {args.repeat} interleaved rounds")
+          f"frames {args.frames}, one BLAS thread, median of {args.repeat} interleaved "
+          f"rounds, load average {os.getloadavg()[0]:.1f}")
     print(f"{'piece':<36} {'us/call':>9}")
     for k, v in rows.items():
         print(f"{k:<36} {v:9.1f}")

@@ -164,6 +164,13 @@ class FrameIntegrator:
         else:  # unused by the order-2 kernel; same types, so one compiled specialisation
             self._first, self._wts = np.zeros(0, dtype=np.int64), np.zeros((0, 2, 4))
 
+    def __getstate__(self) -> dict:
+        # a module does not pickle (dask ships integrators between processes): the
+        # receiving process looks the kernel up again at its next call
+        state = self.__dict__.copy()
+        state["_kernels"] = None
+        return state
+
     @staticmethod
     def _gauss_stencil(n: int) -> tuple[np.ndarray, np.ndarray]:
         """Cubic Lagrange stencils of the two Gauss points of every segment.

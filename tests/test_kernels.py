@@ -182,3 +182,15 @@ def test_warm_reports_the_cache():
     assert info["available"] == _jit.available()
     if info["cached"]:
         assert os.path.isdir(info["cache_dir"])
+
+
+def test_an_integrator_pickles_after_it_switched(rng):
+    """Sweeps ship integrators between processes: the kernel is looked up again."""
+    import pickle
+
+    n = 12
+    fi = FrameIntegrator(np.linspace(0.0, 1.0, n), jit=True)
+    u = rng.normal(size=(n, 3))
+    before = fi(u)
+    again = pickle.loads(pickle.dumps(fi))
+    _assert_same(again(u), before, n)
