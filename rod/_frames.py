@@ -346,21 +346,17 @@ class FrameIntegrator:
         if u.ndim != 3 or u.shape[1:] != (self.n, 3):
             raise ValueError(f"u must have shape (B, {self.n}, 3), not {u.shape}")
         B = u.shape[0]
-        gamma = np.broadcast_to(np.asarray(gamma, dtype=float), (B, self.n))
-        R0 = np.broadcast_to(np.eye(3) if base_R is None else np.asarray(base_R, float),
-                             (B, 3, 3))
-        r0 = np.broadcast_to(np.zeros(3) if base_r is None else np.asarray(base_r, float),
-                             (B, 3))
         k = self._kernel()
-        if k is not None:
-            s = np.empty((B, self.n))
-            r = np.empty((B, self.n, 3))
-            R = np.empty((B, self.n, 3, 3))
-            k.shapes_into(np.ascontiguousarray(u), np.ascontiguousarray(gamma), self.h,
-                          self.order, self._wts, self._first, np.ascontiguousarray(R0),
-                          np.ascontiguousarray(r0), s, r, R)
-            return RodShapes(S=self.S, s=s, r=r, R=R)
-        return self.many_reference(u, gamma, R0, r0)
+        if k is None:
+            return self.many_reference(u, gamma, base_R, base_r)
+        s = np.empty((B, self.n))
+        r = np.empty((B, self.n, 3))
+        R = np.empty((B, self.n, 3, 3))
+        k.shapes_into(_c64(u, (B, self.n, 3), "u"), _c64(gamma, (B, self.n), "gamma"),
+                      self.h, self.order, self._wts, self._first,
+                      _c64(_EYE3 if base_R is None else base_R, (B, 3, 3), "base_R"),
+                      _c64(_ZERO3 if base_r is None else base_r, (B, 3), "base_r"), s, r, R)
+        return RodShapes(S=self.S, s=s, r=r, R=R)
 
     def many_reference(
         self,
