@@ -20,6 +20,7 @@ from ._errors import EquilibriumError as EquilibriumError
 from ._errors import RodError as RodError
 from ._frames import FrameIntegrator as FrameIntegrator
 from ._frames import RodShape as RodShape
+from ._frames import RodShapes as RodShapes
 from ._frames import frenet as frenet
 from ._lie import rodrigues as rodrigues
 from ._lie import rotation_about as rotation_about
@@ -43,6 +44,7 @@ __all__ = [
     "Proximity",
     "RodError",
     "RodShape",
+    "RodShapes",
     "clearance",
     "disk_stiffness",
     "frenet",
