@@ -29,7 +29,7 @@ from . import _jit
 from ._frenet import frenet as frenet  # re-exported: rod._frames.frenet predates _frenet
 from ._lie import cross, prefix_compose, se3_exp
 
-__all__ = ["RodShape", "RodShapes", "FrameIntegrator", "frenet"]
+__all__ = ["RodShape", "RodShapes", "FrameIntegrator", "frenet", "warm"]
 
 _SQRT3 = np.sqrt(3.0)
 # Gauss-Legendre points of [0, 1], used by the fourth-order Magnus step.
@@ -399,3 +399,24 @@ def _c64(x, shape: tuple, name: str) -> np.ndarray:
         return np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=float), shape))
     except ValueError:
         raise ValueError(f"{name} must broadcast to {shape}, not {np.shape(x)}") from None
+
+
+def warm() -> dict:
+    """Compile (or load) every specialisation of the kernels now, so that later
+    processes load them from the cache; returns where the cache is.
+
+    Returns
+    -------
+    dict
+        ``{"available", "cached", "cache_dir", "reason"}``.
+    """
+    k = _jit.kernels()
+    if k is None:
+        return {"available": False, "cached": False, "cache_dir": None, "reason": _jit.reason}
+    for order in (2, 4):
+        fi = FrameIntegrator(np.linspace(0.0, 1.0, 5), order, jit=True)
+        fi(np.zeros((5, 3)))
+        fi.many(np.zeros((2, 5, 3)))
+    cache = getattr(k.shape_into, "_cache", None)
+    return {"available": True, "cached": bool(k.CACHED),
+            "cache_dir": getattr(cache, "cache_path", None), "reason": None}

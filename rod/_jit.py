@@ -21,14 +21,14 @@ Switches
   the kernels then compile in every process, ~5-10 s): an auto integrator waits for
   ``THRESHOLD_UNCACHED`` node-calls instead. ``NUMBA_CACHE_DIR`` points numba at a
   writable one; :func:`warm` fills the cache ahead of time (an image or CI step:
-  ``python -c "import rod._jit as j; print(j.warm())"``).
+  ``python -c "import rod._frames as f; print(f.warm())"``).
 """
 
 from __future__ import annotations
 
 import os
 
-__all__ = ["ENABLED", "THRESHOLD", "THRESHOLD_UNCACHED", "kernels", "available", "warm"]
+__all__ = ["ENABLED", "THRESHOLD", "THRESHOLD_UNCACHED", "kernels", "available"]
 
 ENABLED: bool = os.environ.get("TROPISM_NO_JIT", "").strip().lower() not in (
     "1", "true", "yes", "on")
@@ -74,28 +74,3 @@ def threshold() -> int:
     if k is None:
         return THRESHOLD
     return THRESHOLD if k.CACHED else THRESHOLD_UNCACHED
-
-
-def warm() -> dict:
-    """Compile (or load) every specialisation of the kernels now, so that later
-    processes load them from the cache; returns where the cache is.
-
-    Returns
-    -------
-    dict
-        ``{"available", "cached", "cache_dir", "reason"}``.
-    """
-    import numpy as np
-
-    from ._frames import FrameIntegrator
-
-    k = kernels()
-    if k is None:
-        return {"available": False, "cached": False, "cache_dir": None, "reason": reason}
-    for order in (2, 4):
-        fi = FrameIntegrator(np.linspace(0.0, 1.0, 5), order, jit=True)
-        fi(np.zeros((5, 3)))
-        fi.many(np.zeros((2, 5, 3)))
-    cache = getattr(k.shape_into, "_cache", None)
-    return {"available": True, "cached": bool(k.CACHED),
-            "cache_dir": getattr(cache, "cache_path", None), "reason": None}

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from rod import FrameIntegrator, RodShapes, _jit, rotation_about
+from rod._frames import warm
 
 EPS = np.finfo(float).eps
 
@@ -178,7 +179,7 @@ def test_without_a_cache_the_auto_integrator_waits_longer(monkeypatch):
 
 
 def test_warm_reports_the_cache():
-    info = _jit.warm()
+    info = warm()
     assert info["available"] == _jit.available()
     if info["cached"]:
         assert os.path.isdir(info["cache_dir"])

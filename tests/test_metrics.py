@@ -48,14 +48,12 @@ def test_straight_vertical_and_horizontal():
 
 
 def test_trapezoid_is_the_library_rule_along_the_nodes(rng):
-    """rod.trapezoid integrates along axis 0 (the nodes) by the trapezoidal rule, the
+    """rod._metrics.trapezoid integrates along axis 0 (the nodes) by the trapezoidal rule, the
     rule of scipy.integrate.trapezoid: exact for a linear integrand."""
     from scipy.integrate import trapezoid as scipy_trapezoid
 
-    from rod import trapezoid
-    from rod._metrics import trapezoid as same
+    from rod._metrics import trapezoid
 
-    assert same is trapezoid
     x = np.sort(rng.random(17))
     y = rng.normal(size=(17, 3))
     assert np.allclose(trapezoid(y, x), scipy_trapezoid(y, x, axis=0), rtol=1e-14)
