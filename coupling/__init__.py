@@ -53,6 +53,9 @@ from ._specs import inradius as inradius
 from ._specs import resolve as resolve
 from ._specs import section_defaults as section_defaults
 from ._stem import stem_grid as stem_grid
+from ._tables import scenario_table as scenario_table
+from ._tables import scenario_toml as scenario_toml
+from ._tables import to_table as to_table
 
 # The FEM sources import scikit-fem (through tissue): loaded on first use only, so that a
 # closed-form run starts fast.
@@ -113,7 +116,10 @@ __all__ = [
     "output_times",
     "pole_limited_curvature",
     "resolve",
+    "scenario_table",
+    "scenario_toml",
     "section_defaults",
     "stem_grid",
     "tip_growth_rate",
+    "to_table",
 ]

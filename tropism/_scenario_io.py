@@ -17,11 +17,18 @@ import sys
 from importlib import resources
 from pathlib import Path
 
-import tomli_w
+from coupling import (
+    STIMULI,
+    Obstacle,
+    Scenario,
+    ScenarioError,
+    check_cross,
+    resolve,
+    scenario_toml,
+)
+from coupling import scenario_table as _scenario_table
 
-from coupling import STIMULI, Obstacle, Scenario, ScenarioError, check_cross, resolve
-
-from ._schema import build, to_table
+from ._schema import build
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -181,19 +188,11 @@ def load_scenario(source: str | os.PathLike | dict | Scenario,
 
 
 def scenario_table(sc: Scenario) -> dict:
-    """The resolved table of a scenario: every key with its value, defaults included."""
-    sc = resolve(sc)
-    table = to_table(sc)
-    # the discriminating "type" first, for the reader
-    table["stimulus"] = [{"type": st.type, **to_table(st)} for st in sc.stimulus]
-    table["obstacle"] = [to_table(ob) for ob in sc.obstacle]
-    if not table["obstacle"]:
-        del table["obstacle"]
-    if not table["stimulus"]:
-        del table["stimulus"]
-    return table
+    """The resolved table of a scenario: every key with its value, defaults included
+    (:func:`coupling.scenario_table`)."""
+    return _scenario_table(sc)
 
 
 def scenario_to_toml(sc: Scenario) -> str:
     """TOML text of the resolved scenario (loading it gives an equal :class:`Scenario`)."""
-    return tomli_w.dumps(scenario_table(sc))
+    return scenario_toml(sc)

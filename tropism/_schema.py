@@ -4,7 +4,8 @@ Each field of a spec dataclass declares its type in the annotation and, in its m
 an optional check (``positive``, ``at_least(3)``, ``one_of(...)``; see
 :mod:`coupling._fields`). ``build`` walks a table, refuses unknown keys (suggesting the
 nearest known one), missing required keys, wrong types, NaN and infinities, and returns
-the dataclass; ``to_table`` writes it back with every default filled in.
+the dataclass; ``to_table`` (the model's own, :mod:`coupling._tables`, re-exported here)
+writes it back with every default filled in.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import typing
 from collections.abc import Mapping
 from typing import Any
 
-from coupling import ScenarioError
+from coupling import ScenarioError, to_table
 
 __all__ = ["build", "to_table"]
 
@@ -121,24 +122,3 @@ def build(cls, table: Mapping, prefix: str = ""):
         if prefix:
             raise ScenarioError(_join(prefix, err.key), err.detail) from None
         raise
-
-
-def to_table(obj) -> dict:
-    """The TOML table of a spec dataclass, defaults included, ``None`` values left out."""
-    out = {}
-    for f in dataclasses.fields(obj):
-        if not f.init:
-            continue
-        value = getattr(obj, f.name)
-        if value is None:
-            continue
-        out[_key(f)] = _plain(value)
-    return out
-
-
-def _plain(value):
-    if dataclasses.is_dataclass(value):
-        return to_table(value)
-    if isinstance(value, tuple):
-        return [_plain(v) for v in value]
-    return value
