@@ -1,0 +1,93 @@
+"""Data out: Result.to_xarray / to_dataframe round-trip through netCDF, CSV and Parquet,
+and `tropism export` writes what they hold; repr(Result) is one short line."""
+
+import numpy as np
+import pytest
+
+from tropism import load_run, load_scenario, simulate
+from tropism._scenario_io import tomllib
+
+xr = pytest.importorskip("xarray")
+pd = pytest.importorskip("pandas")
+
+
+@pytest.fixture(scope="module")
+def run_folder(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run")
+    res = simulate(load_scenario("fig8a-nutation", {"time.end": 1.0, "rod.nodes": 41}), out)
+    return out, res
+
+
+def test_dataset_layout(run_folder):
+    _, res = run_folder
+    ds = res.to_xarray()
+    m, n = len(res.t), res.S.size
+    assert dict(ds.sizes) == {"t": m, "S": n, "xyz": 3}
+    for k in ("r", "d1", "d2", "d3", "u", "uhat"):
+        assert ds[k].dims == ("t", "S", "xyz")
+    for k in ("s", "gamma", "kappa", "tau"):
+        assert ds[k].dims == ("t", "S")
+    for k in ("length", "alignment", "curvature", "torsion"):
+        assert ds[k].dims == ("t",)
+    # the frame's columns are the directors: R[..., :, j] is d_{j+1}
+    assert np.array_equal(ds["d3"].values, res.R[..., 2])
+    assert np.array_equal(ds["r"].sel(S=res.S[-1]).values, res.tip)
+    assert ds.attrs["name"] == "fig8a-nutation"
+    assert ds.attrs["version"]
+
+
+def test_netcdf_round_trip(run_folder, tmp_path):
+    """Values written and read back are equal (float64 throughout, no tolerance), and the
+    scenario attribute reloads to the same Scenario."""
+    _, res = run_folder
+    ds = res.to_xarray()
+    path = tmp_path / "run.nc"
+    ds.to_netcdf(path)
+    with xr.open_dataset(path) as back:
+        back.load()
+    for k in ds.data_vars:
+        assert np.array_equal(back[k].values, ds[k].values), k
+    assert np.array_equal(back["t"].values, res.t)
+    assert list(back["xyz"].values) == ["x", "y", "z"]
+    again = load_scenario(tomllib.loads(back.attrs["scenario"]))
+    assert again == res.scenario
+
+
+def test_loaded_run_exports_the_same(run_folder):
+    """A run folder read back (load_run) gives the same dataset as the run in memory, up
+    to the 12 significant digits of the CSV metrics (the VTK arrays are exact)."""
+    out, res = run_folder
+    a, b = res.to_xarray(), load_run(out).to_xarray()
+    for k in ("r", "d3", "u", "kappa"):
+        assert np.array_equal(a[k].values, b[k].values), k
+    assert np.allclose(a["curvature"].values, b["curvature"].values, rtol=1e-11)
+    assert a.attrs["scenario"] == b.attrs["scenario"]
+
+
+def test_dataframe_is_the_tip_and_metrics_table(run_folder):
+    out, res = run_folder
+    df = res.to_dataframe()
+    assert list(df.columns) == ["t", "x", "y", "z", "d3x", "d3y", "d3z", "length",
+                                "alignment", "curvature", "torsion"]
+    assert len(df) == len(res.t)
+    tip = np.genfromtxt(out / "tip.csv", delimiter=",", names=True)
+    # tip.csv holds 12 significant digits
+    assert np.allclose(df["x"], tip["x"], rtol=1e-11, atol=1e-13)
+    assert np.allclose(df["d3z"], tip["d3z"], rtol=1e-11, atol=1e-13)
+
+
+def test_equilibrium_log_is_exported():
+    res = simulate(load_scenario("fig7-G0.25-Cgrav1", {"time.end": 0.2, "rod.nodes": 21}))
+    ds = res.to_xarray()
+    assert ds["residual"].dims == ("step",)
+    assert ds.sizes["step"] == res.equilibrium["t"].size
+
+
+def test_repr_is_short(run_folder):
+    _, res = run_folder
+    text = repr(res)
+    assert len(text) < 200 and "\n" not in text
+    m = len(res.t)
+    assert text.startswith(f"Result('fig8a-nutation', {m} times in [0, 1], 41 nodes, closed-form")
+    assert "tip at t=1:" in text
+    assert "<table>" in res._repr_html_()
