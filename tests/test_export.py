@@ -91,3 +91,17 @@ def test_repr_is_short(run_folder):
     assert text.startswith(f"Result('fig8a-nutation', {m} times in [0, 1], 41 nodes, closed-form")
     assert "tip at t=1:" in text
     assert "<table>" in res._repr_html_()
+def test_export_command(run_folder, tmp_path):
+    from tropism.cli import main
+
+    out, res = run_folder
+    assert main(["export", str(out), "--format", "netcdf", "-o", str(tmp_path / "a.nc")]) == 0
+    with xr.open_dataset(tmp_path / "a.nc") as ds:
+        assert np.array_equal(ds["r"].values, load_run(out).r)
+    assert main(["export", str(out), "--format", "csv", "-o", str(tmp_path / "a.csv")]) == 0
+    df = pd.read_csv(tmp_path / "a.csv")
+    assert np.allclose(df["curvature"], res.metrics["curvature"], rtol=1e-11)
+    pytest.importorskip("pyarrow")
+    assert main(["export", str(out), "--format", "parquet"]) == 0
+    back = pd.read_parquet(out / "fig8a-nutation.parquet")
+    assert np.array_equal(back["t"].values, load_run(out).t)

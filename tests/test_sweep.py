@@ -78,3 +78,18 @@ def test_bad_point_is_refused_up_front(tmp_path):
     f.write_text('scenario = "fig8a-nutation"\n[grid]\n"stimulus.0.U" = [1.0, 0.0]\n')
     with pytest.raises(ScenarioError, match=r"point 1 .*stimulus\.0\.U"):
         load_sweep(f)
+
+
+def test_local_cluster_serves_a_dashboard_on_a_free_port():
+    """With bokeh installed the sweep's LocalCluster has a dashboard, and its address is
+    what the sweep prints when it starts."""
+    pytest.importorskip("bokeh")
+    from tropism.sweep import _client, dashboard_address
+
+    client, cluster = _client(None, 1)
+    try:
+        link = dashboard_address(client)
+        assert link is not None and link.startswith("http://") and ":8787/" not in link
+    finally:
+        client.close()
+        cluster.close()

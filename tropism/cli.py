@@ -1,5 +1,6 @@
-"""The ``tropism`` command (see the contract): run, presets, show, plot, render,
-sweep.
+"""The ``tropism`` command: run, validate, presets, show, plot, render, export, sweep,
+section. Bare ``tropism`` prints the usage and the commands (exit status 2); every
+command's help (``tropism COMMAND -h``) ends with examples.
 
 User errors print one line ``tropism: error: ...`` and exit with status 2; a run that
 cannot be completed exits with status 1 after keeping what it wrote. Never a traceback
@@ -24,6 +25,15 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
+def _num(v: float) -> str:
+    """4 significant digits; round-off (``|v| < 1e-9``, nondimensional O(1) values) as 0."""
+    v = float(v)
+    return "0" if abs(v) < 1e-9 else f"{v:.4g}"
+
+
+# -- the commands -------------------------------------------------------------------------
+
+
 def _cmd_run(args) -> int:
     from ._api import simulate
     from ._scenario_io import load_scenario
@@ -33,16 +43,58 @@ def _cmd_run(args) -> int:
     progress = False if args.quiet else args.progress
     res = simulate(sc, out, progress=progress)
     if not args.quiet:
-        tip = res.tip[-1]
-        print(f"{sc.name}: t = {res.t[-1]:.6g}, tip = ({tip[0]:.6g}, {tip[1]:.6g}, "
-              f"{tip[2]:.6g}), {len(res.t)} output times -> {out}")
+        tip = ", ".join(_num(v) for v in res.tip[-1])
+        print(f"{sc.name}: t = {_num(res.t[-1])}, tip = ({tip}), {len(res.t)} output times "
+              f"-> {out}")
+    return 0
+
+
+def _summary(sc) -> str:
+    """One line: what a scenario will run."""
+    from coupling import output_times
+
+    n_out = len(output_times(sc.time.end, sc.time.output_interval))
+    mode = sc.transport.model
+    if mode == "fem":
+        mode += f" (D = {_num(sc.transport.D)})"
+    stimuli = ", ".join(st.type for st in sc.stimulus) or "no stimulus"
+    extra = ""
+    if sc.obstacle:
+        extra = ", " + ", ".join(ob.type for ob in sc.obstacle)
+    if sc.mechanics.self_weight:
+        extra += f", self-weight G = {_num(sc.mechanics.self_weight)}"
+    return (f"{mode}; {stimuli}{extra}; t in [0, {_num(sc.time.end)}], dt "
+            f"{_num(sc.time.dt)}, {n_out} output times; {sc.rod.nodes} nodes")
+
+
+def _cmd_validate(args) -> int:
+    from ._scenario_io import load_scenario
+
+    sc = load_scenario(args.scenario, args.set)
+    if sc.transport.model == "fem" and sc.rod.section.shape == "mesh":
+        from coupling import build_section
+
+        build_section(sc)  # reads the mesh file: a missing or bad mesh is named now
+    name = "" if sc.name == args.scenario else f" (scenario {sc.name!r})"
+    print(f"{args.scenario}: ok{name}: {_summary(sc)}")
     return 0
 
 
 def _cmd_presets(args) -> int:
+    import fnmatch
+
     from ._scenario_io import preset_description, preset_names
 
     names = preset_names()
+    if args.pattern:
+        pat = args.pattern.lower()
+        glob = any(c in pat for c in "*?[")
+        names = [n for n in names
+                 if (fnmatch.fnmatchcase(n.lower(), pat) if glob else
+                     pat in n.lower() or pat in preset_description(n).lower())]
+        if not names:
+            raise ScenarioError("pattern", f"no preset matches {args.pattern!r}; "
+                                           "'tropism presets' lists them all")
     width = max(map(len, names))
     for name in names:
         print(f"{name:<{width}}  {preset_description(name)}")
@@ -53,9 +105,12 @@ def _cmd_show(args) -> int:
     from ._scenario_io import load_scenario, preset_text, scenario_to_toml
 
     if args.resolved:
-        sys.stdout.write(scenario_to_toml(load_scenario(args.preset)))
-    else:
-        sys.stdout.write(preset_text(args.preset))
+        sys.stdout.write(scenario_to_toml(load_scenario(args.scenario, args.set)))
+        return 0
+    if args.set:
+        raise ScenarioError("--set", "shows its effect with --resolved only")
+    path = Path(args.scenario)
+    sys.stdout.write(path.read_text() if path.is_file() else preset_text(args.scenario))
     return 0
 
 
@@ -87,6 +142,15 @@ def _cmd_render(args) -> int:
     return 0
 
 
+def _cmd_export(args) -> int:
+    from ._export import export_result
+    from ._run_folder import load_run
+
+    path = export_result(load_run(args.run), args.format, args.output)
+    print(f"{args.format} -> {path}")
+    return 0
+
+
 def _cmd_sweep(args) -> int:
     from .sweep import load_sweep, run_sweep
 
@@ -97,61 +161,181 @@ def _cmd_sweep(args) -> int:
     return 0
 
 
+def _usage(parser: argparse.ArgumentParser) -> int:
+    """Bare ``tropism``: the usage and the list of commands on stdout, exit status 2 (a
+    command is required; 2 as for every usage error)."""
+    parser.print_help()
+    return 2
+
+
+# -- the parser ---------------------------------------------------------------------------
+
+
+class _PrintExample(argparse.Action):
+    """``--example``: print a commented template file and exit 0 (as ``--version`` does,
+    before the positional arguments are checked)."""
+
+    def __init__(self, option_strings, template, dest=argparse.SUPPRESS,
+                 default=argparse.SUPPRESS, help=None):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+        self.template = template
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        sys.stdout.write(self.template())
+        parser.exit(0)
+
+
+def add_example_option(parser: argparse.ArgumentParser, template, what: str) -> None:
+    """Give a subcommand that reads a file format (``sweep``; ``fit``) an ``--example``
+    option printing ``template()``, a commented file to start from."""
+    parser.add_argument("--example", action=_PrintExample, template=template,
+                        help=f"print a commented {what} file to start from, and exit")
+
+
+def _examples(*lines: str) -> str:
+    return "examples:\n" + "\n".join(f"  {line}" for line in lines)
+
+
+def add_command(sub, name: str, help: str, examples: tuple[str, ...],
+                description: str | None = None) -> argparse.ArgumentParser:
+    """A subcommand whose help ends with its examples."""
+    return sub.add_parser(name, help=help, description=description or help[0].upper()
+                          + help[1:] + ".", epilog=_examples(*examples),
+                          formatter_class=argparse.RawDescriptionHelpFormatter)
+
+
+def _add_set(parser) -> None:
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a key, e.g. --set stimulus.0.C=2.5 (repeatable; "
+                             "dotted keys, list entries by index)")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="tropism", description="Plant tropism: a growing Kirchhoff rod driven "
-                                            "by auxin transport.")
     from . import __version__
 
-    p.add_argument("--version", action="version", version=f"tropism {__version__}")
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    p = _Parser(prog="tropism",
+                description="Plant tropism: a growing Kirchhoff rod driven by auxin transport "
+                            "(Moulton, Oliveri & Goriely, PNAS 2020). All quantities are "
+                            "nondimensional.",
+                epilog="Run 'tropism COMMAND -h' for a command's options and examples.\n\n"
+                       + _examples("tropism presets light",
+                                   "tropism run fig5-Q1-C2.5 -o runs/fig5",
+                                   "tropism plot runs/fig5 && tropism render runs/fig5"),
+                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--version", action="version", version=f"tropism {__version__}",
+                   help="print the version and exit")
+    p.set_defaults(func=lambda args: _usage(p))
+    sub = p.add_subparsers(dest="command", title="commands", metavar="COMMAND",
+                           parser_class=_Parser)
 
-    r = sub.add_parser("run", help="run a scenario file or a preset")
-    r.add_argument("scenario", help="a .toml scenario file or a preset name")
+    r = add_command(sub, "run", "run a scenario file or a preset into a run folder", (
+        "tropism run fig5-Q1-C2.5                 # a preset, into runs/fig5-Q1-C2.5",
+        "tropism run my.toml -o runs/my --set time.end=5",
+        "tropism run fig5-Q1-C2.5 --set transport.model=fem --set transport.D=1e-5"))
+    r.add_argument("scenario", help="a .toml scenario file or a preset name "
+                                    "('tropism presets' lists them)")
     r.add_argument("-o", "--output", help="output folder (default runs/NAME)")
-    r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a key, e.g. --set stimulus.0.C=2.5 (repeatable)")
+    _add_set(r)
     r.add_argument("-q", "--quiet", action="store_true", help="no progress, no summary")
     r.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="a progress bar (steps, rate, time left); default: on a terminal, "
                         "for runs longer than 2 s")
     r.set_defaults(func=_cmd_run)
 
-    ps = sub.add_parser("presets", help="list the presets (one per SI figure panel / movie)")
+    v = add_command(sub, "validate", "check a scenario without running it", (
+        "tropism validate my.toml",
+        "tropism validate fig5-Q1-C2.5 --set transport.model=fem --set transport.D=1e-4"),
+        description="Check a scenario without running it: parse, validate every key and "
+                    "resolve the defaults (in fem mode with a mesh section, read the mesh). "
+                    "Prints one line and exits 0 when it is good; one line naming the key "
+                    "and exit status 2 when it is not.")
+    v.add_argument("scenario", help="a .toml scenario file or a preset name")
+    _add_set(v)
+    v.set_defaults(func=_cmd_validate)
+
+    ps = add_command(sub, "presets", "list the presets (one per SI figure panel and movie)", (
+        "tropism presets",
+        "tropism presets nutation          # name or description contains 'nutation'",
+        "tropism presets 'fig8?-*'         # a glob on the name"))
+    ps.add_argument("pattern", nargs="?",
+                    help="only presets whose name or description contains PATTERN "
+                         "(case-insensitive), or whose name matches it as a glob (*, ?, [])")
     ps.set_defaults(func=_cmd_presets)
 
-    sh = sub.add_parser("show", help="print a preset's TOML")
-    sh.add_argument("preset")
+    sh = add_command(sub, "show", "print a scenario's TOML (a preset or a file)", (
+        "tropism show fig4-s2-C1",
+        "tropism show fig4-s2-C1 --resolved > my.toml   # every default filled in",
+        "tropism show my.toml --resolved --set time.end=2"))
+    sh.add_argument("scenario", help="a preset name or a .toml scenario file")
     sh.add_argument("--resolved", action="store_true",
-                    help="with every default filled in")
+                    help="print the validated scenario with every default filled in (what "
+                         "a run writes to scenario.toml)")
+    _add_set(sh)
     sh.set_defaults(func=_cmd_show)
-    pl = sub.add_parser("plot", help="figures of a finished run (PNG and PDF)")
+
+    pl = add_command(sub, "plot", "figures of a finished run (PNG and PDF)", (
+        "tropism plot runs/fig4",
+        "tropism plot runs/fig8a --times 0 2.5 5 --format svg"))
     pl.add_argument("run", help="a run folder (written by tropism run)")
     pl.add_argument("-o", "--output", help="folder for the figures (default RUN/plots)")
-    pl.add_argument("--times", type=float, nargs="+", help="output times of the shapes")
-    pl.add_argument("--format", nargs="+", default=["png", "pdf"], choices=["png", "pdf", "svg"])
+    pl.add_argument("--times", type=float, nargs="+", metavar="T",
+                    help="output times of the shapes drawn (default: six, evenly spread)")
+    pl.add_argument("--format", nargs="+", default=["png", "pdf"],
+                    choices=["png", "pdf", "svg"], help="file formats (default png pdf)")
     pl.set_defaults(func=_cmd_plot)
 
-    rd = sub.add_parser("render", help="3D still and movie of a run (pyvista, off screen)")
+    rd = add_command(sub, "render", "3D still and movie of a run (pyvista, off screen)", (
+        "tropism render runs/fig5-Q1-C2.5",
+        "tropism render runs/fig5 --no-movie --size 1200 900",
+        "tropism render runs/fem --color auxin"))
     rd.add_argument("run", help="a run folder (written by tropism run)")
     rd.add_argument("-o", "--output", help="folder (default RUN/render)")
-    rd.add_argument("--color", default="kappa", help="point array on the tube (kappa, tau, "
-                                                     "gamma, S) or, in fem mode, on the 3D "
-                                                     "stem (auxin, g)")
-    rd.add_argument("--size", type=int, nargs=2, default=[800, 600], metavar=("W", "H"))
-    rd.add_argument("--fps", type=int, default=15)
-    rd.add_argument("--movie-format", default="gif", choices=["gif", "mp4"])
+    rd.add_argument("--color", default="kappa",
+                    help="point array on the tube (kappa, tau, gamma, S) or, in fem mode, on "
+                         "the 3D stem (auxin, g); default kappa")
+    rd.add_argument("--size", type=int, nargs=2, default=[800, 600], metavar=("W", "H"),
+                    help="image size in pixels (default 800 600)")
+    rd.add_argument("--fps", type=int, default=15, help="movie frames per second (default 15)")
+    rd.add_argument("--movie-format", default="gif", choices=["gif", "mp4"],
+                    help="gif (default) or mp4 (needs imageio-ffmpeg)")
     rd.add_argument("--no-movie", action="store_true", help="the still only")
     rd.set_defaults(func=_cmd_render)
 
-    sw = sub.add_parser("sweep", help="run a scenario over a grid of overrides on Dask")
+    ex = add_command(sub, "export", "a run as one file: netCDF, CSV or Parquet", (
+        "tropism export runs/fig5 --format netcdf      # runs/fig5/fig5-Q1-C2.5.nc",
+        "tropism export runs/fig5 --format csv -o fig5.csv"),
+        description="Write a run as one file for other tools. netcdf: the whole "
+                    "Result.to_xarray() dataset (r, d1, d2, d3, u, uhat on (t, S, xyz); s, "
+                    "gamma, kappa, tau on (t, S); the metrics; the scenario's TOML as an "
+                    "attribute). csv, parquet: the table of Result.to_dataframe(), one row "
+                    "per output time (t, tip x y z, tangent d3x d3y d3z, metrics).")
+    ex.add_argument("run", help="a run folder (written by tropism run)")
+    ex.add_argument("--format", required=True, choices=["netcdf", "csv", "parquet"],
+                    help="netcdf (every node, every output time), csv or parquet (one row "
+                         "per output time)")
+    ex.add_argument("-o", "--output", help="output file (default RUN/NAME.nc|.csv|.parquet)")
+    ex.set_defaults(func=_cmd_export)
+
+    sw = add_command(sub, "sweep", "run a scenario over a grid of overrides on Dask", (
+        "tropism sweep --example > my-sweep.toml     # a commented sweep file",
+        "tropism sweep my-sweep.toml --workers 2",
+        "tropism sweep my-sweep.toml --scheduler tcp://scheduler:8786"))
     sw.add_argument("sweep", help="a sweep file (TOML: scenario, [set], [grid] or [[points]])")
     sw.add_argument("-o", "--output", help="sweep folder (default: the file's 'output')")
     sw.add_argument("--scheduler", help="address of an existing Dask scheduler")
     sw.add_argument("--workers", type=int, default=2, help="local workers (default 2)")
-    sw.add_argument("-q", "--quiet", action="store_true")
+    sw.add_argument("-q", "--quiet", action="store_true",
+                    help="no progress lines (the table's path is still printed)")
+    add_example_option(sw, _sweep_example, "sweep")
     sw.set_defaults(func=_cmd_sweep)
     register_section(sub)
     return p
+
+
+def _sweep_example() -> str:
+    from .sweep import EXAMPLE
+
+    return EXAMPLE
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -37,7 +37,38 @@ from ._api import simulate
 from ._scenario_io import load_scenario, tomllib
 from ._vtk import atomic_write_text
 
-__all__ = ["Sweep", "load_sweep", "run_sweep", "run_point"]
+__all__ = ["EXAMPLE", "Sweep", "load_sweep", "run_sweep", "run_point"]
+
+EXAMPLE = """\
+# A sweep: one scenario run at every point of a grid of overrides (tropism sweep FILE).
+# Keys are the dotted keys of --set (tropism show SCENARIO --resolved lists them all).
+
+# the scenario: a preset name or a path to a .toml file (relative to this file)
+scenario = "fig5-Q1-C2.5"
+# the sweep folder (default: runs/<this file's name without .toml>)
+output = "runs/light-sweep"
+
+# overrides applied to every point
+[set]
+"time.end" = 5.0
+"rod.nodes" = 51
+
+# the points: the Cartesian product of these lists (here 3 x 2 = 6 runs) ...
+[grid]
+"stimulus.0.C" = [0.5, 1.0, 2.5]
+"stimulus.0.Q" = [1.0, 5.0]
+
+# ... or, instead of [grid], an explicit list of points, one table each:
+# [[points]]
+# "stimulus.0.C" = 0.5
+# [[points]]
+# "stimulus.0.C" = 2.5
+# "transport.model" = "fem"
+
+# Outputs: OUT/points/pNNNN/ (a run folder and status.json per point) and OUT/table.csv
+# (one row per point and output time: point, status, the overrides, t, tip, metrics).
+# Running the sweep again skips the points already done.
+"""
 
 _SWEEP_KEYS = {"scenario", "output", "set", "grid", "points", "name", "description"}
 
@@ -142,9 +173,27 @@ def _client(scheduler: str | None, workers: int):
         raise ScenarioError("sweep", "needs dask: pip install 'tropism[sweep]'") from err
     if scheduler:
         return Client(scheduler), None
+    try:  # the dashboard needs bokeh: on a free port when it is there, else none
+        import bokeh  # noqa: F401
+
+        dashboard = ":0"
+    except ImportError:
+        dashboard = None
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=None)
+                           dashboard_address=dashboard)
     return Client(cluster), cluster
+
+
+def dashboard_address(client) -> str | None:
+    """The Dask dashboard's address of ``client``'s scheduler, or ``None`` without one."""
+    services = client.scheduler_info().get("services", {})
+    if "dashboard" not in services:
+        return None
+    try:
+        import bokeh  # noqa: F401  (the scheduler serves no dashboard pages without it)
+    except ImportError:
+        return None
+    return client.dashboard_link
 
 
 def run_sweep(sweep: Sweep, scheduler: str | None = None, workers: int = 2,
@@ -166,6 +215,10 @@ def run_sweep(sweep: Sweep, scheduler: str | None = None, workers: int = 2,
         from dask.distributed import as_completed
 
         client, cluster = _client(scheduler, workers)
+        if progress:
+            link = dashboard_address(client)
+            print(f"sweep: Dask dashboard at {link}" if link else
+                  "sweep: no Dask dashboard (pip install bokeh for one)", file=sys.stderr)
         try:
             futures = {client.submit(run_point, sweep.scenario,
                                      {**sweep.common, **sweep.points[i]}, str(folders[i]),
