@@ -45,3 +45,28 @@ def test_stations_subset_and_shapes():
     assert pts.shape == (3 * sec.n_dofs, 3)
     assert w.shape == (2 * sec.mesh.t.shape[1], 6)
     assert np.allclose(pts[sec.n_dofs :: sec.n_dofs][:, 2], [0.5, 1.0])
+
+
+def test_tissue_frames_carry_their_time_and_section_coordinates(tmp_path):
+    """A fem run's tissue.pvd lists frames at rod output times, each .vtu carries its
+    time as the field data TimeValue (as the .vtp do), and every point its section's S
+    and its coordinates x1, x2 in that section (so a section is cut out by value)."""
+    from tropism import load_scenario, simulate
+    from tropism._vtk import read_pvd
+
+    out = tmp_path / "run"
+    res = simulate(load_scenario("fig4-s2-C1", {"transport.model": "fem", "time.end": 0.2,
+                                                "rod.nodes": 11, "output.tissue_frames": 3,
+                                                "time.output_every": 0.05}), out)
+    entries = read_pvd(out / "tissue.pvd")
+    assert [e[0] for e in entries] == pytest.approx(list(res.t[::2]), abs=1e-12)
+    assert "every 2th output time" in (out / "tissue.pvd").read_text()
+    rod = read_pvd(out / "rod.pvd")
+    for t, f in entries:
+        grid = pv.read(out / f)
+        assert grid.field_data["TimeValue"][0] == pytest.approx(t, abs=1e-12)
+        S = np.unique(grid["S"])
+        assert S[0] == 0 and S[-1] == pytest.approx(1.0)
+        r = np.hypot(grid["x1"], grid["x2"])
+        assert r.max() == pytest.approx(0.02, rel=1e-6)  # the disk's wall, single precision
+    assert pv.read(out / rod[-1][1]).field_data["TimeValue"][0] == pytest.approx(res.t[-1])

@@ -134,9 +134,12 @@ class RunWriter:
         (self.outdir / "tissue").mkdir(exist_ok=True)
         name = f"tissue/tissue_{len(self._tissue_pvd):05d}.vtu"
         write_tissue(self.outdir / name, np.stack([section.x1, section.x2], 1),
-                     section.mesh.t.T, shape, stations, fields)
+                     section.mesh.t.T, shape, stations, fields, t=t)
         self._tissue_pvd.append((t, name))
-        write_pvd(self.outdir / "tissue.pvd", self._tissue_pvd)
+        every = ("every output time of rod.pvd" if self.tissue_every == 1 else
+                 f"every {self.tissue_every}th output time of rod.pvd, from t = 0")
+        write_pvd(self.outdir / "tissue.pvd", self._tissue_pvd,
+                  note=f"tissue frames at {every} (output.tissue_frames)")
 
     def write_mechanics(self, t: float, st) -> None:
         """``mechanics.csv``: equilibrium residual, Newton iterations and the contact."""
@@ -156,12 +159,36 @@ class RunWriter:
 
 
 def write_tissue(path, section_points, triangles, shape, stations,
-                 fields: dict[str, np.ndarray]) -> None:
-    """``tissue_NNNNN.vtu``: the 3D stem with point data ``fields[name]``, given on the
-    sections of the station nodes, ``(len(stations), n_sec)``."""
+                 fields: dict[str, np.ndarray], t: float | None = None) -> None:
+    """``tissue_NNNNN.vtu``: the 3D stem in its current shape.
+
+    Parameters
+    ----------
+    path
+        The ``.vtu`` file.
+    section_points, triangles
+        The section mesh: nodes ``(n_sec, 2)`` in the principal axes, triangles ``(m, 3)``.
+    shape
+        The rod (:class:`rod.RodShape`).
+    stations
+        Rod nodes carrying a section, ``(k,)`` increasing.
+    fields
+        Point data given on the sections, ``(k, n_sec)`` each (``g``, ``auxin_<type>``).
+    t
+        The time, written as the field data ``TimeValue`` (as ParaView reads it).
+
+    Besides ``fields`` every point carries ``S`` (the material arc length of its section)
+    and ``x1, x2`` (its coordinates in the section's principal axes, along ``d1, d2``),
+    so that a section or a half of the stem can be cut out by value.
+    """
     pts, wedges = stem_grid(section_points, triangles, shape, stations)
     data = {name: np.asarray(v).reshape(-1) for name, v in fields.items()}
-    write_vtu(path, pts, wedges, "wedge", data, compact=True)
+    n_sec = len(section_points)
+    data["S"] = np.repeat(np.asarray(shape.S)[stations], n_sec)
+    data["x1"] = np.tile(np.asarray(section_points)[:, 0], len(stations))
+    data["x2"] = np.tile(np.asarray(section_points)[:, 1], len(stations))
+    write_vtu(path, pts, wedges, "wedge", data, compact=True,
+              field_data=None if t is None else {"TimeValue": t})
 
 
 def load_run(outdir: str | Path) -> Result:

@@ -42,7 +42,10 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> None:
     atomic_write_bytes(path, text.encode())
 
 
-def _array(name: str | None, values: np.ndarray, indent: str = "        ") -> str:
+def _array(name: str | None, values: np.ndarray, indent: str = "        ",
+           tuples: bool = False) -> str:
+    """A binary ``DataArray``; ``tuples``: state ``NumberOfTuples`` (field data needs it:
+    VTK reads a field array without it as empty)."""
     a = np.ascontiguousarray(values)
     if a.dtype not in _VTK_TYPES:
         a = a.astype(np.float64)
@@ -50,8 +53,9 @@ def _array(name: str | None, values: np.ndarray, indent: str = "        ") -> st
     raw = a.tobytes()
     payload = base64.b64encode(np.uint64(len(raw)).tobytes() + raw).decode()
     nm = f' Name="{name}"' if name else ""
+    nt = f' NumberOfTuples="{a.shape[0]}"' if tuples else ""
     return (f'{indent}<DataArray type="{_VTK_TYPES[a.dtype]}"{nm} '
-            f'NumberOfComponents="{ncomp}" format="binary">{payload}</DataArray>\n')
+            f'NumberOfComponents="{ncomp}"{nt} format="binary">{payload}</DataArray>\n')
 
 
 def _point_data(point_data: Mapping[str, np.ndarray]) -> str:
@@ -76,7 +80,8 @@ def write_vtp_polyline(path, points: np.ndarray, point_data: Mapping[str, np.nda
     if field_data:
         text += "    <FieldData>\n"
         for k, v in field_data.items():
-            text += _array(k, np.atleast_1d(np.asarray(v, dtype=np.float64)), "      ")
+            text += _array(k, np.atleast_1d(np.asarray(v, dtype=np.float64)), "      ",
+                           tuples=True)
         text += "    </FieldData>\n"
     text += f'    <Piece NumberOfPoints="{n}" NumberOfLines="1">\n'
     text += _point_data(point_data)
@@ -95,7 +100,8 @@ def write_vtu(path, points: np.ndarray, cells: np.ndarray, cell_type: str,
     ``cells`` ``(m, k)`` point indices in VTK's node order, written atomically.
 
     ``compact``: single precision point data and coordinates and 32-bit indices (for
-    large 3D fields written many times). ``field_data``: e.g. ``{"TimeValue": t}``.
+    large 3D fields written many times). ``field_data``: numbers or short arrays of the
+    whole dataset, e.g. ``{"TimeValue": t}`` (the time ParaView and pyvista read).
     """
     import meshio
 
@@ -110,19 +116,35 @@ def write_vtu(path, points: np.ndarray, cells: np.ndarray, cell_type: str,
         np.asarray(points, dtype=fdt),
         [(cell_type, cells)],
         point_data={n: np.asarray(v, dtype=fdt) for n, v in point_data.items()},
-        field_data={k: np.atleast_1d(np.asarray(v, dtype=np.float64))
-                    for k, v in (field_data or {}).items()},
     )
     path = Path(path)
     tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}.vtu")
     meshio.write(tmp, mesh, file_format="vtu", compression="zlib")
+    if field_data:
+        # meshio's VTU writer leaves field data out: add it as a FieldData block of ASCII
+        # arrays (allowed beside compressed binary ones) before the first Piece
+        block = "<FieldData>\n"
+        for k, v in field_data.items():
+            a = np.atleast_1d(np.asarray(v, dtype=np.float64))
+            vals = " ".join(f"{x:.17g}" for x in a)
+            block += (f'<DataArray type="Float64" Name="{k}" NumberOfTuples="{a.size}" '
+                      f'format="ascii">{vals}</DataArray>\n')
+        block += "</FieldData>\n"
+        text = tmp.read_text()
+        tag = "<UnstructuredGrid>\n"
+        k = text.index(tag) + len(tag)
+        tmp.write_text(text[:k] + block + text[k:])
     os.replace(tmp, path)
 
 
-def write_pvd(path, entries: list[tuple[float, str]]) -> None:
-    """A ``.pvd`` collection: ``(time, relative file name)`` per entry."""
-    text = ('<?xml version="1.0"?>\n<VTKFile type="Collection" version="1.0" '
-            'byte_order="LittleEndian">\n  <Collection>\n')
+def write_pvd(path, entries: list[tuple[float, str]], note: str | None = None) -> None:
+    """A ``.pvd`` collection: ``(time, relative file name)`` per entry; ``note`` an XML
+    comment saying which times these are."""
+    text = '<?xml version="1.0"?>\n'
+    if note:
+        text += f"<!-- {note.replace('--', '- -')} -->\n"
+    text += ('<VTKFile type="Collection" version="1.0" '
+             'byte_order="LittleEndian">\n  <Collection>\n')
     for t, name in entries:
         text += f'    <DataSet timestep="{t:.12g}" group="" part="0" file="{name}"/>\n'
     text += "  </Collection>\n</VTKFile>\n"
