@@ -1,58 +1,140 @@
-"""Off-screen 3D render: the stem is in the picture."""
+"""Off-screen 3D render: the stem is in the picture at every frame, movie frames move,
+the fem cut shows the field inside."""
 
 import numpy as np
 import pytest
 
-from tropism import load_scenario, simulate
+from tropism import load_run, load_scenario, simulate
 
 pv = pytest.importorskip("pyvista")
 
+# a pixel counts as drawn when it is visibly darker or more coloured than the white
+# background (the ground is light beige, 0.93 grey: below this on its own)
+_INK = 0.9
+
+
+def _ink(img: np.ndarray) -> np.ndarray:
+    f = img[..., :3].astype(float) / (255.0 if img.dtype == np.uint8 else 1.0)
+    return (f.min(axis=-1) < _INK) | (f.max(axis=-1) - f.min(axis=-1) > 0.2)
+
 
 @pytest.fixture(scope="module")
-def light_run():
-    return simulate(load_scenario("fig5-Q1-C2.5", {"time.end": 2.0, "rod.nodes": 41}))
+def light_run(tmp_path_factory):
+    """Fig. 5: the stem starts vertical and bends towards a lamp at (1, 1)."""
+    out = tmp_path_factory.mktemp("light")
+    simulate(load_scenario("fig5-Q1-C2.5", {"time.end": 4.0, "rod.nodes": 41}), out)
+    return load_run(out)
 
 
-def test_still_shows_the_stem(light_run, tmp_path):
-    from tropism.render import render_still
+@pytest.fixture(scope="module")
+def fem_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("fem")
+    simulate(load_scenario("fig5-Q1-C2.5", {"transport.model": "fem", "time.end": 1.0,
+                                            "rod.nodes": 21, "output.tissue_frames": 3}), out)
+    return load_run(out)
 
-    path = render_still(light_run, tmp_path / "still.png", size=(320, 240))
+
+def test_the_stem_is_in_the_picture_at_first_and_last_time(light_run):
+    """Project the centreline with the scene's camera: every node falls inside the image
+    (the camera is fitted to all frames) and on drawn pixels (the tube is there)."""
+    from tropism.render import Scene
+
+    scene = Scene(light_run, size=(320, 240), antialias=False)
+    try:
+        for i in (0, len(light_run.t) - 1):
+            scene.show(i)
+            img = scene.image()
+            px = scene.to_pixels(light_run.r[i])
+            assert (px[:, 0] > 2).all() and (px[:, 0] < 318).all()
+            assert (px[:, 1] > 2).all() and (px[:, 1] < 238).all()
+            ink = _ink(img)
+            c, r = px[:, 0].round().astype(int), px[:, 1].round().astype(int)
+            # each node within a pixel of a drawn one (the tube is >= 2 px wide)
+            hit = [ink[max(y - 1, 0): y + 2, max(x - 1, 0): x + 2].any()
+                   for x, y in zip(c, r, strict=True)]
+            assert np.mean(hit) == 1.0, i
+            # and the stem is not hidden behind the colour bar (right 15 %)
+            assert px[:, 0].max() < 0.85 * 320
+    finally:
+        scene.close()
+
+
+def test_still_at_a_time(light_run, tmp_path):
     import matplotlib.image as mpimg
 
-    img = mpimg.imread(path)[..., :3]
-    assert img.shape[:2] == (240, 320)
-    # coloured pixels (the tube and the gold light): saturated, not grey text or white
-    sat = img.max(axis=-1) - img.min(axis=-1)
-    coloured = sat > 0.25
-    assert coloured.mean() > 0.003, "nothing coloured in the picture"
-    rows, cols = np.nonzero(coloured[:200])  # above the colour bar
-    assert rows.size > 50
-    # the stem is a connected, elongated object: it spans a good part of the height
-    assert np.ptp(rows) > 0.2 * 240
+    from tropism.render import render_still
+
+    a = render_still(light_run, tmp_path / "a.png", time=0.0, size=(320, 240))
+    b = render_still(light_run, tmp_path / "b.png", time=4.0, size=(320, 240))
+    ia, ib = mpimg.imread(a), mpimg.imread(b)
+    assert ia.shape[:2] == (240, 320)
+    assert np.abs(ia - ib).max() > 0.2  # the stem moved
 
 
-def test_movie_is_written(light_run, tmp_path):
+def test_movie_frames_move(light_run, tmp_path):
+    from PIL import Image
+
     from tropism.render import render_movie
 
-    path = render_movie(light_run, tmp_path / "m.gif", size=(160, 120), max_frames=4)
-    assert path.stat().st_size > 2000
+    path = render_movie(light_run, tmp_path / "m.gif", size=(160, 120), max_frames=5)
+    gif = Image.open(path)
+    assert gif.n_frames == 5
+    first = np.asarray(gif.convert("RGB"))
+    gif.seek(4)
+    last = np.asarray(gif.convert("RGB"))
+    assert np.abs(first.astype(int) - last).max() > 50
 
 
-def test_fem_still_coloured_by_auxin(tmp_path):
-    """Fem mode: the 3D stem of tissue.pvd, coloured by auxin, is in the picture."""
-    from tropism import load_run
-    from tropism.render import render_still
+def test_clipped_fem_render_shows_the_field_inside(fem_run, tmp_path):
+    """The light's auxin is a gradient across the stem (SI Eq. 37): the cut face shows
+    both ends of the colour map, the whole stem's surface as well, in fewer pixels."""
+    from tropism.render import Scene
 
-    simulate(load_scenario("fig5-Q1-C2.5", {"transport.model": "fem", "time.end": 0.5,
-                                            "rod.nodes": 21}), tmp_path / "run")
-    path = render_still(load_run(tmp_path / "run"), tmp_path / "aux.png", scalars="auxin",
-                        size=(320, 240))
+    scene = Scene(fem_run, "auxin", size=(480, 360), clip=True, antialias=False)
+    try:
+        scene.show(len(fem_run.t) - 1)
+        img = scene.image().astype(float) / 255
+    finally:
+        scene.close()
+    red = (img[..., 0] - img[..., 2] > 0.3)
+    blue = (img[..., 2] - img[..., 0] > 0.3)
+    assert red.sum() > 20 and blue.sum() > 20, (red.sum(), blue.sum())
+
+
+def test_fem_sections_are_drawn(fem_run, tmp_path):
     import matplotlib.image as mpimg
 
+    from tropism.render import render_still
+
+    path = render_still(fem_run, tmp_path / "s.png", scalars="auxin", sections=3,
+                        size=(320, 240))
     img = mpimg.imread(path)[..., :3]
-    # the colour bar spans the bottom rows: look above it for the shaded stem
-    top = img[:190]
-    ink = top.min(axis=-1) < 0.8
-    assert ink.mean() > 0.003
-    rows, _ = np.nonzero(ink)
-    assert np.ptp(rows) > 0.2 * 240
+    red = img[..., 0] - img[..., 2] > 0.3
+    blue = img[..., 2] - img[..., 0] > 0.3
+    assert red.sum() > 10 and blue.sum() > 10
+
+
+def test_cuts_need_a_fem_run(light_run):
+    from coupling import ScenarioError
+    from tropism.render import Scene
+
+    with pytest.raises(ScenarioError, match="clip"):
+        Scene(light_run, "kappa", clip=True)
+    with pytest.raises(ScenarioError, match="color"):
+        Scene(light_run, "auxin")
+
+
+def test_no_x_server_warning(tmp_path, light_run):
+    """Without a display the render asks VTK for its EGL window: no 'bad X server'."""
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY",
+                                                            "VTK_DEFAULT_OPENGL_WINDOW")}
+    p = subprocess.run([sys.executable, "-m", "tropism.cli", "render", str(light_run.outdir),
+                        "--no-movie", "--size", "160", "120", "-o", str(tmp_path)],
+                       capture_output=True, text=True, env=env)
+    assert p.returncode == 0, p.stderr
+    assert "X server" not in p.stderr and "WARN" not in p.stderr, p.stderr
+    assert (tmp_path / "still.png").is_file()

@@ -127,18 +127,16 @@ def _cmd_plot(args) -> int:
 
 def _cmd_render(args) -> int:
     from ._run_folder import load_run
-    from .render import render_movie, render_still
+    from .render import render_run
 
     res = load_run(args.run)
     out = Path(args.output) if args.output else Path(args.run) / "render"
-    out.mkdir(parents=True, exist_ok=True)
-    size = tuple(args.size)
-    still = render_still(res, out / "still.png", scalars=args.color, size=size)
-    print(f"still -> {still}")
-    if not args.no_movie:
-        movie = render_movie(res, out / f"movie.{args.movie_format}", scalars=args.color,
-                             size=size, fps=args.fps)
-        print(f"movie -> {movie}")
+    color = args.color or ("auxin" if args.clip or args.sections else "kappa")
+    files = render_run(res, out, scalars=color, size=tuple(args.size), time=args.time,
+                       movie=None if args.no_movie else args.movie_format, fps=args.fps,
+                       max_frames=args.frames, clip=args.clip, sections=args.sections)
+    for f in files:
+        print(f"{f.stem} -> {f}")
     return 0
 
 
@@ -285,17 +283,30 @@ def build_parser() -> argparse.ArgumentParser:
     pl.set_defaults(func=_cmd_plot)
 
     rd = add_command(sub, "render", "3D still and movie of a run (pyvista, off screen)", (
-        "tropism render runs/fig5-Q1-C2.5",
-        "tropism render runs/fig5 --no-movie --size 1200 900",
-        "tropism render runs/fem --color auxin"))
+        "tropism render runs/fig5-Q1-C2.5                # still.png and movie.gif",
+        "tropism render runs/fig5 --time 2.5 --no-movie  # the still at t = 2.5 only",
+        "tropism render runs/fem --color g --clip --sections 5"))
     rd.add_argument("run", help="a run folder (written by tropism run)")
     rd.add_argument("-o", "--output", help="folder (default RUN/render)")
-    rd.add_argument("--color", default="kappa",
-                    help="point array on the tube (kappa, tau, gamma, S) or, in fem mode, on "
-                         "the 3D stem (auxin, g); default kappa")
+    rd.add_argument("--color", choices=["kappa", "tau", "gamma", "S", "auxin", "g"],
+                    help="kappa, tau, gamma, S: colour the tube by that rod array; auxin, g "
+                         "(fem mode): show the 3D stem of tissue.pvd coloured by the auxin "
+                         "or the growth field (default kappa; auxin with --clip/--sections)")
+    rd.add_argument("--time", type=float, metavar="T",
+                    help="time of the still (the nearest output time, in fem mode the "
+                         "nearest tissue frame; default the last)")
+    rd.add_argument("--clip", action="store_true",
+                    help="fem mode: cut the stem lengthwise (the half facing the camera "
+                         "removed) to show the field inside")
+    rd.add_argument("--sections", type=int, default=0, metavar="N",
+                    help="fem mode: N cross-sections, magnified beside the stem and turned "
+                         "to face the camera (seen from the tip side)")
     rd.add_argument("--size", type=int, nargs=2, default=[800, 600], metavar=("W", "H"),
                     help="image size in pixels (default 800 600)")
     rd.add_argument("--fps", type=int, default=15, help="movie frames per second (default 15)")
+    rd.add_argument("--frames", type=int, default=200, metavar="N",
+                    help="at most N movie frames, evenly spread over the output times "
+                         "(default 200)")
     rd.add_argument("--movie-format", default="gif", choices=["gif", "mp4"],
                     help="gif (default) or mp4 (needs imageio-ffmpeg)")
     rd.add_argument("--no-movie", action="store_true", help="the still only")

@@ -1,13 +1,27 @@
 """3D renders of a run with pyvista, off screen: a still and a movie (GIF, or MP4 when
-imageio-ffmpeg is installed) of the stem as a tube coloured by curvature (or torsion,
-stretch, S), or in fem mode the 3D stem of tissue.pvd coloured by auxin or the growth
-field g, with the light, pole or obstacle in the scene.
+imageio-ffmpeg is installed).
 
-Needs the ``viz`` extra (pyvista, imageio). Works on a machine with no display.
+The stem is a tube coloured by a point array of the rod (``kappa``, ``tau``, ``gamma``,
+``S``) or, in fem mode, the 3D stem of ``tissue.pvd`` coloured by ``auxin`` or the growth
+field ``g``: whole, cut lengthwise (``clip``: the half facing the camera removed, the cut
+face showing the inside) or as cross-sections (``sections``) inside a see-through stem.
+The scene has the ground at the base, a base marker, a scale, the light (and its path),
+poles and corners, and the tip's trace; the camera is fitted once to every frame, so the
+stem never leaves the picture and still and movie agree.
+
+Speed: one plotter and one mesh per object for the whole movie; each frame moves the
+points in place and the frames are encoded as they come (GIF: Pillow keeps only each
+frame's changed region; MP4: streamed to ffmpeg). ``benchmarks/bench_render.py``
+measures it. Needs the ``viz`` extra (pyvista, imageio). Works on a machine with no
+display: without ``DISPLAY`` VTK is asked for its EGL (or OSMesa) window, so it does not
+try X first and warn.
 """
 
 from __future__ import annotations
 
+import math
+import os
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -16,10 +30,32 @@ from coupling import Phototropism, ScenarioError
 
 from ._vtk import read_pvd
 
-__all__ = ["render_still", "render_movie"]
+__all__ = ["render_still", "render_movie", "render_run", "Scene"]
+
+ROD_ARRAYS = ("kappa", "tau", "gamma", "S")
+TISSUE_ARRAYS = ("auxin", "g")
+_TITLES = {"kappa": "curvature kappa", "tau": "torsion tau", "gamma": "stretch gamma",
+           "S": "material S", "auxin": "auxin A", "g": "growth field g"}
+_SIDES = 16  # polygon sides of the tube
+
+
+def _offscreen_window() -> None:
+    """Without a display, pick VTK's EGL (else OSMesa) render window before VTK makes one:
+    VTK would try X first and print 'bad X server connection' before falling back."""
+    if os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
+        return
+    if sys.platform in ("darwin", "win32") or "VTK_DEFAULT_OPENGL_WINDOW" in os.environ:
+        return
+    import ctypes.util
+
+    if ctypes.util.find_library("EGL"):
+        os.environ["VTK_DEFAULT_OPENGL_WINDOW"] = "vtkEGLRenderWindow"
+    elif ctypes.util.find_library("OSMesa"):
+        os.environ["VTK_DEFAULT_OPENGL_WINDOW"] = "vtkOSOpenGLRenderWindow"
 
 
 def _pv():
+    _offscreen_window()
     try:
         import pyvista as pv
     except ImportError as err:  # pragma: no cover - depends on the install
@@ -28,66 +64,97 @@ def _pv():
     return pv
 
 
-def _tube(pv, points, scalars, name, radius):
-    poly = pv.lines_from_points(points)
-    poly.point_data[name] = scalars
-    return poly.tube(radius=radius, n_sides=16)
+# -- geometry -----------------------------------------------------------------------------
 
 
-def _scene_points(res) -> np.ndarray:
-    """Every point the scene must show: the rod at all times, lights, obstacle points."""
-    pts = [res.r.reshape(-1, 3)]
-    for st in res.scenario.stimulus:
-        if isinstance(st, Phototropism) and st.light.direction is None:
-            pts.append(np.array([st.light.position_at(t) for t in res.t]))
-    for ob in res.scenario.obstacle:
-        pts.append(np.asarray(ob.point, float)[None, :])
-    return np.vstack(pts)
+def _tube_faces(n: int, sides: int = _SIDES) -> np.ndarray:
+    """VTK face array of a tube of ``n`` rings of ``sides`` points, then two cap centres
+    (base, tip): quads between rings, triangle fans at the ends."""
+    j, k = np.meshgrid(np.arange(n - 1), np.arange(sides), indexing="ij")
+    a = j * sides + k
+    b = j * sides + (k + 1) % sides
+    quads = np.stack([np.full(a.shape, 4), a, b, b + sides, a + sides], -1).reshape(-1)
+    base_c, tip_c = n * sides, n * sides + 1
+    kk = np.arange(sides)
+    fan0 = np.stack([np.full(sides, 3), np.full(sides, base_c), (kk + 1) % sides, kk], -1)
+    last = (n - 1) * sides
+    fan1 = np.stack([np.full(sides, 3), np.full(sides, tip_c), last + kk,
+                     last + (kk + 1) % sides], -1)
+    return np.concatenate([quads, fan0.reshape(-1), fan1.reshape(-1)])
 
 
-def _scene_extent(res) -> float:
-    span = np.ptp(_scene_points(res), axis=0).max()
-    return float(max(span, res.scenario.rod.length))
+def _tube_points(r: np.ndarray, R: np.ndarray, radius: float,
+                 sides: int = _SIDES) -> tuple[np.ndarray, np.ndarray]:
+    """Points ``(n sides + 2, 3)`` and outward normals of the tube about the centreline
+    ``r`` ``(n, 3)`` with frames ``R`` ``(n, 3, 3)`` (the rings in the ``d1, d2`` plane)."""
+    th = 2 * np.pi * np.arange(sides) / sides
+    radial = (np.cos(th)[None, :, None] * R[:, None, :, 0]
+              + np.sin(th)[None, :, None] * R[:, None, :, 1])  # (n, sides, 3)
+    pts = (r[:, None, :] + radius * radial).reshape(-1, 3)
+    normals = radial.reshape(-1, 3)
+    ends = np.array([r[0], r[-1]])
+    end_normals = np.array([-R[0, :, 2], R[-1, :, 2]])
+    return np.vstack([pts, ends]), np.vstack([normals, end_normals])
 
 
-def _add_props(pv, pl, res, i, extent):
-    for st in res.scenario.stimulus:
-        if isinstance(st, Phototropism):
-            p = st.light.position_at(res.t[i])
-            if p is not None:
-                pl.add_mesh(pv.Sphere(radius=0.03 * extent, center=p), color="gold")
-    for ob in res.scenario.obstacle:
-        p = np.asarray(ob.point, float)
-        up = -res.scenario.mechanics.g
-        if ob.type == "pole":
-            h = 1.5 * extent
-            pl.add_mesh(pv.Cylinder(center=p + 0.5 * h * up, direction=up, radius=ob.radius,
-                                    height=h), color="saddlebrown", opacity=0.6)
-        elif ob.type == "corner":
-            big = 2 * extent
-            pl.add_mesh(pv.Box(bounds=(p[0] - big, p[0], p[1], p[1] + big, -0.2 * extent,
-                                       0.2 * extent)), color="gray", opacity=0.5)
+def _rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The rotation ``(3, 3)`` turning unit ``a`` onto unit ``b`` about ``a x b``."""
+    v = np.cross(a, b)
+    c = float(a @ b)
+    if np.linalg.norm(v) < 1e-12:
+        if c > 0:
+            return np.eye(3)
+        p = np.cross(a, [1.0, 0.0, 0.0])
+        if np.linalg.norm(p) < 1e-6:
+            p = np.cross(a, [0.0, 1.0, 0.0])
+        p /= np.linalg.norm(p)
+        return 2 * np.outer(p, p) - np.eye(3)  # half a turn about p
+    K = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+    return np.eye(3) + K + K @ K / (1 + c)
 
 
-def _plotter(pv, res, size):
-    pl = pv.Plotter(off_screen=True, window_size=list(size))
-    pl.set_background("white")
-    return pl
+def _robust_limits(v: np.ndarray) -> list[float]:
+    """Colour limits of a fem field: its 2nd to 98th percentiles (a point source or sink
+    in P1 is a spike of one node's patch that would wash out the rest), symmetric about
+    0 when the field has both signs."""
+    lo, hi = (float(x) for x in np.percentile(v, [2, 98]))
+    big = max(abs(lo), abs(hi)) or 1.0
+    if lo < -0.02 * big and hi > 0.02 * big:
+        return [-big, big]
+    return [lo, hi] if hi - lo > 1e-12 * big else [lo - big, hi + big]
 
 
-def _camera(pl, res, extent):
-    up = -res.scenario.mechanics.g
-    pts = _scene_points(res)
-    centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
-    side = np.cross(up, [0.3, 0.5, 0.8])
-    if np.linalg.norm(side) < 1e-6:
-        side = np.cross(up, [1.0, 0, 0])
-    side /= np.linalg.norm(side)
-    eye = centre + 1.9 * extent * (side + 0.45 * up)
-    pl.camera_position = [tuple(eye), tuple(centre), tuple(up)]
+def _nice(x: float) -> float:
+    """The largest of 1, 2, 5 times a power of ten not above ``x``."""
+    p = 10.0 ** math.floor(math.log10(x))
+    return max(m * p for m in (1, 2, 5) if m * p <= x * (1 + 1e-9))
 
 
-_TISSUE = ("auxin", "g")
+class _Lights:
+    """The scenario's lights as the scene draws them: positions per output time (point
+    lights, paths) or directions, moved onto a 'sky' sphere about the stem when far."""
+
+    def __init__(self, res, centre: np.ndarray, reach: float):
+        self.tracks: list[np.ndarray] = []  # (m, 3) per point light, as drawn
+        self.directions: list[np.ndarray] = []
+        self.far = False
+        for st in res.scenario.stimulus:
+            if not isinstance(st, Phototropism):
+                continue
+            if st.light.direction is not None:
+                d = np.asarray(st.light.direction, float)
+                self.directions.append(d / np.linalg.norm(d))
+                continue
+            p = np.array([st.light.position_at(t) for t in res.t])
+            dist = np.linalg.norm(p - centre, axis=1)
+            if dist.max() > 2.5 * reach:
+                # far lights: drawn in their direction from the stem, at 1.6 x its reach
+                self.far = True
+                p = centre + (p - centre) / np.maximum(dist, 1e-300)[:, None] * 1.6 * reach
+            self.tracks.append(p)
+
+
+# -- the scene ----------------------------------------------------------------------------
 
 
 def _tissue_frames(res):
@@ -98,94 +165,603 @@ def _tissue_frames(res):
     return np.array([e[0] for e in entries]), [Path(res.outdir) / e[1] for e in entries]
 
 
-def _tissue_mesh(pv, res, i, scalars):
-    """The 3D stem of the tissue frame nearest output time ``i``, with ``scalars``: ``g``,
-    or ``auxin``, the sum of the ``auxin_<type>`` arrays."""
-    times, files = _tissue_frames(res)
-    grid = pv.read(files[int(np.argmin(np.abs(times - res.t[i])))])
-    if scalars == "auxin":
-        names = [k for k in grid.point_data.keys() if k.startswith("auxin_")]
-        grid.point_data["auxin"] = np.sum([np.asarray(grid[k]) for k in names], axis=0)
+def _surface_of(grid, pass_pointid: bool = False):
     try:
-        return grid.extract_surface(algorithm="dataset_surface")
+        return grid.extract_surface(pass_pointid=pass_pointid, pass_cellid=False,
+                                    algorithm="dataset_surface")
     except TypeError:  # pyvista before the algorithm keyword
-        return grid.extract_surface()
+        return grid.extract_surface(pass_pointid=pass_pointid, pass_cellid=False)
 
 
-def _frame(pv, pl, res, i, scalars, clim, radius, extent):
-    if scalars in _TISSUE:
-        pl.add_mesh(_tissue_mesh(pv, res, i, scalars), scalars=scalars, cmap="coolwarm",
-                    clim=clim, name="stem", scalar_bar_args={"title": scalars,
-                                                              "color": "black"})
-    else:
-        values = getattr(res, scalars)[i] if scalars != "S" else res.S
-        tube = _tube(pv, res.r[i], values, scalars, radius)
-        pl.add_mesh(tube, scalars=scalars, cmap="viridis", clim=clim, name="stem",
-                    scalar_bar_args={"title": scalars, "color": "black"})
-    pl.add_text(f"{res.scenario.name}   t = {res.t[i]:.3g}", font_size=10, color="black",
-                name="label")
-    _add_props(pv, pl, res, i, extent)
+def _with_auxin(grid):
+    """``auxin``: the sum of the ``auxin_<type>`` arrays of a tissue frame."""
+    names = [k for k in grid.point_data.keys() if k.startswith("auxin_")]
+    grid.point_data["auxin"] = np.sum([np.asarray(grid[k], float) for k in names], axis=0)
+    return grid
 
 
-def _setup(res, scalars):
-    if scalars not in ("kappa", "tau", "gamma", "S", *_TISSUE):
-        raise ScenarioError("color", f"unknown array {scalars!r} (kappa, tau, gamma, S; "
-                                     "auxin, g in fem mode)")
-    if scalars in _TISSUE:
-        if _tissue_frames(res) is None:
+class Scene:
+    """Everything a render draws, built once on one plotter; :meth:`show` moves it to an
+    output time by updating points and scalars in place.
+
+    Parameters
+    ----------
+    res
+        The run (:func:`tropism.load_run`; fem arrays need its run folder's tissue.pvd).
+    scalars
+        ``kappa, tau, gamma, S`` (the tube) or ``auxin, g`` (the 3D stem, fem mode).
+    size
+        Image size ``(width, height)`` in pixels.
+    clip
+        Fem arrays: cut the stem lengthwise, removing the half facing the camera.
+    sections
+        Fem arrays: draw this many cross-sections, evenly spread in ``S``, magnified
+        beside the stem and turned to face the camera (0: none).
+    antialias
+        4x multisampling: smoother edges, and 8 times the rendering time of a frame with
+        Mesa's software renderer (a still has it, movie frames do not).
+    """
+
+    def __init__(self, res, scalars: str = "kappa", size=(800, 600), clip: bool = False,
+                 sections: int = 0, antialias: bool = True):
+        if scalars not in ROD_ARRAYS + TISSUE_ARRAYS:
+            raise ScenarioError("color", f"unknown array {scalars!r} (kappa, tau, gamma, S; "
+                                         "auxin, g in fem mode)")
+        self.tissue = _tissue_frames(res) if scalars in TISSUE_ARRAYS else None
+        if scalars in TISSUE_ARRAYS and self.tissue is None:
             raise ScenarioError("color", f"{scalars!r} needs a fem run with tissue.pvd")
-        pv = _pv()
-        _, files = _tissue_frames(res)
-        grid = _tissue_mesh(pv, res, len(res.t) - 1, scalars)
-        # symmetric about 0 around the typical magnitude (robust to the sink's spike)
-        big = float(np.percentile(np.abs(grid[scalars]), 99)) or 1.0
-        clim = [-big, big]
-    else:
-        vals = getattr(res, scalars) if scalars != "S" else res.S
-        clim = [float(np.min(vals)), float(np.max(vals))]
-    if clim[1] - clim[0] < 1e-12:
-        clim[1] = clim[0] + 1.0
-    extent = _scene_extent(res)
-    # a tube thick enough to be seen: the stem radius, but no thinner than 1% of the scene
-    radius = max(res.scenario.rod.radius, 0.01 * extent)
-    return clim, extent, radius
+        if (clip or sections) and self.tissue is None:
+            raise ScenarioError("clip" if clip else "sections",
+                                "cuts the 3D stem of a fem run: use --color auxin or g")
+        pv = self.pv = _pv()
+        self.res, self.scalars, self.size = res, scalars, tuple(size)
+        self.clip, self.n_sections = clip, int(sections)
+        sc = res.scenario
+        self.up = -sc.mechanics.g
+        self.radius = sc.rod.radius
+        if self.n_sections:
+            self._section_layout()
+        self._fit()
+        pl = self.plotter = pv.Plotter(off_screen=True, window_size=list(self.size))
+        pl.render_window.SetMultiSamples(4 if antialias else 0)  # before the first render
+        pl.set_background("white")
+        self._draw_props()
+        if self.tissue is None:
+            self._draw_tube()
+        else:
+            self._draw_tissue()
+        self._label = pl.add_text("", position=(10, self.size[1] - 28), font_size=11,
+                                  color="black")
+        self._camera()
+
+    # -- fitting the camera ---------------------------------------------------------------
+
+    def _fit(self) -> None:
+        res = self.res
+        stem = res.r.reshape(-1, 3)
+        lo, hi = stem.min(0), stem.max(0)
+        centre = 0.5 * (lo + hi)
+        reach = max(0.5 * float(np.linalg.norm(hi - lo)), 0.5 * res.scenario.rod.length)
+        self.lights = _Lights(res, centre, reach)
+        pts = [stem]
+        pts += self.lights.tracks
+        for ob in res.scenario.obstacle:
+            pts.append(np.asarray(ob.point, float)[None, :])
+        self.points = np.vstack(pts)
+        self.reach = reach
+        # the view: planar scenes face-on (their plane seen true), others from the side
+        # across their widest horizontal spread; a little from above in both
+        up = self.up
+        c = stem - stem.mean(0)
+        _, sv, vt = np.linalg.svd(c, full_matrices=False) if len(c) > 2 else (0, [0], None)
+        planar = vt is not None and sv[-1] < 1e-6 * max(sv[0], 1e-300)
+        if planar:
+            normal = vt[-1]
+            side = normal - (normal @ up) * up
+            elevation, azimuth = 0.2, 0.0
+        else:
+            hor = c - np.outer(c @ up, up)
+            _, _, hv = np.linalg.svd(hor, full_matrices=False)
+            side = hv[-1] - (hv[-1] @ up) * up  # least horizontal spread
+            elevation, azimuth = 0.35, 0.5
+        if np.linalg.norm(side) < 1e-9:  # a scene seen along up: any horizontal
+            side = np.cross(up, [1.0, 0.0, 0.0])
+            if np.linalg.norm(side) < 1e-9:
+                side = np.cross(up, [0.0, 1.0, 0.0])
+        side /= np.linalg.norm(side)
+        # face so that the first global axis across the view points right
+        right = np.cross(-side, up)
+        axis = np.eye(3)[int(np.argmax(np.abs(right)))]
+        if right @ axis < 0:
+            side = -side
+        across = np.cross(up, side)
+        view = math.cos(azimuth) * side + math.sin(azimuth) * across
+        self.eye_dir = math.cos(elevation) * view + math.sin(elevation) * up
+        self.eye_dir /= np.linalg.norm(self.eye_dir)
+        self.planar = planar
+
+    def _camera(self) -> None:
+        """Parallel projection fitted to every frame, leaving room for the title (top)
+        and the colour bar (right)."""
+        pl, e, up = self.plotter, self.eye_dir, self.up
+        cam_up = up - (up @ e) * e
+        cam_up /= np.linalg.norm(cam_up)
+        right = np.cross(-e, cam_up)
+        pts = [self.points, self._ground_pts]
+        if self.n_sections:  # the section glyphs, at every frame
+            for i in self.frames:
+                c, rad = self._glyph_centres(i)
+                pts += [c + rad * right, c - rad * right, c + rad * cam_up, c - rad * cam_up]
+        pts = np.vstack(pts)
+        x, y = pts @ right, pts @ cam_up
+        pad = 2.5 * self.radius
+        x0, x1, y0, y1 = x.min() - pad, x.max() + pad, y.min() - pad, y.max() + pad
+        w, h = self.size
+        use_w, use_h = 0.80 * w, 0.86 * h  # the colour bar's and the title's room
+        scale = max((y1 - y0) / use_h, (x1 - x0) / use_w)  # world units per pixel
+        # the scene's middle at the middle of the usable area (left part, below the title)
+        cx = 0.5 * (x0 + x1) + scale * (0.5 * w - 0.5 * use_w - 0.02 * w)
+        cy = 0.5 * (y0 + y1) + scale * (0.5 * h - 0.5 * use_h - 0.02 * h)
+        depth = pts @ e
+        focal = cx * right + cy * cam_up + 0.5 * (depth.min() + depth.max()) * e
+        dist = 4.0 * max(self.reach, float(np.ptp(depth)))
+        pl.camera_position = [tuple(focal + dist * e), tuple(focal), tuple(cam_up)]
+        pl.enable_parallel_projection()
+        pl.camera.parallel_scale = 0.5 * h * scale
+        pl.camera.clipping_range = (1e-3 * dist, 10.0 * dist)
+
+    # -- the props ------------------------------------------------------------------------
+
+    def _draw_props(self) -> None:
+        pv, pl, res, up = self.pv, self.plotter, self.res, self.up
+        sc = res.scenario
+        base = res.r[0, 0]
+        # ground: an opaque disc (translucency costs a fifth of a frame in software GL) at
+        # the base, or just below the lowest point of the stem, spanning the scene
+        hor = self.points - base - np.outer((self.points - base) @ up, up)
+        rg = 1.15 * max(float(np.linalg.norm(hor, axis=1).max()), 0.3 * self.reach)
+        low = min(0.0, float(((res.r.reshape(-1, 3) - base) @ up).min())) - 3 * self.radius
+        ground = pv.Disc(center=base + low * up, inner=0.0, outer=rg, normal=up, c_res=72)
+        pl.add_mesh(ground, color="#ece6dc", lighting=False)
+        th = np.linspace(0, 2 * np.pi, 8, endpoint=False)
+        e1 = np.cross(up, self.eye_dir)
+        e1 /= max(np.linalg.norm(e1), 1e-300)
+        e2 = np.cross(up, e1)
+        self._ground_pts = base + rg * (np.cos(th)[:, None] * e1 + np.sin(th)[:, None] * e2)
+        # base marker
+        pl.add_mesh(pv.Sphere(radius=2.2 * self.radius, center=base), color="#4b3621")
+        # a scale bar on the ground, in front of the base
+        L = _nice(0.4 * self.reach)
+        mid = base + 0.75 * rg * self._front()
+        bar = pv.Line(mid - 0.5 * L * e1, mid + 0.5 * L * e1)
+        pl.add_mesh(bar, color="black", line_width=3)
+        pl.add_point_labels([mid + 0.5 * L * e1], [f"{L:g}"], font_size=12,
+                            text_color="black", shape=None, show_points=False,
+                            always_visible=True)
+        # lights and their paths
+        for p in self.lights.tracks:
+            if np.ptp(p, axis=0).max() > 1e-9:
+                pl.add_mesh(pv.lines_from_points(p), color="goldenrod", line_width=2)
+        self._light_meshes = []
+        for p in self.lights.tracks:
+            sph = pv.Sphere(radius=0.05 * self.reach, center=(0.0, 0.0, 0.0))
+            ref = np.asarray(sph.points).copy()
+            sph.points = ref + p[-1]
+            pl.add_mesh(sph, color="gold")
+            self._light_meshes.append((sph, ref, p))
+        for d in self.lights.directions:
+            c = self.points.mean(0) + 1.2 * self.reach * d
+            pl.add_mesh(pv.Arrow(start=c, direction=-d, scale=0.4 * self.reach), color="gold")
+        # obstacles
+        for ob in sc.obstacle:
+            p = np.asarray(ob.point, float)
+            if ob.type == "pole":
+                top = float((self.points - p).max(axis=0) @ np.abs(up)) + 0.2 * self.reach
+                h = max(top, self.reach)
+                pl.add_mesh(pv.Cylinder(center=p + 0.5 * h * up, direction=up,
+                                        radius=ob.radius, height=h, resolution=48),
+                            color="#a0714f")
+            elif ob.type == "corner":  # the canopy x <= px, y >= py (SI Sec. 6)
+                lo, hi = self.points.min(0), self.points.max(0)
+                pad = 0.3 * self.reach
+                box = pv.Box(bounds=(lo[0] - pad, p[0], p[1], hi[1] + pad,
+                                     -0.3 * self.reach, 0.3 * self.reach))
+                pl.add_mesh(box, color="gray", opacity=0.5)
+        # tip trace (all tips; points after the frame shown collapse onto its tip)
+        self._trace = pv.lines_from_points(res.tip.copy())
+        pl.add_mesh(self._trace, color="#7a7a7a", line_width=1.5)
+        if self.lights.far:
+            pl.add_text("light drawn in its direction (it is farther away)",
+                        position=(10, 8), font_size=9, color="#806000")
+
+    def _front(self) -> np.ndarray:
+        f = self.eye_dir - (self.eye_dir @ self.up) * self.up
+        return f / max(np.linalg.norm(f), 1e-300)
+
+    def _bar_args(self) -> dict:
+        return {"title": _TITLES[self.scalars], "color": "black", "vertical": True,
+                "position_x": 0.86, "position_y": 0.12, "height": 0.7, "width": 0.05,
+                "fmt": "%.3g", "n_labels": 5, "title_font_size": 13, "label_font_size": 11}
+
+    def _draw_tube(self) -> None:
+        res, name = self.res, self.scalars
+        vals = res.S[None, :].repeat(len(res.t), 0) if name == "S" else getattr(res, name)
+        self._values = np.asarray(vals, float)
+        clim = [float(self._values.min()), float(self._values.max())]
+        if clim[1] - clim[0] < 1e-12:
+            clim[1] = clim[0] + 1.0
+        # a tube thick enough to be seen: the stem radius, no thinner than 1% of the scene
+        self._tube_radius = max(self.radius, 0.01 * self.reach)
+        pts, normals = _tube_points(res.r[-1], res.R[-1], self._tube_radius)
+        mesh = self.pv.PolyData(pts, faces=_tube_faces(res.S.size))
+        mesh.point_data["Normals"] = normals
+        mesh.point_data.active_normals_name = "Normals"
+        mesh.point_data[name] = self._tube_scalars(len(res.t) - 1)
+        self.plotter.add_mesh(mesh, scalars=name, cmap="viridis", clim=clim,
+                              smooth_shading=True, scalar_bar_args=self._bar_args())
+        self._mesh = mesh
+
+    def _tube_scalars(self, i: int) -> np.ndarray:
+        v = self._values[i]
+        return np.concatenate([np.repeat(v, _SIDES), [v[0], v[-1]]])
+
+    # -- fem: the 3D stem -----------------------------------------------------------------
+
+    def _read(self, k: int):
+        grid = self.pv.read(self.tissue[1][k])
+        if self.scalars == "auxin":
+            _with_auxin(grid)
+        return grid
+
+    def _draw_tissue(self) -> None:
+        pv, pl = self.pv, self.plotter
+        times, files = self.tissue
+        first, last = self._read(0), self._read(len(files) - 1)
+        both = np.concatenate([np.asarray(first[self.scalars]), np.asarray(last[self.scalars])])
+        self._clim = _robust_limits(both)
+        self._grid = last
+        if self.n_sections:
+            faces = np.concatenate([np.hstack([np.full((len(self._tri), 1), 3),
+                                               self._tri + m * self._n_sec])
+                                    for m in range(len(self._pick))]).reshape(-1)
+            self._sections = pv.PolyData(self._glyph_points(last, len(self.res.t) - 1),
+                                         faces=faces)
+            self._sections.point_data[self.scalars] = np.asarray(last[self.scalars])[self._sec_ids]
+            pl.add_mesh(self._sections, scalars=self.scalars, cmap="coolwarm", clim=self._clim,
+                        scalar_bar_args=self._bar_args(), lighting=False)
+            self._leaders = pv.PolyData(np.zeros((2 * len(self._pick), 3)),
+                                        lines=np.hstack([[2, 2 * m, 2 * m + 1]
+                                                         for m in range(len(self._pick))]))
+            pl.add_mesh(self._leaders, color="#555555", line_width=1)
+            self._update_leaders(len(self.res.t) - 1)
+        if self.clip:
+            surf = self._surface(last)
+        else:  # one topology for every frame: map the surface's points once
+            surf = _surface_of(last, pass_pointid=True)
+            self._surf_ids = np.asarray(surf["vtkOriginalPointIds"])
+            surf.set_active_scalars(self.scalars)
+        self._mesh = surf
+        pl.add_mesh(surf, scalars=self.scalars, cmap="coolwarm", clim=self._clim,
+                    show_scalar_bar=not self.n_sections,
+                    scalar_bar_args=None if self.n_sections else self._bar_args())
+
+    # -- fem: cross-sections beside the stem ----------------------------------------------
+
+    def _section_layout(self) -> None:
+        """Which tissue stations get a glyph, and the section's triangles."""
+        grid = self.pv.read(self.tissue[1][0])
+        S = np.asarray(grid["S"], float)
+        levels = np.unique(S)
+        n = min(self.n_sections, len(levels))
+        pick = np.unique(np.linspace(0, len(levels) - 1, n).round().astype(int))
+        self._n_sec = int(np.count_nonzero(S == levels[0]))
+        cells = np.asarray(grid.cell_connectivity).reshape(-1, 6)
+        self._tri = cells[: cells.shape[0] // (len(levels) - 1), :3]
+        self._pick = pick
+        self._sec_S = levels[pick]
+        res = self.res
+        self._sec_nodes = np.clip(np.searchsorted(res.S, self._sec_S - 1e-9 * res.S[-1]), 0,
+                                  res.S.size - 1)
+        self._sec_ids = np.concatenate([np.arange(self._n_sec) + j * self._n_sec
+                                        for j in pick])
+        self._local = np.stack([np.asarray(grid["x1"]), np.asarray(grid["x2"])],
+                               1)[self._sec_ids]
+
+    def _glyph_centres(self, i: int) -> tuple[np.ndarray, float]:
+        """Centres ``(k, 3)`` and radius of the section glyphs at output time ``i``: the
+        sections magnified to 6 % of the scene, beside the stem on the side away from
+        the scene's middle, facing the camera."""
+        res, e = self.res, self.eye_dir
+        rad = 0.06 * self.reach
+        r = res.r[i][self._sec_nodes]
+        d3 = res.R[i][self._sec_nodes][:, :, 2]
+        ts = d3 - np.outer(d3 @ e, e)
+        ts /= np.maximum(np.linalg.norm(ts, axis=1), 1e-300)[:, None]
+        side = np.cross(e, ts)
+        mid = self.points.mean(0)
+        flip = np.einsum("ij,ij->i", side, r - mid) < 0
+        side[flip] *= -1
+        return r + (1.5 * rad + 3 * self.radius) * side, rad
+
+    def _glyph_points(self, grid, i: int) -> np.ndarray:
+        """The chosen sections, each turned so that its tangent ``d3`` points at the
+        camera (seen from the tip's side, d1 and d2 as in the stem), magnified, moved
+        beside the stem."""
+        res, e = self.res, self.eye_dir
+        centres, rad = self._glyph_centres(i)
+        scale = rad / max(float(np.abs(self._local).max()), 1e-300)
+        out = np.empty((len(self._sec_ids), 3))
+        for m, node in enumerate(self._sec_nodes):
+            R = res.R[i][node]
+            rot = _rotation_between(R[:, 2], e) @ R[:, :2]  # d1, d2 turned, (3, 2)
+            sl = slice(m * self._n_sec, (m + 1) * self._n_sec)
+            out[sl] = centres[m] + scale * self._local[sl] @ rot.T
+        return out
+
+    def _update_leaders(self, i: int) -> None:
+        centres, rad = self._glyph_centres(i)
+        r = self.res.r[i][self._sec_nodes]
+        d = centres - r
+        d /= np.maximum(np.linalg.norm(d, axis=1), 1e-300)[:, None]
+        pts = np.empty((2 * len(r), 3))
+        pts[0::2] = r + 1.5 * self.radius * d
+        pts[1::2] = centres - rad * d
+        self._leaders.points = pts
+
+    def _surface(self, grid, i: int | None = None):
+        """The surface of the far half of a tissue frame, cut (``clip``) along the
+        surface through the centreline that faces the camera."""
+        i = len(self.res.t) - 1 if i is None else i
+        grid = grid.copy()
+        grid.point_data["cut"] = self._cut(grid, i)
+        grid = grid.clip_scalar(scalars="cut", value=0.0, invert=True)
+        surf = _surface_of(grid)
+        surf.set_active_scalars(self.scalars)
+        return surf
+
+    def _cut(self, grid, i: int) -> np.ndarray:
+        """``c = x1 (d1.e) + x2 (d2.e)`` per point, ``e`` the direction to the camera: the
+        cut ``c = 0`` is the surface through the centreline facing the camera."""
+        res = self.res
+        S = np.asarray(grid["S"], float)
+        node = np.clip(np.searchsorted(res.S, S - 1e-9 * res.S[-1]), 0, res.S.size - 1)
+        R = res.R[i][node]  # (n_points, 3, 3)
+        e = self.eye_dir
+        return (np.asarray(grid["x1"]) * (R[:, :, 0] @ e)
+                + np.asarray(grid["x2"]) * (R[:, :, 1] @ e))
+
+    # -- frames ---------------------------------------------------------------------------
+
+    @property
+    def frames(self) -> np.ndarray:
+        """Output-time indices a movie shows: every output time, or in fem mode the times
+        of the tissue frames (nearest output time of each)."""
+        if self.tissue is None:
+            return np.arange(len(self.res.t))
+        return np.array([int(np.argmin(np.abs(self.res.t - t))) for t in self.tissue[0]])
+
+    def index(self, time: float | None) -> int:
+        """The output time nearest ``time`` (``None``: the last) that has a frame."""
+        fr = self.frames
+        if time is None:
+            return int(fr[-1])
+        return int(fr[np.argmin(np.abs(self.res.t[fr] - time))])
+
+    def show(self, i: int) -> None:
+        """Move every object to output time ``i``."""
+        res = self.res
+        if self.tissue is None:
+            pts, normals = _tube_points(res.r[i], res.R[i], self._tube_radius)
+            self._mesh.points = pts
+            self._mesh.point_data["Normals"] = normals
+            self._mesh.point_data[self.scalars] = self._tube_scalars(i)
+        else:
+            k = int(np.argmin(np.abs(self.tissue[0] - res.t[i])))
+            grid = self._read(k)
+            if self.n_sections:
+                self._sections.points = self._glyph_points(grid, i)
+                self._sections.point_data[self.scalars] = \
+                    np.asarray(grid[self.scalars])[self._sec_ids]
+                self._update_leaders(i)
+            if self.clip:
+                self._mesh.copy_from(self._surface(grid, i))
+            else:
+                self._mesh.points = np.asarray(grid.points)[self._surf_ids]
+                self._mesh.point_data[self.scalars] = \
+                    np.asarray(grid[self.scalars])[self._surf_ids]
+        tips = res.tip.copy()
+        tips[i + 1:] = tips[i]
+        self._trace.points = tips
+        for sph, ref, p in self._light_meshes:
+            sph.points = ref + p[i]
+        self._label.SetInput(f"{res.scenario.name}   t = {res.t[i]:.4g}")
+
+    def image(self) -> np.ndarray:
+        """The current picture, ``(height, width, 3)`` uint8."""
+        # pyvista's render() waits for show(), which an off-screen scene never calls
+        self.plotter.render_window.Render()
+        return self.plotter.screenshot(return_img=True)
+
+    def to_pixels(self, points: np.ndarray) -> np.ndarray:
+        """Image coordinates ``(k, 2)`` (column, row from the top) of world ``points``
+        ``(k, 3)`` under the scene's camera."""
+        cam = self.plotter.renderer.GetActiveCamera()
+        w, h = self.size
+        M = cam.GetCompositeProjectionTransformMatrix(w / h, -1.0, 1.0)
+        A = np.array([[M.GetElement(i, j) for j in range(4)] for i in range(4)])
+        p = np.column_stack([points, np.ones(len(points))]) @ A.T
+        ndc = p[:, :2] / p[:, 3:4]
+        return np.column_stack([(ndc[:, 0] + 1) * 0.5 * w, (1 - ndc[:, 1]) * 0.5 * h])
+
+    def save(self, path: str | Path) -> Path:
+        """The current picture as a PNG."""
+        from PIL import Image
+
+        path = Path(path)
+        Image.fromarray(self.image()).save(path)
+        return path
+
+    def close(self) -> None:
+        self.plotter.close()
 
 
-def render_still(res, path: str | Path, index: int = -1, scalars: str = "kappa",
-                 size=(800, 600)) -> Path:
-    """One PNG of output time ``index`` (default the last)."""
-    pv = _pv()
-    clim, extent, radius = _setup(res, scalars)
-    i = index % len(res.t)
-    pl = _plotter(pv, res, size)
-    _frame(pv, pl, res, i, scalars, clim, radius, extent)
-    _camera(pl, res, extent)
-    path = Path(path)
-    pl.screenshot(str(path))
-    pl.close()
+# -- the entry points ---------------------------------------------------------------------
+
+
+def render_still(res, path: str | Path, index: int | None = None, scalars: str = "kappa",
+                 size=(800, 600), time: float | None = None, clip: bool = False,
+                 sections: int = 0) -> Path:
+    """One PNG of the stem at one output time.
+
+    Parameters
+    ----------
+    res
+        The run.
+    path
+        The PNG file.
+    index, time
+        The output time: its index, or the time nearest ``time`` (in fem mode, of the
+        tissue frames); default the last.
+    scalars, size, clip, sections
+        As for :class:`Scene`.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    scene = Scene(res, scalars, size, clip=clip, sections=sections)
+    try:
+        i = scene.index(time) if index is None else index % len(res.t)
+        scene.show(i)
+        path = scene.save(path)
+    finally:
+        scene.close()
     return path
 
 
 def render_movie(res, path: str | Path, scalars: str = "kappa", size=(640, 480),
-                 fps: int = 15, max_frames: int = 200) -> Path:
-    """A movie of all output times (subsampled to ``max_frames``): GIF, or MP4 by suffix."""
-    pv = _pv()
-    clim, extent, radius = _setup(res, scalars)
-    path = Path(path)
-    pl = _plotter(pv, res, size)
+                 fps: int = 15, max_frames: int = 200, clip: bool = False,
+                 sections: int = 0) -> Path:
+    """A movie of the run: GIF, or MP4 by suffix (needs imageio-ffmpeg).
+
+    Every output time (in fem mode every tissue frame), evenly subsampled to at most
+    ``max_frames``; the frames are encoded as they are drawn.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    scene = Scene(res, scalars, size, clip=clip, sections=sections, antialias=False)
+    try:
+        return _movie(scene, Path(path), fps, max_frames)
+    finally:
+        scene.close()
+
+
+def render_run(res, outdir: str | Path, scalars: str = "kappa", size=(800, 600),
+               time: float | None = None, movie: str | None = "gif", fps: int = 15,
+               max_frames: int = 200, clip: bool = False, sections: int = 0) -> list[Path]:
+    """``still.png`` and ``movie.gif`` (or ``.mp4``) of a run from one scene, as
+    ``tropism render`` writes them (one plotter: half the set-up of two calls; no
+    multisampling, which would cost 8 times a frame's rendering in software GL).
+
+    Parameters
+    ----------
+    res
+        The run.
+    outdir
+        Folder for ``still.png`` and ``movie.<movie>`` (created).
+    time
+        The still's time (nearest frame; default the last).
+    movie
+        ``"gif"``, ``"mp4"`` or ``None`` (the still only).
+    scalars, size, fps, max_frames, clip, sections
+        As for :func:`render_still` and :func:`render_movie`.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    scene = Scene(res, scalars, size, clip=clip, sections=sections, antialias=False)
+    try:
+        scene.show(scene.index(time))
+        files = [scene.save(outdir / "still.png")]
+        if movie:
+            files.append(_movie(scene, outdir / f"movie.{movie}", fps, max_frames))
+    finally:
+        scene.close()
+    return files
+
+
+def _movie(scene: Scene, path: Path, fps: int, max_frames: int) -> Path:
+    fr = scene.frames
+    fr = fr[np.unique(np.linspace(0, len(fr) - 1, min(max_frames, len(fr))).astype(int))]
+
+    def images():
+        for i in fr:
+            scene.show(int(i))
+            yield scene.image()
+
     if path.suffix.lower() == ".mp4":
-        try:
-            pl.open_movie(str(path), framerate=fps)
-        except Exception as err:  # imageio-ffmpeg missing
-            pl.close()
-            raise ScenarioError("movie", "MP4 needs imageio-ffmpeg; write a .gif instead") from err
+        _write_mp4(path, images(), fps)
     else:
-        pl.open_gif(str(path), fps=fps)
-    idx = np.unique(np.linspace(0, len(res.t) - 1, min(max_frames, len(res.t))).astype(int))
-    _camera(pl, res, extent)
-    for i in idx:
-        pl.clear_actors()
-        _frame(pv, pl, res, i, scalars, clim, radius, extent)
-        pl.write_frame()
-    pl.close()
+        probe = []
+        for k in np.unique(np.linspace(0, len(fr) - 1, 4).astype(int)):
+            scene.show(int(fr[k]))
+            probe.append(scene.image())
+        _write_gif(path, images(), fps, np.vstack(probe))
     return path
+
+
+def _write_gif(path: Path, images, fps: int, sample: np.ndarray) -> None:
+    """Write the frames to a looping GIF as they come.
+
+    Every frame is mapped onto one palette (255 colours of ``sample``, a few frames
+    stacked: an adaptive palette per frame costs ~60 ms a frame, the mapping ~4 ms) and
+    only the rectangle that changed since the previous frame is written (Pillow's
+    ``GifImagePlugin.getheader`` / ``getdata``), so memory stays at two frames.
+    """
+    from PIL import GifImagePlugin, Image
+
+    palette = Image.fromarray(sample).quantize(255, method=Image.Quantize.FASTOCTREE)
+    ms = int(round(1000 / fps))
+    prev = None
+    with open(path, "wb") as fh:
+        for a in images:
+            im = Image.fromarray(a).quantize(palette=palette, dither=Image.Dither.NONE)
+            idx = np.asarray(im)
+            if prev is None:
+                head, _ = GifImagePlugin.getheader(im, None, {"loop": 0, "duration": ms,
+                                                              "optimize": False})
+                fh.write(b"".join(head))
+                box = (0, 0, idx.shape[1], idx.shape[0])
+            else:
+                rows = np.flatnonzero((idx != prev).any(axis=1))
+                cols = np.flatnonzero((idx != prev).any(axis=0))
+                if rows.size == 0:  # unchanged: one pixel, so the frame still counts
+                    rows = cols = np.array([0])
+                box = (int(cols[0]), int(rows[0]), int(cols[-1]) + 1, int(rows[-1]) + 1)
+            part = im.crop(box) if box != (0, 0, idx.shape[1], idx.shape[0]) else im
+            part.putpalette(palette.getpalette())
+            fh.write(b"".join(GifImagePlugin.getdata(part, offset=box[:2], duration=ms)))
+            prev = idx
+        fh.write(b";")
+
+
+def _write_mp4(path: Path, images, fps: int) -> None:
+    try:
+        import imageio.v2 as imageio
+
+        writer = imageio.get_writer(str(path), fps=fps, codec="libx264", macro_block_size=8)
+    except Exception as err:  # imageio-ffmpeg missing
+        raise ScenarioError("movie", "MP4 needs imageio-ffmpeg; write a .gif instead") from err
+    try:
+        for a in images:
+            writer.append_data(a)
+    finally:
+        writer.close()
