@@ -54,3 +54,51 @@ def test_scene_axes_put_up_last():
 def test_figure_functions_return_figures(nutation_run):
     fig = fig_shapes(load_run(nutation_run), times=[0.0, 0.5, 1.0])
     assert len(fig.axes) == 4
+
+
+def test_planar_run_is_drawn_in_its_plane_only(tmp_path):
+    """Fig. 5 moves in the x-y plane (gravity -y): one panel, x across, y up."""
+    from tropism.plot import fig_tip, run_plane
+
+    res = simulate(load_scenario("fig5-Q1-C2.5", {"time.end": 1.0, "rod.nodes": 21}))
+    h, name = run_plane(res)
+    assert name == "x" and np.allclose(h, [1, 0, 0])
+    for fig in (fig_shapes(res), fig_tip(res)):
+        panels = [ax for ax in fig.axes if ax.get_label() != "<colorbar>"]
+        assert len(panels) == 1
+        assert panels[0].get_xlabel() == "$x$" and "y" in panels[0].get_ylabel()
+        assert "plane" in panels[0].get_title()
+
+
+def test_3d_panels_are_titled_equal_and_show_the_pole(tmp_path):
+    res = simulate(load_scenario("pole-dance", {"time.end": 0.5, "rod.nodes": 21}))
+    fig = fig_shapes(res)
+    ax3 = fig.axes[0]
+    spans = [np.ptp(lim) for lim in (ax3.get_xlim(), ax3.get_ylim(), ax3.get_zlim())]
+    assert np.allclose(spans, spans[0])  # equal scales
+    titles = [ax.get_title() for ax in fig.axes]
+    assert titles[0] == "3D" and all(titles), titles
+    assert len(ax3.lines) > 6  # the six shapes and the pole's outline
+    assert fig.legends  # the legend outside the 3D panel
+
+
+def test_section_figure_of_a_fem_run(tmp_path):
+    from coupling import ScenarioError
+    from tropism.plot import fig_section
+
+    out = tmp_path / "run"
+    simulate(load_scenario("fig4-s2-C1", {"transport.model": "fem", "time.end": 0.2,
+                                          "rod.nodes": 11, "output.tissue_frames": 2}), out)
+    files = plot_run(load_run(out), tmp_path / "p", formats=("png",), sections=[0.5])
+    assert [f.name for f in files] == ["section_S0.5.png"]
+    ink, _ = _ink(files[0])
+    assert ink > 0.05
+    fig = fig_section(load_run(out), 0.52, field="g")
+    assert "S$ = 0.5" in fig.axes[0].get_title()
+    legend = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert any("gravity" in t for t in legend)
+    with pytest.raises(ScenarioError, match="field"):
+        fig_section(load_run(out), 0.5, field="nope")
+    with pytest.raises(ScenarioError, match="fem"):
+        fig_section(simulate(load_scenario("fig4-s2-C1", {"time.end": 0.1}), tmp_path / "c"),
+                    0.5)

@@ -120,7 +120,8 @@ def _cmd_plot(args) -> int:
 
     res = load_run(args.run)
     out = Path(args.output) if args.output else Path(args.run) / "plots"
-    files = plot_run(res, out, times=args.times, formats=tuple(args.format))
+    files = plot_run(res, out, times=args.times, formats=tuple(args.format),
+                     sections=args.section, section_time=args.time, field=args.field)
     print(f"{len(files)} files -> {out}")
     return 0
 
@@ -273,13 +274,23 @@ def build_parser() -> argparse.ArgumentParser:
 
     pl = add_command(sub, "plot", "figures of a finished run (PNG and PDF)", (
         "tropism plot runs/fig4",
-        "tropism plot runs/fig8a --times 0 2.5 5 --format svg"))
+        "tropism plot runs/fig8a --times 0 2.5 5 --format svg",
+        "tropism plot runs/fem --section 0.5 1 --time 3   # auxin on two cross-sections"))
     pl.add_argument("run", help="a run folder (written by tropism run)")
     pl.add_argument("-o", "--output", help="folder for the figures (default RUN/plots)")
     pl.add_argument("--times", type=float, nargs="+", metavar="T",
                     help="output times of the shapes drawn (default: six, evenly spread)")
     pl.add_argument("--format", nargs="+", default=["png", "pdf"],
                     choices=["png", "pdf", "svg"], help="file formats (default png pdf)")
+    pl.add_argument("--section", type=float, nargs="+", metavar="S",
+                    help="fem mode: instead of the usual figures, the field on the "
+                         "cross-section at material point S (the nearest written one), with "
+                         "gravity in the section f = (g.d1, g.d2) or the light's direction")
+    pl.add_argument("--time", type=float, metavar="T",
+                    help="with --section: the time (nearest tissue frame; default the last)")
+    pl.add_argument("--field", default="auxin",
+                    help="with --section: auxin (default; the sum over stimuli), g, or one "
+                         "auxin_<type> array of tissue.pvd")
     pl.set_defaults(func=_cmd_plot)
 
     rd = add_command(sub, "render", "3D still and movie of a run (pyvista, off screen)", (
