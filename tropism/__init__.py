@@ -22,6 +22,7 @@ from coupling import TropismError as TropismError
 
 from ._api import run as run
 from ._api import simulate as simulate
+from ._export import export_result as export_result
 from ._run_folder import load_run as load_run
 from ._scenario_io import apply_overrides as apply_overrides
 from ._scenario_io import load_scenario as load_scenario
@@ -41,6 +42,7 @@ __all__ = [
     "SimulationError",
     "TropismError",
     "apply_overrides",
+    "export_result",
     "load_run",
     "load_scenario",
     "preset_names",

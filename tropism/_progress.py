@@ -42,7 +42,13 @@ class ProgressBar:
     def start(self, sim: Simulation) -> None:
         if not self.enabled:
             return
-        from tqdm.auto import tqdm
+        import warnings
+
+        with warnings.catch_warnings():
+            # in Jupyter without ipywidgets tqdm.auto falls back to the text bar, which
+            # works there, and warns about it on every run
+            warnings.simplefilter("ignore", category=Warning)
+            from tqdm.auto import tqdm
 
         self._bar = tqdm(total=_n_steps(sim), desc=self.label or sim.sc.name, unit="step",
                          delay=self.delay, leave=True, dynamic_ncols=True)
