@@ -10,8 +10,8 @@ poles and corners, and the tip's trace; the camera is fitted once to every frame
 stem never leaves the picture and still and movie agree.
 
 Speed: one plotter and one mesh per object for the whole movie; each frame moves the
-points in place and the frames are encoded as they come (GIF: Pillow keeps only each
-frame's changed region; MP4: streamed to ffmpeg). ``benchmarks/bench_render.py``
+points in place and is encoded as it comes (GIF: mapped onto one palette, only the
+rectangle that changed written; MP4: streamed to ffmpeg). ``benchmarks/bench_render.py``
 measures it. Needs the ``viz`` extra (pyvista, imageio). Works on a machine with no
 display: without ``DISPLAY`` VTK is asked for its EGL (or OSMesa) window, so it does not
 try X first and warn.
@@ -390,8 +390,9 @@ class Scene:
         clim = [float(self._values.min()), float(self._values.max())]
         if clim[1] - clim[0] < 1e-12:
             clim[1] = clim[0] + 1.0
-        # a tube thick enough to be seen: the stem radius, no thinner than 1% of the scene
-        self._tube_radius = max(self.radius, 0.01 * self.reach)
+        # a tube thick enough to be seen: the stem radius, no thinner than 1.5% of the
+        # scene's reach
+        self._tube_radius = max(self.radius, 0.015 * self.reach)
         pts, normals = _tube_points(res.r[-1], res.R[-1], self._tube_radius)
         mesh = self.pv.PolyData(pts, faces=_tube_faces(res.S.size))
         mesh.point_data["Normals"] = normals
