@@ -60,7 +60,7 @@ def test_tissue_frames_carry_their_time_and_section_coordinates(tmp_path):
                                                 "time.output_every": 0.05}), out)
     entries = read_pvd(out / "tissue.pvd")
     assert [e[0] for e in entries] == pytest.approx(list(res.t[::2]), abs=1e-12)
-    assert "every 2th output time" in (out / "tissue.pvd").read_text()
+    assert "every k-th output time of rod.pvd from t = 0, k = 2" in (out / "tissue.pvd").read_text()
     rod = read_pvd(out / "rod.pvd")
     for t, f in entries:
         grid = pv.read(out / f)

@@ -137,7 +137,7 @@ class RunWriter:
                      section.mesh.t.T, shape, stations, fields, t=t)
         self._tissue_pvd.append((t, name))
         every = ("every output time of rod.pvd" if self.tissue_every == 1 else
-                 f"every {self.tissue_every}th output time of rod.pvd, from t = 0")
+                 f"every k-th output time of rod.pvd from t = 0, k = {self.tissue_every}")
         write_pvd(self.outdir / "tissue.pvd", self._tissue_pvd,
                   note=f"tissue frames at {every} (output.tissue_frames)")
 
