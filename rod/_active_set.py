@@ -36,6 +36,10 @@ from ._hermite import frame_at, point_at
 
 __all__ = ["ActiveSet", "Sliding", "refresh", "contact_sets"]
 
+# A nodal contact on a pole with no other contact within this many nodes is an isolated
+# touch (a sliding point when point-like), not part of a wrap.
+_ISOLATED = 3
+
 
 @dataclass
 class Sliding:
@@ -293,6 +297,19 @@ def _moved(eq, shape, gamma, active: ActiveSet, j: int, ob, run: np.ndarray, on)
         return False
     i = int(np.flatnonzero((active.ob == j) & (active.node == side))[0])
     lam = float(active.lam[i])
+    # an isolated touch on a pole (no other contact within _ISOLATED nodes) sits between
+    # the two nodes: moving the nodal contact to the deeper one makes the other
+    # penetrate, and back (a cycle); the end contact of a wrap moves node by node
+    others = np.flatnonzero(on)
+    others = others[others != side]
+    isolated = ob.wraps and not (np.abs(others - side) <= _ISOLATED).any()
+    Sc = ob.touch_point(shape, gamma, eq.radius, int(seed[0])) if isolated else None
+    if Sc is not None and not any(abs(s.S - Sc) <= _ISOLATED * eq.h for s in active.sliding
+                                  if s.ob == j):
+        active.keep(np.arange(active.n_nodal) != i)
+        on[side] = False
+        active.sliding.append(Sliding(j, 0, Sc, max(lam, 0.0)))
+        return True
     active.keep(np.arange(active.n_nodal) != i)
     on[side] = False
     active.add_nodal(j, seed, ob.face_of(shape.r[seed]), [lam])

@@ -112,22 +112,29 @@ class Kinematics:
         AdJ[:, 3:6] = (_hat(p) @ R) @ J[:, 0:3] + R @ J[:, 3:6]
         return AdJ[:, None] @ dxi
 
-    def span_positions(self, G: np.ndarray, D: np.ndarray, lo: int, s0: int,
-                       V0: np.ndarray, r: np.ndarray, nodes: np.ndarray) -> np.ndarray:
-        """``dr`` ``(m, 3, q)`` at ``nodes`` (all ``> s0``), ``G`` the sensitivities of the
-        segments ``s0 .. max(nodes) - 1``, for ``du`` given at nodes
+    def span_states(self, G: np.ndarray, D: np.ndarray, lo: int, s0: int,
+                    V0: np.ndarray, r: np.ndarray, nodes: np.ndarray):
+        """``(dpsi, dr)``, ``(m, 3, q)`` each, at ``nodes`` (all ``>= s0``), ``G`` the
+        sensitivities of the segments ``s0 .. max(nodes) - 1``, for ``du`` given at nodes
         ``lo, lo + 1, ...`` as affine maps ``D`` ``(., 3, q)``: from node ``s0``, whose
         ``dpsi``, ``dr`` are ``V0[0:3]``, ``V0[3:6]`` ``(3, q)``, by the exact increments
-        of the segments ``s0 .. node - 1``:
+        of the segments ``s0 .. node - 1``: ``dpsi_j = dpsi_s + sum_k omega_k``,
         ``dr_j = dr_s + dpsi_s x (r_j - r_s) + sum_k (tau_k + omega_k x r_j)``."""
         last = int(nodes.max())
-        segs = np.arange(s0, last)
-        loc = self.index[segs] - lo  # (K, 4)
-        inc = G[:, 0] @ D[loc[:, 0]]
-        for i in range(1, 4):
-            inc += G[:, i] @ D[loc[:, i]]  # (K, 6, q)
-        cum = np.cumsum(inc, axis=0)
-        c = cum[nodes - s0 - 1]  # (m, 6, q)
-        rj = r[nodes]
-        out = V0[None, 3:6] + c[:, 3:6] - _hat(rj) @ (V0[None, 0:3] + c[:, 0:3])
-        return out + _hat(r[s0])[None] @ V0[None, 0:3]
+        q = D.shape[-1]
+        cum = np.zeros((last - s0 + 1, 6, q))
+        if last > s0:
+            loc = self.index[s0:last] - lo  # (K, 4)
+            inc = G[:, 0] @ D[loc[:, 0]]
+            for i in range(1, 4):
+                inc += G[:, i] @ D[loc[:, i]]  # (K, 6, q)
+            np.cumsum(inc, axis=0, out=cum[1:])
+        c = cum[nodes - s0]  # (m, 6, q)
+        dpsi = V0[None, 0:3] + c[:, 0:3]
+        dr = V0[None, 3:6] + c[:, 3:6] - _hat(r[nodes]) @ dpsi + _hat(r[s0])[None] @ V0[None, 0:3]
+        return dpsi, dr
+
+    def span_positions(self, G: np.ndarray, D: np.ndarray, lo: int, s0: int,
+                       V0: np.ndarray, r: np.ndarray, nodes: np.ndarray) -> np.ndarray:
+        """``dr`` ``(m, 3, q)`` at ``nodes`` (see :meth:`span_states`)."""
+        return self.span_states(G, D, lo, s0, V0, r, nodes)[1]

@@ -63,7 +63,10 @@ def _step(eq, p: Problem, ev: Eval, obstacles, cref: float | None = None):
     """One damped Newton step from ``ev``; ``None`` when the line search fails.
     ``cref``: the scale of the contact conditions in the merit (default ``L``)."""
     cref = eq.length if cref is None else cref
-    du, dlam, dsl = tangent(eq, p, ev)
+    with np.errstate(all="ignore"):  # (a diverging iterate: its step is refused below)
+        du, dlam, dsl = tangent(eq, p, ev)
+    if not (np.isfinite(du).all() and np.isfinite(dlam).all() and np.isfinite(dsl).all()):
+        return None
     alpha = 1.0
     a = ev.active
     for _ in range(_LINE_SEARCH):

@@ -94,19 +94,34 @@ def _transfer(Ab, Bb, h, d):
 
 
 def _spans(eq, nodes: np.ndarray):
-    """The nodes where the exact kinematics serves the nodal contacts:
-    ``[(lo, hi, s0, members)]`` with the stencil nodes ``lo..hi`` of the segments from
-    ``s0`` (the node before the first contact, its state from the continuum tangent) to
-    the last contact, ``members`` indices into ``nodes``. One span over all contacts: a
-    contact after another region would inherit that region's node-scale error through
-    the continuum state."""
+    """The nodes where the exact kinematics serves the contacts: ``[(lo, hi, s0)]`` with
+    the stencil nodes ``lo..hi`` of the segments from ``s0 = 0`` to the last of ``nodes``.
+    From the base: the continuum state carries an error of the node scale (and, over a
+    long stem leading to a contact, of its lever arm) that the gap rows cannot afford."""
     if not nodes.size:
         return []
-    first, last = int(nodes[0]), int(nodes[-1])
-    s0 = max(first - 1, 0)
+    last = int(nodes[-1])
+    s0 = 0
     lo = int(eq.kinematics.index[s0].min())
     hi = int(eq.kinematics.index[max(last - 1, s0)].max())
-    return [(lo, max(hi, last), s0, np.arange(nodes.size))]
+    return [(lo, max(hi, last), s0)]
+
+
+def _hermite_point(shape, gamma, h, s, dpsi0, dr0, dpsi1, dr1):
+    """Affine maps ``(3, q)`` of ``dr_c`` and ``d d3_c`` at the sliding contact ``s`` at
+    fixed ``S_c``, from ``(dpsi, dr)`` ``(3, q)`` at its two nodes: the linearised cubic
+    Hermite interpolant of :func:`rod._hermite.point_at` (``r`` and ``r' = gamma d3`` at
+    both nodes, ``d(d3) = dpsi x d3``), and ``d3_c = r'/|r'|``."""
+    x, k = s.x, s.k
+    H = (1 - 3 * x * x + 2 * x ** 3, x - 2 * x * x + x ** 3, 3 * x * x - 2 * x ** 3,
+         x ** 3 - x * x)
+    dH = (6 * x * x - 6 * x, 1 - 4 * x + 3 * x * x, 6 * x - 6 * x * x, 3 * x * x - 2 * x)
+    T0 = -(h * gamma[k]) * hat(shape.R[k, :, 2]) @ dpsi0  # d(h gamma d3) at the two nodes
+    T1 = -(h * gamma[k + 1]) * hat(shape.R[k + 1, :, 2]) @ dpsi1
+    drc = H[0] * dr0 + H[1] * T0 + H[2] * dr1 + H[3] * T1
+    dt = (dH[0] * dr0 + dH[1] * T0 + dH[2] * dr1 + dH[3] * T1) / h
+    nt = np.linalg.norm(s.t)
+    return drc, (_I3 - np.outer(s.d3, s.d3)) @ dt / nt
 
 
 def tangent(eq, p: Problem, ev: Eval):
@@ -193,9 +208,13 @@ def _contact(eq, p: Problem, ev: Eval):
                             - gdb[:, :, None] * N[:, None, :])
     Phi, Psi = _transfer(Ab, Bb, h, d)
 
-    spans = _spans(eq, a.node)
+    # nodes whose state the exact kinematics gives: the nodal contacts and the two nodes
+    # around each sliding contact (its point and tangent are their Hermite interpolant)
+    exact = np.unique(np.concatenate([a.node, [s.k for s in sl], [s.k + 1 for s in sl]])
+                      .astype(int))
+    spans = _spans(eq, exact)
     bps = set(a.node.tolist()) | {s.k for s in sl} | {s.k + 1 for s in sl} | {n - 1}
-    for lo, hi, _, _ in spans:
+    for lo, hi, _ in spans:
         bps |= set(range(lo, hi + 1))
     bps = sorted(bps - {0})
     start = np.zeros(n - 1, dtype=bool)
@@ -277,12 +296,17 @@ def _contact(eq, p: Problem, ev: Eval):
     put(Vp[n - 1][6:9])  # dm(L) = 0
     if nA:
         put(Vp[n - 1][9:12])  # dN(L+) = 0
+    dpsi_x = dr_x = None
+    for lo, hi, s0 in spans:  # (dpsi, dr) of the exact kinematics at the nodes `exact`
+        G = eq.kinematics.sensitivities(ev.shape, ev.u, g, np.arange(s0, exact.max()))
+        dpsi_x, dr_x = eq.kinematics.span_states(G, du_map(np.arange(lo, hi + 1)), lo, s0,
+                                                 Vm[s0], r, exact)
+    at = {int(k): i for i, k in enumerate(exact)}
     for k, s in enumerate(sl):
         cr, cF, cS, cf = (c_sl + 8 * k + o for o in (0, 3, 6, 7))
-        zc = (1 - s.x) * Vp[s.k] + s.x * Vm[s.k + 1]
-        Dpsi = -hat(s.d3)  # dpsi -> dpsi x d3_c
-        dd3 = Dpsi @ zc[0:3]
-        E = -zc[3:6].copy()  # dr_c = dr(S_c) + r'(S_c) dS_c
+        drc, dd3 = _hermite_point(ev.shape, g, eq.h, s, dpsi_x[at[s.k]], dr_x[at[s.k]],
+                                  dpsi_x[at[s.k + 1]], dr_x[at[s.k + 1]])
+        E = -drc  # dr_c = dr(S_c) + r'(S_c) dS_c
         E[:, cr:cr + 3] += _I3
         E[:, cS] -= s.t
         put(E)
@@ -297,14 +321,8 @@ def _contact(eq, p: Problem, ev: Eval):
         E[:, cS] += s.Dc_d @ s.dd3
         E[:, nx] += s.c
         put(E)
-    if nA:  # nu . dr_j = -g_j with dr_j of the discrete kinematics inside each span
-        E = np.empty((nA, nx + 1))
-        for lo, hi, s0, members in spans:
-            nodes = a.node[members]
-            G = eq.kinematics.sensitivities(ev.shape, ev.u, g, np.arange(s0, nodes.max()))
-            dr = eq.kinematics.span_positions(G, du_map(np.arange(lo, hi + 1)), lo, s0,
-                                              Vm[s0], r, nodes)
-            E[members] = np.einsum("ia,iaq->iq", ev.nodal_nu[members], dr)
+    if nA:  # nu . dr_j = -g_j with dr_j of the discrete kinematics
+        E = np.einsum("ia,iaq->iq", ev.nodal_nu, dr_x[[at[int(k)] for k in a.node]])
         E[:, nx] += ev.nodal_g
         E[np.arange(nA), c_lam + np.arange(nA)] += p.compliance
         put(E)

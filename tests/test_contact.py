@@ -211,7 +211,9 @@ def test_first_contact_exactly_when_the_free_rod_would_penetrate():
     """Canopy-like (SI Sec. 6): a rod of length 2 curving towards +x (uhat2 = kappa)
     under G = 0.05, the corner at (1, 1.2). As kappa decreases the free rod first
     passes right of the corner, then would cut through it: contact is made exactly when
-    the free solution penetrates, at a pushing force, with r(S_c) = p."""
+    the free solution penetrates, at a pushing force, with r(S_c) = p to the solver's
+    tolerance on contact conditions, tol L = 2e-10 (Equilibrium's default tol = 1e-10:
+    a warm step converges in two iterations, to ~1.2e-10)."""
     n = 161
     S = np.linspace(0, 2, n)
     eq = Equilibrium(S)
@@ -231,7 +233,7 @@ def test_first_contact_exactly_when_the_free_rod_would_penetrate():
             touched += 1
             c = st.contact
             assert c is not None and c.force > 0
-            assert np.abs(c.point - corner.point).max() < 1e-10
+            assert np.abs(c.point - corner.point).max() < eq.tol * eq.length
     assert 5 <= touched <= 20  # both regimes were visited
 
 
