@@ -3,9 +3,10 @@
 Knows frames, curvature and loads; never auxin. What a user of the rod needs: frames
 (:class:`FrameIntegrator`, :class:`RodShape`, :func:`frenet`, rotations), the equilibrium
 (:class:`Equilibrium`, :class:`EquilibriumState`), contact (:class:`Corner`, :class:`Pole`,
-:class:`ContactSet`, :func:`proximity`, :func:`clearance`) and the SI Sec. 5 metrics. The
-numerical helpers (hat maps, SE(3) exponentials, scans, quadratures, Hermite points) stay
-in the private modules.
+:class:`ContactSet`, :func:`proximity`, :func:`clearance`), the helix wound on a pole
+(:func:`helix_on_pole`, SI Sec. 8F) and the SI Sec. 5 metrics. The numerical helpers
+(hat maps, SE(3) exponentials, scans, quadratures, Hermite points) stay in the private
+modules.
 """
 
 from ._contact import Contact as Contact
@@ -22,6 +23,8 @@ from ._frames import FrameIntegrator as FrameIntegrator
 from ._frames import RodShape as RodShape
 from ._frames import RodShapes as RodShapes
 from ._frames import frenet as frenet
+from ._helix import helix_on_pole as helix_on_pole
+from ._helix import helix_radius as helix_radius
 from ._lie import rodrigues as rodrigues
 from ._lie import rotation_about as rotation_about
 from ._metrics import Metrics as Metrics
@@ -48,6 +51,8 @@ __all__ = [
     "clearance",
     "disk_stiffness",
     "frenet",
+    "helix_on_pole",
+    "helix_radius",
     "metrics",
     "proximity",
     "rodrigues",
