@@ -122,7 +122,8 @@ def _runs(mask: np.ndarray) -> list[np.ndarray]:
 
 
 def refresh(eq, shape, gamma, active: ActiveSet, obstacles, *, release: bool,
-            between: bool, single: bool = False, depth: float = 0.0, shift=None) -> bool:
+            between: bool, single: bool = False, depth: float = 0.0, shift=None,
+            moves: bool = True) -> bool:
     """Update ``active`` in place from the iterate ``shape``; ``True`` if it changed.
 
     ``release``: drop contacts with a negative multiplier. ``between``: the iterate is
@@ -133,7 +134,10 @@ def refresh(eq, shape, gamma, active: ActiveSet, obstacles, *, release: bool,
     (used once bulk updates have cycled). ``depth``: only
     penetrations deeper than this are added (mid-Newton, ten times the current contact
     residual: a step's overshoot is not a contact). ``shift``: per obstacle, the
-    penetration each node is still allowed (a cold start's continuation).
+    penetration each node is still allowed (a cold start's continuation). ``moves``: a
+    point-like nodal contact next to penetrating nodes may move to the deepest of them
+    (:func:`_moved`); else they join it (a warm start: a touch carrying its force rolls
+    onto the next node continuously, and the end it leaves peels off when it pulls).
     """
     changed = False
     n, S, r, tol = eq.n, eq.S, shape.r, eq.gap_tol
@@ -168,7 +172,7 @@ def refresh(eq, shape, gamma, active: ActiveSet, obstacles, *, release: bool,
             pen = np.zeros(n, dtype=bool)
             pen[worst[1]] = True
             _add(eq, shape, gamma, active, worst[0], obstacles[worst[0]], gaps[worst[0]], pen,
-                 between)
+                 between, moves)
             return True
         if release and active.n_nodal and active.lam.min() < 0:
             ends = _ends(active)
@@ -193,7 +197,7 @@ def refresh(eq, shape, gamma, active: ActiveSet, obstacles, *, release: bool,
             pen = (gaps[j] < -max(tol, depth)) & ~_on(active, j, n)
             pen[0] = False
             if pen.any():
-                changed |= _add(eq, shape, gamma, active, j, ob, gaps[j], pen, between)
+                changed |= _add(eq, shape, gamma, active, j, ob, gaps[j], pen, between, moves)
     if between and shift is None:
         for j, ob in enumerate(obstacles):
             if (gaps[j][1:] < -tol).any() or (active.ob == j).any() or \
@@ -242,7 +246,7 @@ def _on(active: ActiveSet, j: int, n: int) -> np.ndarray:
 
 
 def _add(eq, shape, gamma, active: ActiveSet, j: int, ob, g: np.ndarray, pen: np.ndarray,
-         between: bool) -> bool:
+         between: bool, moves: bool = True) -> bool:
     """Contacts with obstacle ``j`` for the penetrating nodes ``pen`` ``(n,)``."""
     n, h, S, r, tol = eq.n, eq.h, eq.S, shape.r, eq.gap_tol
     on = _on(active, j, n)
@@ -259,7 +263,8 @@ def _add(eq, shape, gamma, active: ActiveSet, j: int, ob, g: np.ndarray, pen: np
     for run in _runs(pen):
         lo, hi = max(run[0] - 1, 0), min(run[-1] + 1, n - 1)
         by_edge = any(S[lo] - h <= s.S <= S[hi] + h for s in mine)
-        if (on[lo] or on[hi]) and _moved(eq, shape, gamma, active, j, ob, run, on):
+        if moves and (on[lo] or on[hi]) and _moved(eq, shape, gamma, active, j, ob, run, on,
+                                                   between):
             changed = True
             continue
         if on[lo] or on[hi] or by_edge:
@@ -281,11 +286,13 @@ def _add(eq, shape, gamma, active: ActiveSet, j: int, ob, g: np.ndarray, pen: np
     return changed
 
 
-def _moved(eq, shape, gamma, active: ActiveSet, j: int, ob, run: np.ndarray, on) -> bool:
+def _moved(eq, shape, gamma, active: ActiveSet, j: int, ob, run: np.ndarray, on,
+           between: bool = False) -> bool:
     """A single nodal contact next to a run of penetrating nodes, where the touch is
     point-like: the contact moves to the deepest node (keeping its force) instead of
     the run joining it (holding a nearly straight rod on the surface at adjacent nodes
-    takes large forces of both signs)."""
+    takes large forces of both signs). Once converged (``between``), an isolated touch
+    on a pole becomes a sliding point contact between the nodes instead."""
     n = eq.n
     side = run[0] - 1 if run[0] > 0 and on[run[0] - 1] else run[-1] + 1
     if (side - 1 >= 0 and on[side - 1] and side - 1 not in run) or \
@@ -302,7 +309,7 @@ def _moved(eq, shape, gamma, active: ActiveSet, j: int, ob, run: np.ndarray, on)
     # penetrate, and back (a cycle); the end contact of a wrap moves node by node
     others = np.flatnonzero(on)
     others = others[others != side]
-    isolated = ob.wraps and not (np.abs(others - side) <= _ISOLATED).any()
+    isolated = between and ob.wraps and not (np.abs(others - side) <= _ISOLATED).any()
     Sc = ob.touch_point(shape, gamma, eq.radius, int(seed[0])) if isolated else None
     if Sc is not None and not any(abs(s.S - Sc) <= _ISOLATED * eq.h for s in active.sliding
                                   if s.ob == j):

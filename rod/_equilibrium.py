@@ -17,17 +17,20 @@ column past Greenhill's load stays straight.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from ._active_set import ActiveSet, contact_sets, refresh
 from ._contact import Contact
 from ._errors import EquilibriumError
 from ._frames import FrameIntegrator, RodShape
 from ._kinematics import Kinematics
-from ._newton import contact_solve, free_solve
+from ._lie import rodrigues
+from ._newton import contact_solve, free_solve, newton
 from ._residual import Eval, Problem, disk_stiffness, evaluate, tail_quadrature
 
 __all__ = ["Equilibrium", "EquilibriumState", "disk_stiffness"]
@@ -36,6 +39,33 @@ __all__ = ["Equilibrium", "EquilibriumState", "disk_stiffness"]
 # is tried again by _STEPS steps of penetration continuation.
 _SHALLOW = 1e-3
 _STEPS = 6
+# A warm solve that fails follows the change of the data from the guess's in substeps
+# down to 1/_FOLLOW_MIN of it (at most 2 _FOLLOW_MIN substeps).
+_FOLLOW_MIN = 64
+
+
+def _between(p0: Problem, p1: Problem, t: float, W: np.ndarray) -> Problem:
+    """The problem at ``t`` of the way from ``p0`` to ``p1`` (see Equilibrium._follow)."""
+    if t >= 1.0:
+        return p1
+
+    def lin(a, b):
+        return None if a is None and b is None else (
+            (1 - t) * (0 if a is None else a) + t * (0 if b is None else b))
+
+    gamma = lin(p0.gamma, p1.gamma)
+    e_g = lin(p0.e_g, p1.e_g)
+    e_g = e_g / np.linalg.norm(e_g) if np.linalg.norm(e_g) > 0 else p1.e_g
+    R0 = np.eye(3) if p0.base_R is None else np.asarray(p0.base_R, float)
+    R1 = np.eye(3) if p1.base_R is None else np.asarray(p1.base_R, float)
+    base_R = None if p0.base_R is None and p1.base_R is None else \
+        R0 @ rodrigues(t * Rotation.from_matrix(R0.T @ R1).as_rotvec())
+    base_r = lin(None if p0.base_r is None else np.asarray(p0.base_r, float),
+                 None if p1.base_r is None else np.asarray(p1.base_r, float))
+    G = float(lin(p0.G, p1.G))
+    q = Problem(lin(p0.uhat, p1.uhat), gamma, G, e_g, base_R, base_r, W @ gamma, None,
+                lin(p0.tip, p1.tip), p1.shift, p1.compliance)
+    return q.scaled(G)
 
 
 @dataclass(frozen=True)
@@ -85,6 +115,9 @@ class EquilibriumState:
     _obstacles: tuple = field(default=(), repr=False)
     _gamma: np.ndarray | None = field(default=None, repr=False)
     _radius: float = field(default=0.0, repr=False)
+    # the data solved for (rod._residual.Problem): a later warm solve that fails
+    # directly follows the change of the data from here (Equilibrium._follow)
+    _problem: object = field(default=None, repr=False)
 
     @cached_property
     def proximity(self) -> tuple:
@@ -248,42 +281,105 @@ class Equilibrium:
         p = self._problem(uhat, gamma, G, g_dir, base_R, base_r, tip_force)
         obstacles = tuple(obstacles)
         if G == 0 and p.tip is None and not obstacles:
-            return self._state(evaluate(self, p, p.uhat.copy()), obstacles, 0)
+            return self._state(evaluate(self, p, p.uhat.copy()), p, obstacles, 0)
         total = 0
         u0 = p.uhat.copy() if guess is None else np.asarray(guess.u, dtype=float)
+        warm = None
         if obstacles and guess is not None:
             active = ActiveSet.from_contacts(guess.contacts, len(obstacles))
-            if active:
-                try:
-                    ev, it = contact_solve(self, p, u0, active, obstacles)
-                    return self._state(ev, obstacles, total + it)
+            try:
+                ev, it = self._warm(p, u0, active, obstacles)
+                return self._state(ev, p, obstacles, total + it)
+            except EquilibriumError as err:
+                total += err.iterations
+                warm = err
+            if guess._problem is not None:
+                try:  # follow the change of the data from the guess's, in substeps
+                    ev, it = self._follow(guess, p, obstacles)
+                    return self._state(ev, p, obstacles, total + it)
                 except EquilibriumError as err:
                     total += err.iterations  # start again from the free rod
         ev, it = free_solve(self, p, u0, cold=guess is None)
         total += it
         if not obstacles:
-            return self._state(ev, obstacles, total)
+            return self._state(ev, p, obstacles, total)
         active = ActiveSet()
         if not refresh(self, ev.shape, p.gamma, active, obstacles, release=False,
                        between=True):
-            return self._state(ev, obstacles, total)
+            return self._state(ev, p, obstacles, total)
         depth = [np.maximum(-ob.node_gaps(ev.shape.r, self.radius), 0.0) for ob in obstacles]
         free = ev
         try:
             ev, it = contact_solve(self, p, ev.u, active, obstacles)
-            return self._state(ev, obstacles, total + it)
+            return self._state(ev, p, obstacles, total + it)
         except EquilibriumError as err:
             total += err.iterations
             if not max(float(d.max()) for d in depth) >= _SHALLOW * self.length:
+                if warm is not None:
+                    raise type(warm)(f"{warm.reason} (warm start); from the free rod: "
+                                     f"{err.reason}", warm.residual, total) from None
                 raise
-            first = err
+            first = err if warm is None else warm
         try:  # a deep penetration: reach the contact gradually
             ev, it = self._penetration_continuation(p, free, obstacles, depth, _STEPS)
         except EquilibriumError as err:
             raise type(first)(f"{first.reason}; penetration continuation failed too "
                               f"({err.reason})", first.residual,
                               total + err.iterations) from None
-        return self._state(ev, obstacles, total + it)
+        return self._state(ev, p, obstacles, total + it)
+
+    def _warm(self, p: Problem, u: np.ndarray, active: ActiveSet, obstacles):
+        """Solve from ``u`` and the active set ``active`` (a copy is changed): contact
+        Newton if any contact, else free Newton and the contacts it then makes. The
+        contacts of a converged state roll onto their neighbours, they do not move by a
+        node at once (see :func:`rod._active_set.refresh`)."""
+        if active:
+            return contact_solve(self, p, u, active.copy(), obstacles, moves=False)
+        ev, it = newton(self, p, u)
+        active = ActiveSet()
+        if not refresh(self, ev.shape, p.gamma, active, obstacles, release=False,
+                       between=True):
+            return ev, it
+        try:
+            ev, more = contact_solve(self, p, ev.u, active, obstacles)
+        except EquilibriumError as err:
+            err.iterations += it
+            raise
+        return ev, it + more
+
+    def _follow(self, guess: EquilibriumState, p: Problem, obstacles):
+        """Continuation in the data from the guess's (``p0``) to ``p``: the problem at
+        ``t`` in ``(0, 1]`` interpolates ``uhat``, ``gamma``, ``G``, gravity's direction,
+        the tip load and the base position linearly and the base frame along the geodesic
+        ``R0 exp(t log(R0^T R1))``; each substep is warm-started from the last one (its
+        curvature and active set). Adaptive: a substep that fails is halved (down to
+        ``1/_FOLLOW_MIN`` of the change), one that converges lets the next double. A time
+        loop's step that changes the active set a lot at once (a point contact spreading
+        into a wrap) is taken in smaller pieces than the loop's own.
+
+        Returns ``(Eval, iterations)``; raises :class:`EquilibriumError`."""
+        p0 = guess._problem
+        u = np.asarray(guess.u, dtype=float)
+        active = ActiveSet.from_contacts(guess.contacts, len(obstacles))
+        t, dt, spent, steps = 0.0, 0.5, 0, 0
+        while t < 1.0:
+            t1 = min(1.0, t + dt)
+            steps += 1
+            try:
+                ev, it = self._warm(_between(p0, p, t1, self.W), u, active, obstacles)
+            except EquilibriumError as err:
+                spent += err.iterations
+                dt *= 0.5
+                if dt < 1.0 / _FOLLOW_MIN or steps > 2 * _FOLLOW_MIN:
+                    raise type(err)(f"{err.reason} (following the change of the data "
+                                    f"from the guess, stuck at {t:.3g} of it)",
+                                    err.residual, spent) from None
+                continue
+            spent += it
+            t, u = t1, ev.u
+            active = ev.active if ev.active is not None else ActiveSet()
+            dt = min(2.0 * dt, 0.5)
+        return ev, spent
 
     def _penetration_continuation(self, p: Problem, ev: Eval, obstacles, depth, steps: int):
         """Contact from a free rod that penetrates the obstacles deeply (a cold start):
@@ -305,7 +401,7 @@ class Equilibrium:
             active = ev.active
         return ev, spent
 
-    def _state(self, ev: Eval, obstacles, total: int) -> EquilibriumState:
+    def _state(self, ev: Eval, p: Problem, obstacles, total: int) -> EquilibriumState:
         shape, gamma = ev.shape, ev.gamma
         sets = contact_sets(self, ev, obstacles)
         primary = None
@@ -318,4 +414,5 @@ class Equilibrium:
                   default=float("inf"))
         return EquilibriumState(u=ev.u, shape=shape, n=ev.n, m=ev.m, contact=primary,
                                 residual=ev.residual, iterations=total, contacts=sets, gap=gap,
-                                _obstacles=obstacles, _gamma=gamma, _radius=self.radius)
+                                _obstacles=obstacles, _gamma=gamma, _radius=self.radius,
+                                _problem=dataclasses.replace(p, compliance=0.0))

@@ -19,6 +19,7 @@ import numpy as np
 
 from ._active_set import ActiveSet, refresh
 from ._errors import ContactError, EquilibriumError
+from ._krylov import krylov_direction
 from ._residual import ROUND_OFF, Eval, Problem, evaluate
 from ._tangent import tangent
 
@@ -43,6 +44,13 @@ _BULK = 16
 _CREF = 1e-3
 # A Newton step that reduces the merit at least this much is in the convergent regime.
 _CONTRACTING = 0.1
+# A cycling active set may end on a state whose most pulling contact pulls by less than
+# this fraction of the largest contact force (see _tolerable).
+_PULL = 1e-2
+# An approximate-tangent step that reduces the merit less than this (a ratio above it)
+# is slow: the exact Newton direction is tried too (rod._krylov), and kept from then on
+# in this solve if it does better.
+_SLOW = 0.25
 
 
 def converged(eq, ev: Eval) -> bool:
@@ -59,14 +67,40 @@ def stalled(eq, ev: Eval) -> bool:
             and ev.c_abs <= _STALL * (eq.tol + ROUND_OFF) * eq.length)
 
 
-def _step(eq, p: Problem, ev: Eval, obstacles, cref: float | None = None):
-    """One damped Newton step from ``ev``; ``None`` when the line search fails.
-    ``cref``: the scale of the contact conditions in the merit (default ``L``)."""
+def _step(eq, p: Problem, ev: Eval, obstacles, cref: float | None = None,
+          exact: bool = False):
+    """One damped Newton step from ``ev``; ``None`` when the line search fails along
+    the approximate tangent's direction and along the exact Newton direction
+    (:mod:`rod._krylov`) alike. ``cref``: the scale of the contact conditions in the merit
+    (default ``L``). ``exact``: go straight to the exact direction."""
     cref = eq.length if cref is None else cref
-    with np.errstate(all="ignore"):  # (a diverging iterate: its step is refused below)
-        du, dlam, dsl = tangent(eq, p, ev)
-    if not (np.isfinite(du).all() and np.isfinite(dlam).all() and np.isfinite(dsl).all()):
-        return None
+    plain = None
+    if not exact:
+        with np.errstate(all="ignore"):  # (a diverging iterate: its step is refused below)
+            dx = tangent(eq, p, ev)
+        if all(np.isfinite(v).all() for v in dx):
+            plain = _line_search(eq, p, ev, obstacles, cref, dx)
+            if plain is not None and _ratio(plain, ev, cref) <= _SLOW:
+                return plain
+    dx = krylov_direction(eq, p, ev, obstacles, ev.scale, cref)
+    trial = None if dx is None else _line_search(eq, p, ev, obstacles, cref, dx)
+    if trial is None or (plain is not None and _ratio(plain, ev, cref) <= _ratio(trial, ev,
+                                                                                  cref)):
+        return plain
+    trial.exact = True
+    return trial
+
+
+def _ratio(trial: Eval, ev: Eval, cref: float) -> float:
+    """The merit of ``trial`` over that of ``ev``, on the larger moment scale."""
+    scale = max(ev.scale, trial.scale)
+    old = ev.merit(scale, cref)
+    return trial.merit(scale, cref) / old if old > 0 else 0.0
+
+
+def _line_search(eq, p: Problem, ev: Eval, obstacles, cref: float, dx):
+    """Backtracking along ``dx = (du, dlambda, dsliding)`` until the merit decreases."""
+    du, dlam, dsl = dx
     alpha = 1.0
     a = ev.active
     for _ in range(_LINE_SEARCH):
@@ -96,10 +130,12 @@ def newton(eq, p: Problem, u: np.ndarray):
     raises :class:`EquilibriumError`."""
     ev = evaluate(eq, p, u)
     it = 0
+    exact = False  # once the approximate tangent failed, the exact direction
     while not converged(eq, ev):
         if it >= eq.max_iter:
             raise EquilibriumError(f"no convergence in {it} Newton iterations", ev.residual, it)
-        trial = _step(eq, p, ev, ())
+        trial = _step(eq, p, ev, (), exact=exact)
+        exact = exact or (trial is not None and trial.exact)
         if trial is None:
             trial = _exact_step(eq, p, ev)
         if trial is None:
@@ -203,7 +239,23 @@ def _compliant(eq, p: Problem, active: ActiveSet) -> Problem:
     return dataclasses.replace(p, compliance=0.5 * eq.gap_tol / scale)
 
 
-def contact_solve(eq, p: Problem, u: np.ndarray, active: ActiveSet, obstacles):
+def _tolerable(eq, ev: Eval, obstacles) -> bool:
+    """A converged iterate that an active set cycling one change at a time may end on:
+    no node penetrates (beyond ``gap_tol``) and no contact pulls by more than ``_PULL``
+    of the largest force. One node that pulls when held and penetrates when released is
+    an end of a contact region that the nodal discretisation cannot place (it lies
+    between two nodes, nearly conforming to the obstacle, under large forces: a stem
+    pressed on a pole by its tight intrinsic curvature); holding it with a small pull
+    keeps the rod out of the obstacle."""
+    a = ev.active
+    if any((ob.node_gaps(ev.shape.r, eq.radius) < -eq.gap_tol).any() for ob in obstacles):
+        return False
+    forces = np.concatenate([a.lam, [s.f for s in a.sliding]])
+    return bool(forces.size) and forces.min() >= -_PULL * forces.max()
+
+
+def contact_solve(eq, p: Problem, u: np.ndarray, active: ActiveSet, obstacles, *,
+                  moves: bool = True):
     """Newton with the contact active set (see :mod:`rod._active_set`): a primal-dual
     active-set iteration first (after each contracting step penetrating nodes are added
     and pulling contacts released; once converged, between-node penetrations are checked
@@ -218,15 +270,16 @@ def contact_solve(eq, p: Problem, u: np.ndarray, active: ActiveSet, obstacles):
     ev = evaluate(eq, p, u, active, obstacles)
     it, since, updates = 0, 0, 0
     seen = {active.signature()}
-    single = accept = False
+    single = accept = exact = cycling = False
     cref = max(ev.c_abs, _CREF * eq.length)
 
     def changed_set():
-        nonlocal single, updates, since, ev, accept, cref, p
+        nonlocal single, updates, since, ev, accept, cref, p, cycling
         updates += 1
         since = 0
         accept = False
         sig = active.signature()
+        cycling = cycling or (single and sig in seen)
         if sig in seen or updates >= _BULK:
             single = True
         seen.add(sig)
@@ -239,8 +292,10 @@ def contact_solve(eq, p: Problem, u: np.ndarray, active: ActiveSet, obstacles):
 
     while True:
         if accept or converged(eq, ev):
+            if cycling and _tolerable(eq, ev, obstacles):
+                return ev, it
             if refresh(eq, ev.shape, p.gamma, active, obstacles, release=True, between=True,
-                       single=single, shift=p.shift):
+                       single=single, shift=p.shift, moves=moves):
                 changed_set()
                 continue
             if active.n_nodal and active.lam.min() < 0:
@@ -251,7 +306,8 @@ def contact_solve(eq, p: Problem, u: np.ndarray, active: ActiveSet, obstacles):
             raise EquilibriumError(f"no convergence in {since} Newton iterations with "
                                    f"{active.n_nodal + len(active.sliding)} contacts",
                                    ev.residual, it)
-        trial = _step(eq, p, ev, obstacles, cref)
+        trial = _step(eq, p, ev, obstacles, cref, exact=exact)
+        exact = exact or (trial is not None and trial.exact)
         if trial is None:
             if stalled(eq, ev):
                 accept = True  # converged to round-off a little above the tolerance
@@ -273,5 +329,5 @@ def contact_solve(eq, p: Problem, u: np.ndarray, active: ActiveSet, obstacles):
         # residual tenfold): earlier iterates wander through obstacles transiently
         if not single and trial.contraction < _CONTRACTING and refresh(
                 eq, ev.shape, p.gamma, active, obstacles, release=True, between=False,
-                depth=10.0 * ev.c_abs, shift=p.shift):
+                depth=10.0 * ev.c_abs, shift=p.shift, moves=moves):
             changed_set()

@@ -139,6 +139,7 @@ class Eval:
     scale: float  # moment scale max(|m|, MOMENT_FLOOR)
     floor: float  # round-off level of F
     contraction: float = 1.0  # merit ratio of the step that produced this iterate
+    exact: bool = False  # that step was the exact Newton direction (rod._krylov)
 
     def merit(self, scale: float, length: float) -> float:
         """Residual relative to a given moment scale and the rod's length."""

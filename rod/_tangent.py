@@ -124,26 +124,32 @@ def _hermite_point(shape, gamma, h, s, dpsi0, dr0, dpsi1, dr1):
     return drc, (_I3 - np.outer(s.d3, s.d3)) @ dt / nt
 
 
-def tangent(eq, p: Problem, ev: Eval):
+def tangent(eq, p: Problem, ev: Eval, rhs=None):
     """Newton direction ``(du (n, 3), dlambda (n_A,), dsliding (n_s, 2))``, the last
-    holding ``(dS_c, df_c)`` of each sliding contact."""
+    holding ``(dS_c, df_c)`` of each sliding contact: the solution of ``T dx = -r`` with
+    ``T`` this approximate tangent at ``ev`` and ``r`` its residual (``F`` ``(n, 3)``, the
+    nodal contact conditions ``(n_A,)``, the sliding ones ``(n_s, 2)``), or ``rhs``, a
+    tuple of three such arrays (``T`` is linear: the Newton-Krylov step of
+    :mod:`rod._krylov` applies ``T^-1`` to other vectors)."""
+    if rhs is None:
+        rhs = (ev.F, ev.nodal_g, [s.c for s in ev.sliding])
     if ev.active is None or not ev.active:
-        return _free(eq, p, ev), np.zeros(0), np.zeros((0, 2))
-    return _contact(eq, p, ev)
+        return _free(eq, p, ev, rhs[0]), np.zeros(0), np.zeros((0, 2))
+    return _contact(eq, p, ev, *rhs)
 
 
-def _common(eq, p: Problem, ev: Eval):
+def _common(eq, p: Problem, ev: Eval, F: np.ndarray):
     R, g = ev.shape.R, p.gamma
     Kinv = 1.0 / eq.K
     C = (R * (g[:, None, None] * Kinv)) @ R.transpose(0, 2, 1)
-    fpsi = -g[:, None] * np.einsum("nij,nj->ni", R, ev.F * Kinv)
+    fpsi = -g[:, None] * np.einsum("nij,nj->ni", R, F * Kinv)
     return R, R[:, :, 2], g, Kinv, C, fpsi
 
 
-def _free(eq, p: Problem, ev: Eval) -> np.ndarray:
+def _free(eq, p: Problem, ev: Eval, F: np.ndarray) -> np.ndarray:
     """State ``(dpsi, dm)``, one ``7 x 7`` prefix product and a ``3 x 3`` solve."""
     n = eq.n
-    R, d3, g, Kinv, C, fpsi = _common(eq, p, ev)
+    R, d3, g, Kinv, C, fpsi = _common(eq, p, ev, F)
     nd = np.einsum("ni,ni->n", ev.n, d3)
     A = np.zeros((n, 6, 6))
     _times_hat(C, ev.m, A[:, :3, :3])
@@ -169,14 +175,14 @@ def _free(eq, p: Problem, ev: Eval) -> np.ndarray:
     z[0] = w[:6]
     z[1:] = np.einsum("a,jai->ji", w[:6], X) + w[6] * Y[:, 0]
     dpsi, dm = z[:, :3], z[:, 3:]
-    return (np.einsum("nji,nj->ni", R, dm + cross(ev.m, dpsi)) - ev.F) * Kinv
+    return (np.einsum("nji,nj->ni", R, dm + cross(ev.m, dpsi)) - F) * Kinv
 
 
-def _contact(eq, p: Problem, ev: Eval):
+def _contact(eq, p: Problem, ev: Eval, F: np.ndarray, g_A: np.ndarray, c_rhs):
     """State ``(dpsi, dr, dm[, dN])``; see the module docstring."""
     n = eq.n
     a, sl = ev.active, ev.sliding
-    R, d3, g, Kinv, C, fpsi = _common(eq, p, ev)
+    R, d3, g, Kinv, C, fpsi = _common(eq, p, ev, F)
     r, m = ev.shape.r, ev.m
     nA, ns = a.n_nodal, len(sl)
     d = 12 if nA else 9
@@ -279,7 +285,7 @@ def _contact(eq, p: Problem, ev: Eval):
                 ex[:, :, cF:cF + 3] += hat(s.r[None, :] - r[nodes[h_]])
                 dm[h_] += ex
         D = R[nodes].transpose(0, 2, 1) @ (dm + hat(m[nodes]) @ Z[:, 0:3])
-        D[:, :, nx] -= ev.F[nodes]
+        D[:, :, nx] -= F[nodes]
         return D * Kinv[None, :, None]
 
     M = np.zeros((nx, nx))
@@ -319,11 +325,11 @@ def _contact(eq, p: Problem, ev: Eval):
         E = s.Dc_d @ dd3  # Dc_r dr_c + Dc_d dd3_c = -c
         E[:, cr:cr + 3] += s.Dc_r
         E[:, cS] += s.Dc_d @ s.dd3
-        E[:, nx] += s.c
+        E[:, nx] += c_rhs[k]
         put(E)
     if nA:  # nu . dr_j = -g_j with dr_j of the discrete kinematics
         E = np.einsum("ia,iaq->iq", ev.nodal_nu, dr_x[[at[int(k)] for k in a.node]])
-        E[:, nx] += ev.nodal_g
+        E[:, nx] += g_A
         E[np.arange(nA), c_lam + np.arange(nA)] += p.compliance
         put(E)
     try:
@@ -348,6 +354,6 @@ def _contact(eq, p: Problem, ev: Eval):
         extra = cross(drc[None, :] - dr, (s.f * s.nu)[None, :]) + cross(s.r[None, :] - r,
                                                                          dFc[None, :])
         dm[s.H] += extra[s.H]
-    du = (np.einsum("nji,nj->ni", R, dm + cross(m, dpsi)) - ev.F) * Kinv
+    du = (np.einsum("nji,nj->ni", R, dm + cross(m, dpsi)) - F) * Kinv
     dsl = np.array([[x[c_sl + 8 * k + 6], x[c_sl + 8 * k + 7]] for k in range(ns)]).reshape(ns, 2)
     return du, x[c_lam:], dsl
