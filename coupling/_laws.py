@@ -153,9 +153,15 @@ class NutationLaw:
 
 
 def pole_limited_curvature(a: float, c: float, omega: float, U: float) -> float:
-    """Curvature ``khat = cos^2(phi)/(a + c)`` of the helix wound on a pole (SI Sec. 8F),
-    with ``sin(2 phi) = omega (a + c)/U`` fixing its pitch through the torsion ``omega/U``."""
-    phi = 0.5 * math.asin(omega * (a + c) / U)
+    """Curvature ``khat = cos^2(phi)/(a + c)`` of the helix wound on a pole (SI Sec. 8F).
+
+    A helix of radius ``rho = a + c`` and angle ``phi`` (tangent against the pole's
+    cross-section) has curvature ``cos^2(phi)/rho`` and torsion ``sin(2 phi)/(2 rho)``;
+    its torsion being the touch's ``omega/U`` (SI Eq. 60) fixes
+    ``sin(2 phi) = 2 omega (a + c)/U``. (The SI prints ``sin(2 phi) = omega (a + c)/U``,
+    a factor 2 short: with it the frozen helix has radius ``rho/(1 + 3 sin^2 phi)``,
+    inside the pole; tests/test_laws.py measures both.)"""
+    phi = 0.5 * math.asin(2.0 * omega * (a + c) / U)
     return math.cos(phi) ** 2 / (a + c)
 
 

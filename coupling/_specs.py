@@ -540,10 +540,11 @@ def check_cross(sc: Scenario) -> None:
             if st.contact > L:
                 raise ScenarioError(f"{key}.contact", f"must lie in [0, rod.length = {L}]")
             if st.pole_radius is not None:
-                ratio = st.omega * (sc.rod.radius + st.pole_radius) / st.U
+                ratio = 2.0 * st.omega * (sc.rod.radius + st.pole_radius) / st.U
                 if abs(ratio) > 1:
                     raise ScenarioError(f"{key}.omega", "no helix fits the pole: "
-                                        f"omega (a + c)/U = {ratio:.3g} > 1 (SI Sec. 8F)")
+                                        f"2 omega (a + c)/U = {ratio:.3g} > 1 (sin 2 phi of "
+                                        "the wound helix, SI Sec. 8F)")
 
 
 

@@ -62,11 +62,45 @@ def test_thigmotropism_with_pole_freezes_at_khat():
                   time={"end": 10.0, "dt": 0.05})
     res = simulate(sc)
     khat = pole_limited_curvature(a, c, w, U)
-    assert abs(khat - math.cos(0.5 * math.asin(w * (a + c) / U)) ** 2 / (a + c)) < 1e-14
+    assert abs(khat - math.cos(0.5 * math.asin(2 * w * (a + c) / U)) ** 2 / (a + c)) < 1e-14
     k = np.hypot(res.uhat[..., 0], res.uhat[..., 1])
     assert k.max() <= khat * (1 + 1e-12)
     free = thigmotropism_curvature(res.S[None, :], res.t[:, None], C, Q, U)
     assert np.abs(k - np.minimum(free, khat)).max() < EXACT_IN_TIME * khat
+
+
+def test_the_frozen_helix_lies_on_the_pole():
+    """The frozen curvature khat with the touch's torsion omega/U (its curvature vector
+    turning at omega/U along s, SI Eqs. 57-60) is a helix of radius a + c: on the pole,
+    not inside it as with the SI's printed sin 2 phi = omega (a + c)/U (radius
+    (a + c)/(1 + 3 sin^2 phi)). Measured by fitting the circle of the centreline
+    projected along the helix axis; exact up to the integrator's round-off (Magnus is
+    exact for this twist up to the cubic interpolation of u: 1e-9 at 2001 nodes)."""
+    from rod import FrameIntegrator
+
+    from .analytical_rod import helix_radius, pole_helix
+
+    a, c, w, U = 0.02, 0.05, 2.0, 1.0
+    S = np.linspace(0.0, 3.0, 2001)
+    tau = w / U
+    for si, expect in ((False, a + c), (True, None)):
+        _, k = pole_helix(a, c, w, U, si_formula=si)
+        psi = math.pi / 2 + tau * S
+        u = np.stack([-k * np.sin(psi), k * np.cos(psi), 0 * S], 1)
+        shape = FrameIntegrator(S)(u)
+        axis = (k * shape.R[:, :, 0].T * -np.sin(psi) + k * shape.R[:, :, 1].T * np.cos(psi)
+                + tau * shape.R[:, :, 2].T).T.mean(0)  # the Darboux vector, constant
+        axis /= np.linalg.norm(axis)
+        q = shape.r - np.outer(shape.r @ axis, axis)
+        A = np.c_[2 * q, np.ones(len(q))]
+        sol = np.linalg.lstsq(A, (q * q).sum(1), rcond=None)[0]
+        radius = math.sqrt(sol[3] + sol[:3] @ sol[:3])
+        assert abs(radius - helix_radius(k, tau)) < 1e-9
+        if not si:
+            assert k == pole_limited_curvature(a, c, w, U)
+            assert abs(radius - expect) < 1e-9
+        else:
+            assert radius < a + c - 1e-3  # the SI's helix is inside the pole
 
 
 def test_sine_law_with_autotropism_reaches_the_gudermannian():
