@@ -14,8 +14,8 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from tissue import AxialTransport, TissueError, axial_grid, disk, section_modes
-
-from .analytical_axial import (
+from tropism.analytical import fitted_order
+from tropism.analytical.axial import (
     bessel_moment_ratio,
     delayed_moments,
     steady_mode_profile,
@@ -35,10 +35,6 @@ U, Q = 1.0, 1.0
 def coarse():
     """A coarse disk with all its modes: at D = 0 the section is exact for linear data."""
     return section_modes(disk(A, A / 3), tol=None)
-
-
-def fitted_rate(h, err):
-    return float(np.polyfit(np.log(h), np.log(err), 1)[0])
 
 
 def theta(t):
@@ -84,7 +80,7 @@ def test_steady_D0_is_the_exponential_of_eq38_at_second_order(coarse):
         M = tr.moments()
         errs.append(np.abs(M[:, 2] - s.I1 * np.exp(-Q * (1 - S) / U)).max() / s.I1)
         assert np.abs(M[:, :2]).max() < ROUND_OFF * s.I1
-    rate = fitted_rate(1.0 / (ns - 1), errs)
+    rate = fitted_order(1.0 / (ns - 1), errs)
     assert abs(rate - 2.0) < RATE_TOL, (rate, errs)
 
 
@@ -103,7 +99,7 @@ def test_moving_tip_signal_D0_converges_at_second_order_in_space_and_time(coarse
                  nutation, 2.0, 0.5 * h / U)
         ex = delayed_moments(S, 2.0, nutation, U=U, Q=Q, S_c=1.0, I1=s.I1, I2=s.I2)
         errs.append(rel_moment_error(tr, ex))
-    rate = fitted_rate(1.0 / (ns - 1), errs)
+    rate = fitted_order(1.0 / (ns - 1), errs)
     assert abs(rate - 2.0) < RATE_TOL, (rate, errs)
     assert errs[-1] < 1e-5  # h = 1/400: a few 1e-6 measured
 
@@ -121,7 +117,7 @@ def test_time_order_at_fixed_fine_grid(coarse, scheme):
                  nutation, 2.0, dt)
         ex = delayed_moments(S, 2.0, nutation, U=U, Q=Q, S_c=1.0, I1=s.I1, I2=s.I2)
         errs.append(rel_moment_error(tr, ex))
-    rate = fitted_rate(dts, errs)
+    rate = fitted_order(dts, errs)
     assert abs(rate - 2.0) < RATE_TOL, (rate, errs)
 
 
@@ -141,7 +137,7 @@ def test_thigmotropism_steady_eq47_with_rotation_both_ways(coarse):
                              both_ways=True)
         errs.append(rel_moment_error(tr, ex))
         assert tr.condition < 10  # the modal rotation decomposes (nearly unitary)
-    rate = fitted_rate(1.0 / (ns - 1), errs)
+    rate = fitted_order(1.0 / (ns - 1), errs)
     assert abs(rate - 2.0) < RATE_TOL, (rate, errs)
 
 
@@ -159,7 +155,7 @@ def test_turning_mid_stem_source_with_rotation_converges(coarse):
         ex = delayed_moments(S, 1.5, nutation, U=U, Q=Q, S_c=0.4, I1=s.I1, I2=s.I2,
                              omega=om, both_ways=True)
         errs.append(rel_moment_error(tr, ex))
-    rate = fitted_rate(1.0 / (ns - 1), errs)
+    rate = fitted_order(1.0 / (ns - 1), errs)
     assert abs(rate - 2.0) < RATE_TOL, (rate, errs)
 
 
@@ -179,7 +175,7 @@ def test_uniform_growth_material_speed_and_dilution(coarse):
         a1, a2 = nutation(t0)
         ex = np.stack([a1 * amp * s.I2, a2 * amp * s.I1], axis=1)
         errs.append(rel_moment_error(tr, ex))
-    rate = fitted_rate(1.0 / (ns - 1), errs)
+    rate = fitted_order(1.0 / (ns - 1), errs)
     assert abs(rate - 2.0) < RATE_TOL, (rate, errs)
     S = np.linspace(0.0, 1.0, 201)
     tr = run(AxialTransport(coarse, S, U=U, Q=Q, source=1.0, dilution=False), nutation, T,
@@ -205,7 +201,7 @@ def test_production_gives_the_mean_of_eq41(coarse):
         tr.steady(tr.profile(0.0, 1.0))
         ex = (C_in - C_out) / Q * (1.0 - np.exp(-Q * (1 - S) / U))
         errs.append(np.abs(tr.moments()[:, 0] - ex).max() / (C_in - C_out))
-    rate = fitted_rate(1.0 / (ns - 1), errs)
+    rate = fitted_order(1.0 / (ns - 1), errs)
     assert abs(rate - 2.0) < RATE_TOL, (rate, errs)
 
 
@@ -229,7 +225,7 @@ def test_section_diffusion_flattens_the_profile_as_the_bessel_series(D):
         tr.steady(tr.profile(1.0, 0.0))
         ratio = tr.moments()[:, 1] / m.section.I2
         errs.append(np.abs(ratio - exact).max())
-    rate = fitted_rate(hs, errs)
+    rate = fitted_order(hs, errs)
     assert abs(rate - 2.0) < RATE_TOL, (rate, errs)
     assert np.all(ratio[:-1] < np.exp(-Q * xi[:-1] / U))  # flattened: faster decay
     # the first pair (98.7 % of the weight) bounds it from below, with its discrete
@@ -257,7 +253,7 @@ def test_axial_and_section_diffusion_with_outflow():
         ex = sum(pk**2 * steady_mode_profile(1 - S, Q + D * lk, U=U, D_axial=D, length=1.0)
                  for pk, lk in zip(p, lam, strict=True))
         errs.append(np.abs(tr.moments()[:, 1] - ex).max() / m.section.I2)
-    rate = fitted_rate(1.0 / (ns - 1), errs)
+    rate = fitted_order(1.0 / (ns - 1), errs)
     assert abs(rate - 2.0) < RATE_TOL, (rate, errs)
 
 

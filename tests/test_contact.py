@@ -20,9 +20,8 @@ from rod import (
     proximity,
 )
 from rod._hermite import point_at
-
-from .analytical import helix
-from .analytical_rod import (
+from tropism.analytical.laws import helix
+from tropism.analytical.rod import (
     point_load_for_deflection,
     point_load_tip_deflection,
     point_loads_for_deflections,

@@ -17,8 +17,8 @@ from tissue import (
     solve_drift,
     wall_layer,
 )
-
-from .analytical_tissue import drift_disk_f0, drift_disk_limit_D0, manufactured_drift
+from tropism.analytical import fitted_order
+from tropism.analytical.tissue import drift_disk_f0, drift_disk_limit_D0, manufactured_drift
 
 # Identities hold in exact arithmetic for the discrete solution; what remains is round-off
 # amplified by the conditioning of K (measured 1e-14 here; 3e-11 at k a/D = 1e4).
@@ -29,10 +29,6 @@ RATE_TOL = 0.2  # house rule for fitted orders
 # conditioning of K: measured 5e-15 relative; any asymmetry of the mesh or of the
 # discretisation shows at O(h^2) = 1e-3.
 SYMMETRY_TOL = 1e-12
-
-
-def fitted_rate(h, err):
-    return float(np.polyfit(np.log(h), np.log(err), 1)[0])
 
 
 def jittered_ellipse():
@@ -97,8 +93,8 @@ def test_radial_solution_without_drift_converges_at_second_order_on_an_aligned_r
                 b = s.mesh.boundary_nodes()
                 ex = drift_disk_f0(np.hypot(s.x1[b], s.x2[b]), a, r0, D, Q, 1.0, cout)
                 out.append(np.abs(A[b] - ex).max())
-    assert abs(fitted_rate(hs, l2) - 2.0) < RATE_TOL, l2
-    assert abs(fitted_rate(hs, wall) - 2.0) < RATE_TOL, wall
+    assert abs(fitted_order(hs, l2) - 2.0) < RATE_TOL, l2
+    assert abs(fitted_order(hs, wall) - 2.0) < RATE_TOL, wall
 
 
 def test_ring_cutting_through_elements_converges_at_order_one_and_a_half():
@@ -122,7 +118,7 @@ def test_ring_cutting_through_elements_converges_at_order_one_and_a_half():
                 bq, A=bq.interpolate(A))
             errs.append(math.sqrt(e2))
         worst.append(max(errs))
-    assert abs(fitted_rate(hs, worst) - 1.5) < RATE_TOL, worst
+    assert abs(fitted_order(hs, worst) - 1.5) < RATE_TOL, worst
 
 
 def test_manufactured_solution_converges_at_orders_two_and_one():
@@ -144,8 +140,8 @@ def test_manufactured_solution_converges_at_orders_two_and_one():
         l2.append(math.sqrt(Functional(lambda w: (w["A"] - A_ex(w.x)) ** 2).assemble(bq, A=Ah)))
         h1.append(math.sqrt(Functional(lambda w: ((w["A"].grad - grad_ex(w.x)) ** 2).sum(0))
                             .assemble(bq, A=Ah)))
-    assert abs(fitted_rate(hs, l2) - 2.0) < RATE_TOL, l2
-    assert abs(fitted_rate(hs, h1) - 1.0) < RATE_TOL, h1
+    assert abs(fitted_order(hs, l2) - 2.0) < RATE_TOL, l2
+    assert abs(fitted_order(hs, h1) - 1.0) < RATE_TOL, h1
 
 
 def test_closed_form_holds_when_the_auxin_decays_before_the_wall():
@@ -178,7 +174,7 @@ def test_D0_is_the_limit_computed_by_characteristics():
         sol = solve_drift(s, DriftParams(k=k, Q=Q, r0=r0, C_in=cin, C_out=cout, D=0.0),
                           (0.0, 1.0))
         errs.append(abs(sol.M2 - M2_ex))
-    assert abs(fitted_rate(hs, errs) - 2.0) < RATE_TOL, errs
+    assert abs(fitted_order(hs, errs) - 2.0) < RATE_TOL, errs
     assert errs[-1] < 3e-4 * M2_ex  # measured 1.2e-4 at h = 0.025
     assert k * (cin - cout) / Q**2 > 2 * M2_ex
 
@@ -197,7 +193,7 @@ def test_resolved_D_approaches_D0_linearly():
         sol = op.solve((0.0, 1.0))
         assert sol.D_solved == (D,)
         d.append(abs(sol.M2 - M0))
-    assert abs(fitted_rate(Ds, d) - 1.0) < RATE_TOL, d
+    assert abs(fitted_order(Ds, d) - 1.0) < RATE_TOL, d
 
 
 def test_unresolved_D_is_continuous_with_resolved_D():
@@ -306,7 +302,7 @@ def test_boltzmann_limit_moment_converges_at_order_2p(order, hs, expected):
         s = disk(1.0, h, ring=0.5, wall_layer=wall_layer(0.1, 1.0, h))
         sol = solve_drift(s, DriftParams(**BOLTZMANN), (0.0, -1.0), order=order)
         errs.append(abs(sol.M2 / sol.M0 - exact))
-    assert abs(fitted_rate(hs, errs) - expected) < RATE_TOL, errs
+    assert abs(fitted_order(hs, errs) - expected) < RATE_TOL, errs
 
 
 def test_curved_p2_geometry_converges_at_fourth_order():
@@ -321,8 +317,8 @@ def test_curved_p2_geometry_converges_at_fourth_order():
         assert q.curved
         area.append(abs(q.area / math.pi - 1))
         inertia.append(abs(q.I1 / (math.pi / 4) - 1))
-    assert abs(fitted_rate(hs, area) - 4.0) < RATE_TOL, area
-    assert abs(fitted_rate(hs, inertia) - 4.0) < RATE_TOL, inertia
+    assert abs(fitted_order(hs, area) - 4.0) < RATE_TOL, area
+    assert abs(fitted_order(hs, inertia) - 4.0) < RATE_TOL, inertia
 
 
 def test_p2_wall_vectors_are_the_boundary_integrals():
@@ -361,4 +357,4 @@ def test_p2_manufactured_solution_converges_at_order_three():
         A = op.field(f, load=load)
         e2 = Functional(lambda w: (w["A"] - A_ex(w.x)) ** 2).assemble(b, A=b.interpolate(A))
         l2.append(math.sqrt(e2))
-    assert abs(fitted_rate(hs, l2) - 3.0) < RATE_TOL, l2
+    assert abs(fitted_order(hs, l2) - 3.0) < RATE_TOL, l2

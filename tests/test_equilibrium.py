@@ -10,8 +10,7 @@ import numpy as np
 import pytest
 
 from rod import Equilibrium, EquilibriumError, FrameIntegrator, rotation_about
-
-from .analytical_rod import (
+from tropism.analytical.rod import (
     cantilever_tip_deflection,
     greenhill_critical_load,
     kirchhoff_rod_3d,

@@ -7,8 +7,7 @@ import pytest
 from coupling import Simulation
 from tropism import load_scenario, simulate
 from tropism._vtk import read_pvd
-
-from .analytical import sine_law_steady_angle
+from tropism.analytical.laws import sine_law_steady_angle
 
 FEM = {"transport.model": "fem"}
 

@@ -8,6 +8,7 @@ import pytest
 from coupling import Simulation
 from tropism import load_scenario, simulate
 from tropism._vtk import read_pvd
+from tropism.analytical import fitted_order
 
 FEM = {"transport.model": "fem"}
 
@@ -66,7 +67,7 @@ def test_transport_is_second_order_in_time():
     dts = [0.025, 0.0125, 0.00625]
     errs = [np.linalg.norm(simulate(load_scenario(name, {**ov, "time.dt": dt})).tip[-1] - ref)
             for dt in dts]
-    assert abs(np.polyfit(np.log(dts), np.log(errs), 1)[0] - 2) < 0.3
+    assert abs(fitted_order(dts, errs) - 2) < 0.3
 
 
 def test_pole_dance_in_fem_mode(tmp_path):

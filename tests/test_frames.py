@@ -9,8 +9,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from rod import FrameIntegrator, _jit, frenet, rotation_about
-
-from .analytical import clothoid, helix
+from tropism.analytical import fitted_order
+from tropism.analytical.laws import clothoid, helix
 
 # A constant twist is integrated by its exact SE(3) exponential: only round-off remains,
 # ~1e-15 per segment, accumulated over ~log2(n) levels of the prefix product (numpy) or
@@ -65,10 +65,6 @@ def test_frames_stay_orthonormal(Frames, rng):
     assert np.allclose(np.linalg.det(shape.R), 1.0, atol=ROUND_OFF)
 
 
-def _fit_order(errors, ns):
-    return -np.polyfit(np.log(ns), np.log(errors), 1)[0]
-
-
 @pytest.mark.parametrize("order", [2, 4])
 def test_clothoid_convergence_rate(Frames, order):
     """u = (0, b S, 0): tip error against the Fresnel closed form, order fitted."""
@@ -80,7 +76,7 @@ def test_clothoid_convergence_rate(Frames, order):
         u = np.zeros((n, 3))
         u[:, 1] = b * S
         errs.append(np.linalg.norm(Frames(S, order)(u).r[-1] - clothoid(S, b)[-1]))
-    assert abs(_fit_order(errs, ns - 1) - order) < 0.2
+    assert abs(fitted_order(1.0 / np.asarray(ns - 1), errs) - order) < 0.2
 
 
 @pytest.mark.parametrize("order", [2, 4])
@@ -103,7 +99,7 @@ def test_3d_convergence_rate_against_an_independent_integrator(Frames, order):
         S = np.linspace(0, 1.0, n)
         shape = Frames(S, order)(uf(S).T, gf(S))
         errs.append(np.linalg.norm(shape.r[-1] - ref))
-    assert abs(_fit_order(errs, ns - 1) - order) < 0.2
+    assert abs(fitted_order(1.0 / np.asarray(ns - 1), errs) - order) < 0.2
 
 
 def test_frenet_of_a_helix():
@@ -126,7 +122,7 @@ def test_frenet_torsion_is_second_order_on_a_graded_grid():
         S = np.linspace(0, 1, n) ** 1.5
         u = np.stack([k * np.cos(w * S), k * np.sin(w * S), np.zeros_like(S)], 1)
         errs.append(np.abs(frenet(S, u)[1] - w).max())
-    assert abs(_fit_order(errs, ns - 1) - 2.0) < 0.2
+    assert abs(fitted_order(1.0 / np.asarray(ns - 1), errs) - 2.0) < 0.2
 
 
 def test_frenet_leaves_straight_points_untwisted():

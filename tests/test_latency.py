@@ -6,6 +6,7 @@ import pytest
 
 from coupling import DelayLine
 from tropism import load_scenario, simulate
+from tropism.analytical import fitted_order
 
 # A horizontal stem under gravitropism alone (gravity -z, stem along x, d1 = +z): straight,
 # so f = (g.d1, g.d2) = (-1, 0) at every node.
@@ -106,4 +107,4 @@ def test_heun_keeps_second_order_across_the_switch_on():
     dts = [0.01, 0.005, 0.0025]
     errs = [np.linalg.norm(simulate(load_scenario(HORIZONTAL, {**ov, "time.dt": dt})).tip[-1]
                            - ref) for dt in dts]
-    assert abs(np.polyfit(np.log(dts), np.log(errs), 1)[0] - 2) < 0.2
+    assert abs(fitted_order(dts, errs) - 2) < 0.2

@@ -8,8 +8,8 @@ import pytest
 from coupling import DelayLine, Simulation, pole_limited_curvature
 from rod import frenet
 from tropism import load_scenario, simulate
-
-from .analytical import sine_law_steady_angle, thigmotropism_curvature
+from tropism.analytical import fitted_order
+from tropism.analytical.laws import sine_law_steady_angle, thigmotropism_curvature
 
 UP_Y = {"d3": [0.0, 1.0, 0.0], "d1": [-1.0, 0.0, 0.0]}  # planar scenes: y up, d2 = e_z
 
@@ -77,8 +77,7 @@ def test_the_frozen_helix_lies_on_the_pole():
     projected along the helix axis; exact up to the integrator's round-off (Magnus is
     exact for this twist up to the cubic interpolation of u: 1e-9 at 2001 nodes)."""
     from rod import FrameIntegrator
-
-    from .analytical_rod import helix_radius, pole_helix
+    from tropism.analytical.rod import helix_radius, pole_helix
 
     a, c, w, U = 0.02, 0.05, 2.0, 1.0
     S = np.linspace(0.0, 3.0, 2001)
@@ -226,7 +225,7 @@ def test_delay_line_is_second_order():
         tq = np.linspace(0.0, 5.0, 333)
         got = dl.sample(tq, ts[-1], np.array([math.sin(ts[-1])]))[:, 0]
         errs.append(np.abs(got - np.sin(tq)).max())
-    rate = np.polyfit(np.log(hs), np.log(errs), 1)[0]
+    rate = fitted_order(hs, errs)
     assert abs(rate - 2) < 0.2
 
 
@@ -238,7 +237,7 @@ def _tip_error(name, overrides, scheme, dts, ref_dt):
         tip = simulate(load_scenario(name, {**overrides, "time.scheme": scheme,
                                             "time.dt": dt})).tip[-1]
         errs.append(np.linalg.norm(tip - ref))
-    return np.polyfit(np.log(dts), np.log(errs), 1)[0]
+    return fitted_order(dts, errs)
 
 
 @pytest.mark.parametrize("scheme,order", [("euler", 1), ("heun", 2)])

@@ -7,6 +7,7 @@ import pytest
 from coupling import ScenarioError
 from rod import Pole, proximity
 from tropism import load_scenario, simulate
+from tropism.analytical import fitted_order
 
 # The equilibrium solver converges to |F| <= 1e-10 max|m| (rod/_equilibrium.py); a
 # residual above this bound at any accepted step would be a silent failure.
@@ -119,7 +120,7 @@ def test_heun_order_with_self_weight():
     dts = [0.025, 0.0125, 0.00625]
     errs = [np.linalg.norm(simulate(load_scenario(name, {**ov, "time.dt": dt})).tip[-1] - ref)
             for dt in dts]
-    assert abs(np.polyfit(np.log(dts), np.log(errs), 1)[0] - 2) < 0.2
+    assert abs(fitted_order(dts, errs) - 2) < 0.2
 
 
 def test_mechanics_outputs(tmp_path):

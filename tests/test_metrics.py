@@ -3,8 +3,7 @@
 import numpy as np
 
 from rod import FrameIntegrator, metrics
-
-from .analytical import arc_alignment
+from tropism.analytical.laws import arc_alignment
 
 # Trapezoidal rule on 2001 nodes for smooth integrands: error ~ L h^2 f''/12 ~ 1e-7.
 QUADRATURE = 1e-6

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from tissue import TissueError, disk, ellipse, section_modes
-
-from .analytical_axial import fourier_bessel_weights, neumann_disk_eigenvalues
+from tropism.analytical import fitted_order
+from tropism.analytical.axial import fourier_bessel_weights, neumann_disk_eigenvalues
 
 # Dense eigensolver and sums of O(n) terms of size O(1): round-off only.
 ROUND_OFF = 1e-10
@@ -14,10 +14,6 @@ ROUND_OFF = 1e-10
 RATE_TOL = 0.2
 A_DISK = 0.5
 HS = A_DISK * np.array([0.4, 0.2, 0.1, 0.05])
-
-
-def fitted_rate(h, err):
-    return np.polyfit(np.log(h), np.log(err), 1)[0]
 
 
 @pytest.fixture(scope="module")
@@ -70,7 +66,7 @@ def test_neumann_eigenvalues_of_the_disk_converge_to_bessel_roots_at_second_orde
     for h in HS:
         lam = section_modes(disk(A_DISK, h), tol=None).eigenvalues[1:8]
         errs.append(np.abs(lam / exact - 1).max())
-    rate = fitted_rate(HS, errs)
+    rate = fitted_order(HS, errs)
     assert abs(rate - 2.0) < RATE_TOL, (rate, errs)
     assert errs[-1] < 5e-3  # h = a/20: P1 and polygon constants, ~ 3e-3 measured
 
@@ -84,7 +80,7 @@ def test_fourier_bessel_weight_of_the_first_mode_converges():
         m = section_modes(disk(A_DISK, h), tol=None)
         p = m.moment_matrix[1:3, 1]  # the first (degenerate) pair, x1 projections
         errs.append(abs((p**2).sum() / m.section.I2 - w[0]))
-    rate = fitted_rate(HS, errs)
+    rate = fitted_order(HS, errs)
     assert abs(rate - 2.0) < RATE_TOL, (rate, errs)
 
 

@@ -8,18 +8,14 @@ import pytest
 from skfem import Functional
 
 from tissue import TissueError, disk, ellipse, from_mesh, from_triangles
-
-from .analytical_tissue import disk_geometry, ellipse_geometry, inscribed_polygon_area
+from tropism.analytical import fitted_order
+from tropism.analytical.tissue import disk_geometry, ellipse_geometry, inscribed_polygon_area
 
 # Sums of O(n) terms of size O(1): exact in exact arithmetic, so only round-off remains.
 ROUND_OFF = 1e-13
 # Fitted orders on four meshes (h halved each time): |rate - expected| < 0.2 (house rule).
 RATE_TOL = 0.2
 HS = np.array([0.2, 0.1, 0.05, 0.025])
-
-
-def fitted_rate(h, err):
-    return np.polyfit(np.log(h), np.log(err), 1)[0]
 
 
 @pytest.mark.parametrize("make, exact", [
@@ -37,7 +33,7 @@ def test_area_and_second_moments_converge_at_second_order(make, exact):
         for k in exact:
             errs[k].append(abs(getattr(s, k) - exact[k]) / exact[k])
     for k, e in errs.items():
-        rate = fitted_rate(HS, e)
+        rate = fitted_order(HS, e)
         assert abs(rate - 2.0) < RATE_TOL, (k, rate, e)
         assert e[-1] < 1e-3  # and the constant is that of the inscribed polygon, not worse
 

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from tissue import AxialTransport, TubeTransport, disk, section_modes, tube_mesh
-
-from .analytical_axial import delayed_moments
+from tropism.analytical import fitted_order
+from tropism.analytical.axial import delayed_moments
 
 ROUND_OFF = 1e-12
 # Tetrahedra carry O(h^2) errors and O(h_x h_S) mixed ones of opposite sign: the local
@@ -18,10 +18,6 @@ TUBE_RATE_WINDOW = (1.8, 2.65)
 RATE_TOL = 0.2  # house rule for fitted orders
 A_FAT = 0.25  # a stem with h_x ~ h_S, so the tetrahedra are not needles
 LEVELS = [(0.1, 11), (0.05, 21), (0.025, 41)]
-
-
-def fitted_rate(h, err):
-    return float(np.polyfit(np.log(h), np.log(err), 1)[0])
 
 
 def test_extrusion_is_conforming_and_fills_the_prisms():
@@ -62,7 +58,7 @@ def test_tube_converges_to_the_exact_D0_and_single_mode_solutions():
                   / abs(w))
     hs = [h for h, _ in LEVELS]
     for errs in (e0, e1):
-        rate = fitted_rate(hs, errs)
+        rate = fitted_order(hs, errs)
         assert TUBE_RATE_WINDOW[0] < rate < TUBE_RATE_WINDOW[1], (rate, errs)
 
 
@@ -88,7 +84,7 @@ def test_tube_thigmotropism_steady_eq47():
         ex = delayed_moments(S, 0.0, lambda t: (0 * t, -1 + 0 * t), U=1.0, Q=Q, S_c=0.5,
                              I1=s.I1, I2=s.I2, omega=om, both_ways=True)
         errs.append(np.abs(tb.moments()[:, 1:] - ex).max() / s.I1)
-    rate = fitted_rate([h for h, _ in LEVELS], errs)
+    rate = fitted_order([h for h, _ in LEVELS], errs)
     assert abs(rate - THIGMO_RATE) < RATE_TOL, (rate, errs)
 
 

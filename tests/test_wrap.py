@@ -10,8 +10,7 @@ import numpy as np
 import pytest
 
 from rod import Equilibrium, FrameIntegrator, Pole
-
-from .analytical_rod import (
+from tropism.analytical.rod import (
     helix_radius,
     mechanical_pole_helix_angle,
     pole_helix,
@@ -176,7 +175,7 @@ def test_frozen_curvature_rule_is_the_pole_helix_with_the_corrected_angle():
     """SI Sec. 8F freezes the curvature at khat = cos^2 phi/(a + c), the torsion being
     omega/U (SI Eq. 60). The rod-level analogue, no pole: a rod with uhat = khat (-sin,
     cos)(psi0 + omega S/U) is the helix of curvature khat and torsion omega/U, of radius
-    kappa/(kappa^2 + tau^2) (analytical_rod.pole_helix). With sin 2 phi = 2 (a + c)
+    kappa/(kappa^2 + tau^2) (tropism.analytical.rod.pole_helix). With sin 2 phi = 2 (a + c)
     omega/U that radius is a + c, and it is coaxial with the pole when clamped on it at
     angle phi; with the SI's sin 2 phi = (a + c) omega/U it is (a + c)/(1 + 3 sin^2 phi)
     (pole dance: 0.07481 < 0.075, inside the pole). The shape by the frame integrator:

@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
+from tropism.analytical import fitted_order as fitted_order  # the one rate fit
+
 
 @dataclass
 class Check:
@@ -29,11 +31,6 @@ def parser(doc: str) -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="coarser, faster version")
     p.add_argument("--outdir", type=Path, default=None, help="folder for tables and figures")
     return p
-
-
-def fitted_order(h, err) -> float:
-    """Slope of log(err) against log(h)."""
-    return float(np.polyfit(np.log(h), np.log(err), 1)[0])
 
 
 def report(title: str, checks: list[Check], outdir: Path | None = None) -> int:

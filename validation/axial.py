@@ -18,20 +18,16 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from _common import Check, fitted_order, parser, report
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-
-from _common import Check, fitted_order, parser, report  # noqa: E402
-from analytical_axial import (  # noqa: E402
+from tissue import AxialTransport, TubeTransport, disk, section_modes
+from tropism.analytical.axial import (
     bessel_moment_ratio,
     delayed_moments,
     fourier_bessel_weights,
     neumann_disk_eigenvalues,
     uniform_growth_amplitude,
 )
-
-from tissue import AxialTransport, TubeTransport, disk, section_modes  # noqa: E402
 
 A = 0.02  # the presets' stem radius
 

@@ -12,18 +12,13 @@ from __future__ import annotations
 
 import math
 import sys
-from pathlib import Path
 
 import numpy as np
+from _common import Check, angle_between, fitted_order, parser, report
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-
-from _common import Check, angle_between, fitted_order, parser, report  # noqa: E402
-from analytical import clothoid, helix, sine_law_steady_angle  # noqa: E402
-
-from rod import FrameIntegrator, frenet  # noqa: E402
-from tropism import load_scenario, simulate  # noqa: E402
+from rod import FrameIntegrator, frenet
+from tropism import load_scenario, simulate
+from tropism.analytical.laws import clothoid, helix, sine_law_steady_angle
 
 
 def check_helix() -> Check:

@@ -31,10 +31,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from _common import Check, parser, report  # noqa: E402
+from _common import Check, parser, report
 
 A = 0.02  # stem radius of the presets (L = 1)
 SI_GRAV = {"k/(Qa)": 10.0, "ka/D": 30.0}  # SI Sec. 4A: V a / D with k ~ V, Q ~ V / l

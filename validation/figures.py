@@ -14,13 +14,10 @@ import time
 from pathlib import Path
 
 import numpy as np
+from _common import Check, parser, report
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from _common import Check, parser, report  # noqa: E402
-
-from tropism import load_scenario, preset_names, scenario_to_toml, simulate  # noqa: E402
-from tropism.plot import _mpl, _project, fig_metrics, fig_shapes, scene_axes  # noqa: E402
+from tropism import load_scenario, preset_names, scenario_to_toml, simulate
+from tropism.plot import _mpl, _project, fig_metrics, fig_shapes, scene_axes
 
 
 def _run(name: str, quick: bool):

@@ -21,16 +21,12 @@ from __future__ import annotations
 import math
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
+from _common import Check, parser, report, write_sections
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from _common import Check, parser, report, write_sections  # noqa: E402
-
-from coupling import SimulationError  # noqa: E402
-from tropism import load_scenario, preset_names, simulate  # noqa: E402
+from coupling import SimulationError
+from tropism import load_scenario, preset_names, simulate
 
 # gravitropism by FEM; other stimuli of combined presets keep their closed-form laws
 FEM = {"transport.model": "fem", "transport.fem": ["gravitropism"]}

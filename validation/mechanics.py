@@ -24,13 +24,11 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from _common import Check, fitted_order, parser, report
 from scipy.optimize import brentq
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-
-from _common import Check, fitted_order, parser, report  # noqa: E402
-from analytical_rod import (  # noqa: E402
+from rod import Corner, Equilibrium, Pole, rotation_about
+from tropism.analytical.rod import (
     cantilever_tip_deflection,
     greenhill_critical_load,
     helix_radius,
@@ -43,8 +41,6 @@ from analytical_rod import (  # noqa: E402
     tight_wrap,
     wrap_with_departure,
 )
-
-from rod import Corner, Equilibrium, Pole, rotation_about  # noqa: E402
 
 # d3 = e_x, d1 = e_z, d2 = -e_y: a horizontal rod bending in the x-z plane (gravity -z)
 HORIZONTAL = np.column_stack([[0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]])

@@ -22,21 +22,10 @@ import time
 from pathlib import Path
 
 import numpy as np
+from _common import Check, fitted_order, parser, report
+from skfem import Basis, ElementTriP1, Functional, LinearForm
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-
-from _common import Check, fitted_order, parser, report  # noqa: E402
-from analytical_tissue import (  # noqa: E402
-    disk_geometry,
-    drift_disk_f0,
-    drift_disk_limit_D0,
-    ellipse_geometry,
-    manufactured_drift,
-)
-from skfem import Basis, ElementTriP1, Functional, LinearForm  # noqa: E402
-
-from tissue import (  # noqa: E402
+from tissue import (
     DriftOperator,
     DriftParams,
     DriftResponse,
@@ -45,6 +34,13 @@ from tissue import (  # noqa: E402
     from_triangles,
     solve_drift,
     wall_layer,
+)
+from tropism.analytical.tissue import (
+    disk_geometry,
+    drift_disk_f0,
+    drift_disk_limit_D0,
+    ellipse_geometry,
+    manufactured_drift,
 )
 
 RATE_TOL = 0.2

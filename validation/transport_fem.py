@@ -18,15 +18,11 @@ from __future__ import annotations
 import math
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
+from _common import Check, fitted_order, parser, report, write_sections
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from _common import Check, fitted_order, parser, report, write_sections  # noqa: E402
-
-from tropism import load_scenario, preset_names, simulate  # noqa: E402
+from tropism import load_scenario, preset_names, simulate
 
 # the transported stimuli by FEM; gravity in combined presets keeps its closed form
 FEM = {"transport.model": "fem",
