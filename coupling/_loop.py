@@ -245,25 +245,28 @@ class Simulation:
         return sorted(t for t in starts if t > self.t and math.isfinite(t))
 
     def advance_to(self, target: float, observers: Sequence[Observer] = ()) -> None:
-        """Step to ``target`` in equal steps no longer than ``time.dt``, landing on every
-        breakpoint on the way (:meth:`breakpoints`; an event may add one as it goes)."""
+        """Step to ``target`` in equal steps no longer than ``time.dt``; a step holding a
+        breakpoint (:meth:`breakpoints`: a latency ending, a predicted pole contact) is
+        split there, the step grid otherwise kept, so that a run depends continuously on
+        where its breakpoints fall (a latency being fitted, say)."""
         dt = self.sc.time.dt
         snap = BREAKPOINT_SNAP * dt
-        first = True  # at least one step, however short the stretch
-        while first or self.t < target - snap:
-            first = False
-            known = self.breakpoints()
-            stop = next((b for b in known if b < target - snap), target)
-            n_sub = max(1, math.ceil((stop - self.t) / dt - 1e-9))
-            h = (stop - self.t) / n_sub
-            for _ in range(n_sub):
-                taken = self.step(h)
+        n_sub = max(1, math.ceil((target - self.t) / dt - 1e-9))
+        h = (target - self.t) / n_sub
+        for _ in range(n_sub):
+            t_next = self.t + h  # the grid point this step ends on
+            split = False
+            while True:
+                bp = next((b for b in self.breakpoints() if b < t_next - snap), None)
+                size = h if not (split or bp is not None) else (
+                    (t_next if bp is None else bp) - self.t)
+                taken = self.step(size)
                 _notify(observers, "step", self)
-                if taken < h or any(b < stop - snap and b not in known
-                                    for b in self.breakpoints()):
-                    break  # an event ahead cut the step or made a breakpoint: plan again
-            else:
-                self.t = float(stop)
+                if bp is None and taken == size:
+                    break
+                split = True  # landed on a breakpoint, or an event cut the step
+                if self.t >= t_next - snap:
+                    break
         self.t = float(target)
 
     # -- observation --------------------------------------------------------------------

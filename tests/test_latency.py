@@ -108,3 +108,20 @@ def test_heun_keeps_second_order_across_the_switch_on():
     errs = [np.linalg.norm(simulate(load_scenario(HORIZONTAL, {**ov, "time.dt": dt})).tip[-1]
                            - ref) for dt in dts]
     assert abs(fitted_order(dts, errs) - 2) < 0.2
+
+
+def test_a_run_is_continuous_in_its_latency():
+    """A step holding the switch-on time is split there and the step grid kept, so the
+    run depends smoothly on the latency, also where it crosses a multiple of dt (here
+    0.3 = 3 dt inside an output interval of 5 steps): the slope d tip / d latency from
+    +-1e-6 and from +-1e-4 agree to 2 % (a jump of the step grid would make the first
+    blow up; the second is the smooth derivative to O(1e-4))."""
+    def tip(L):
+        sc = load_scenario(HORIZONTAL, {"stimulus.0.latency": L, "time.dt": 0.1,
+                                        "time.output_every": 0.5})
+        return simulate(sc).tip[-1]
+
+    L0 = 0.3
+    slopes = [(tip(L0 + e) - tip(L0 - e)) / (2 * e) for e in (1e-6, 1e-4)]
+    assert np.linalg.norm(slopes[1]) > 0.01
+    assert np.linalg.norm(slopes[0] - slopes[1]) < 0.02 * np.linalg.norm(slopes[1])
