@@ -1,4 +1,4 @@
-"""The least-squares engine behind ``tropism fit`` (``tropism/_fitstats.py``), checked as
+"""The least-squares engine behind ``tropism fit`` (``tropism/_fit/``), checked as
 statistics: recovery of known parameters, coverage of the 95% intervals over replicates,
 non-identifiability, the covariance of weighted and log-scale fits against closed forms,
 robust losses, and bad input refused with the key named.
@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from tropism._fitstats import FitError, Parameter, fit_least_squares
+from tropism._fit import FitError, Parameter, fit_least_squares
 
 # Coverage over R replicates: the binomial standard error of a 95% rate is
 # sqrt(0.95 * 0.05 / R) ~ 2.2% for R = 100; the accepted range [0.90, 0.99] is about

@@ -1,0 +1,286 @@
+"""Bounded nonlinear least squares with the statistics a fit report needs.
+
+A model is a function ``model(values) -> (n,)`` predicting the data ``y`` ``(n,)`` from
+parameter values ``(p,)``; the engine minimises ``0.5 sum rho(r_i^2)``,
+``r_i = (y_i - model_i) / sigma_i`` (``sigma_i = 1`` when not given), with
+:func:`scipy.optimize.least_squares` inside the parameters' bounds, from several starts,
+and reports at the optimum:
+
+- standard errors and correlations from the Jacobian (SVD, rank checked);
+- profile-likelihood 95% intervals, flat or open profiles flagged non-identifiable;
+- goodness of fit: ``R^2``, RMSE, AIC, BIC, reduced chi-square.
+
+The module knows nothing of scenarios: it imports only numpy and scipy. Work that can run
+in parallel (the starts, the profile sides) goes through a ``map`` the caller chooses
+(builtin ``map``, ``concurrent.futures.Executor.map``, or Dask's ``client.map`` +
+``client.gather``); the tasks are top-level, picklable objects.
+"""
+
+from __future__ import annotations
+
+import builtins
+import math
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from scipy import stats
+
+from ._params import FitError, Parameter
+from ._problem import _AT_BOUND, _covariance, _fd_jacobian, _multistart, _Problem
+from ._profiles import _profiles
+from ._stats import FitStats, ParamEstimate, goodness
+
+__all__ = ["fit_least_squares", "LOSSES"]
+
+LOSSES = ("linear", "soft_l1", "huber", "cauchy", "arctan")
+
+# A parameter takes part in an unidentified direction when its component in a null
+# vector (unit length, normalised coordinates) exceeds this.
+_NULL_SHARE = 0.1
+# Lag-1 autocorrelation of the residuals above which the fit warns that its independent-
+# error uncertainties are too narrow: for n ~ 25-250 independent residuals the lag-1
+# estimate scatters by ~1/sqrt(n) < 0.2, so 0.5 is far outside chance.
+_AUTOCORR = 0.5
+
+
+def _check_inputs(data, sigma, params, loss, f_scale, starts, sampler, confidence):
+    keys = [p.key for p in params]
+    if not params:
+        raise FitError("param", "at least one parameter to fit is needed")
+    for p in params:
+        if not isinstance(p, Parameter):
+            raise FitError("param", f"expected Parameter objects, got {type(p).__name__}")
+    dup = sorted({k for k in keys if keys.count(k) > 1})
+    if dup:
+        raise FitError(dup[0], "the same key is fitted twice")
+    y = np.asarray(data, float).ravel()
+    if not np.all(np.isfinite(y)):
+        raise FitError("data", f"{int(np.sum(~np.isfinite(y)))} non-finite value(s)")
+    if y.size <= len(params):
+        raise FitError("data", f"{y.size} data for {len(params)} parameters: at least "
+                               f"{len(params) + 1} needed (dof = n - p > 0)")
+    sg = None
+    if sigma is not None:
+        sg = np.asarray(sigma, float).ravel()
+        if sg.size not in (1, y.size):
+            raise FitError("sigma", f"{sg.size} values for {y.size} data")
+        sg = np.broadcast_to(sg, y.shape).copy()
+        if not np.all(np.isfinite(sg) & (sg > 0)):
+            raise FitError("sigma", "every sigma must be finite and > 0")
+    if loss not in LOSSES:
+        raise FitError("loss", f"must be one of {', '.join(LOSSES)}, got {loss!r}")
+    if not (math.isfinite(float(f_scale)) and f_scale > 0):
+        raise FitError("f_scale", f"must be finite and > 0, got {f_scale!r}")
+    if not (isinstance(starts, int | np.integer) and starts >= 1):
+        raise FitError("starts", f"must be an integer >= 1, got {starts!r}")
+    if sampler not in ("lhs", "sobol"):
+        raise FitError("sampler", f"must be 'lhs' or 'sobol', got {sampler!r}")
+    if not 0 < confidence < 1:
+        raise FitError("confidence", f"must lie in (0, 1), got {confidence!r}")
+    return y, sg
+
+
+def fit_least_squares(
+    model: Callable[[np.ndarray], np.ndarray],
+    data: Sequence[float] | np.ndarray,
+    params: Sequence[Parameter],
+    *,
+    sigma: float | Sequence[float] | np.ndarray | None = None,
+    loss: str = "linear",
+    f_scale: float = 1.0,
+    starts: int = 1,
+    sampler: str = "lhs",
+    seed: int = 0,
+    map: Callable[[Callable, Iterable], Iterable] | None = None,
+    profile: bool = True,
+    profile_test: str = "lr",
+    confidence: float = 0.95,
+    profile_steps: int = 30,
+    profile_refine: int = 4,
+    corr_max: float = 0.99,
+    options: Mapping[str, Any] | None = None,
+) -> FitStats:
+    """Fit ``model(values) ~ data`` by bounded nonlinear least squares.
+
+    Minimises ``sum f_scale^2 rho((r_i / f_scale)^2) / 2``, ``r_i = (model_i - y_i) /
+    sigma_i``, with ``scipy.optimize.least_squares`` (trust-region reflective, bounded,
+    ``x_scale = "jac"``) in the parameters' internal coordinates (``log`` for log
+    parameters), from ``starts`` points; the lowest cost is kept.
+
+    Parameters
+    ----------
+    model
+        ``model(values)`` with ``values`` ``(p,)`` in the order of ``params``, returning
+        the prediction ``(n,)`` of every datum (replicates: repeat the prediction).
+        Must be picklable when ``map`` sends work to other processes.
+    data
+        The observations ``y``, ``(n,)``.
+    params
+        The fitted parameters.
+    sigma
+        Standard error of each datum (scalar or ``(n,)``): residuals are weighted by
+        ``1/sigma`` and the noise scale is taken as known (``s^2 = 1``). Without it the
+        noise variance is estimated as ``s^2 = SSR/(n - p)``.
+    loss, f_scale
+        scipy's loss (``"linear"``, ``"soft_l1"``, ``"huber"``, ``"cauchy"``,
+        ``"arctan"``) and its soft threshold in units of the (weighted) residual.
+    starts
+        Number of optimisations: the user's start (each parameter's ``start``, or the
+        middle of its internal range) and ``starts - 1`` points of a scrambled Latin
+        hypercube (``sampler = "lhs"``) or Sobol set (``"sobol"``) in the internal box,
+        drawn with ``seed``.
+    map
+        ``map(func, tasks) -> results`` in order; default the builtin. For Dask:
+        ``lambda f, xs: client.gather(client.map(f, list(xs), pure=False))``. Used for
+        the starts and for the profile sides (``2 p`` independent tasks).
+    profile
+        Compute profile-likelihood intervals (else ``ci95`` is the Wald interval).
+    profile_test
+        ``"lr"``: deviance ``n log(SSR_prof / SSR_min)`` against the chi-square(1)
+        quantile (3.841 at 95%), the likelihood ratio with the noise variance profiled
+        out; ``"f"``: ``(n - p)(SSR_prof / SSR_min - 1)`` against F(1, n - p), exact for
+        models linear in the parameters (slightly wider for small ``n``). With ``sigma``
+        the deviance is ``chi2_prof - chi2_min`` against chi-square(1) in both cases.
+        Robust losses use their cost in place of ``SSR/2`` (an approximate,
+        quasi-likelihood interval).
+    confidence
+        Level of the intervals.
+    profile_steps, profile_refine
+        Most steps per profile side; most re-optimisations at the interpolated crossing
+        (stopping once its deviance is within 1e-3 of the threshold).
+    corr_max
+        ``|correlation|`` above which both parameters are flagged non-identifiable.
+    options
+        More ``least_squares`` arguments (``ftol``, ``xtol``, ``gtol``, ``max_nfev``,
+        ``diff_step``, ``method``).
+
+    Returns
+    -------
+    FitStats
+        The estimate, its uncertainty and the goodness of fit.
+
+    Notes
+    -----
+    Covariance at the optimum, from the Jacobian ``J`` ``(n, p)`` of the weighted
+    residuals in internal coordinates, through the SVD of ``J`` with normalised columns
+    (rank: singular values above 1e-6 of the largest): ``s^2 (J^T J)^+`` (``s^2 =
+    SSR/(n - p)``, or 1 with ``sigma``); for robust losses the M-estimator's sandwich
+    ``A^+ B A^+ n/(n - p)``, ``A = J^T diag(psi') J``, ``B = J^T diag(psi^2) J``. Values'
+    standard errors by the delta method (``se = value * se_log`` for log parameters).
+    Wald intervals use Student's t with ``n - p`` degrees of freedom when the noise is
+    estimated, the normal quantile with ``sigma`` or a robust loss.
+
+    A parameter is non-identifiable (with the reason given) when its profile does not
+    close on a side inside the bounds, when it takes part in a null direction of ``J``,
+    or when its correlation with another exceeds ``corr_max`` in absolute value.
+    """
+    params = list(params)
+    y, sg = _check_inputs(data, sigma, params, loss, f_scale, starts, sampler, confidence)
+    if profile_test not in ("lr", "f"):
+        raise FitError("profile_test", f"must be 'lr' or 'f', got {profile_test!r}")
+    bad = {"bounds", "loss", "f_scale", "args", "kwargs", "jac"} & set(options or {})
+    if bad:
+        raise FitError(sorted(bad)[0], "is set by the fit itself, not through options")
+    mapper = map if map is not None else builtins.map
+    n, p = y.size, len(params)
+    pr = _Problem(model, y, sg, params, loss, float(f_scale), options or {})
+
+    reports, best, nfev_total = _multistart(pr, starts, sampler, seed, mapper)
+    res, zhat = best["res"], best["z"]
+    r = res.fun  # weighted residuals (model - y)/sigma at the optimum
+    if loss == "linear":
+        J = res.jac
+    else:  # scipy's jac is then rescaled by the loss: the raw one is needed
+        pr.calls = 0
+        rel = (options or {}).get("diff_step") or math.sqrt(np.finfo(float).eps)
+        J = _fd_jacobian(pr.residuals, zhat, r, pr.lo, pr.hi, rel)
+        nfev_total += pr.calls
+    J = np.asarray(J.todense() if hasattr(J, "todense") else J, float)
+    un = _uncertainty(pr, zhat, J, r, corr_max, confidence)
+    warns = un["warnings"]
+    ci, traces = list(un["wald"]), [None] * p
+    if profile:
+        prof = _profiles(pr, zhat, un["se_internal"], r, float(res.cost), profile_test,
+                         confidence, profile_steps, profile_refine, mapper)
+        nfev_total += prof["nfev"]
+        for i in range(p):
+            ci[i], traces[i] = prof["ci"][i], prof["traces"][i]
+            un["reasons"][i].extend(prof["reasons"][i])
+        warns.extend(prof["warnings"])
+    local = profile and prof["lower_cost"]
+    estimates = {}
+    for i, q in enumerate(params):
+        rs = list(dict.fromkeys(un["reasons"][i]))
+        estimates[q.key] = ParamEstimate(
+            key=q.key, value=float(q.from_internal(zhat[i])), stderr=float(un["se"][i]),
+            ci95=ci[i], wald95=un["wald"][i], identifiable=not rs, reason="; ".join(rs),
+            profile=traces[i])
+    gof = goodness(y, r, sg, p)
+    rho = gof["autocorr"]
+    if rho > _AUTOCORR:
+        warns.append(f"the residuals are autocorrelated (lag-1 {rho:.2f}, in the data's order): "
+                     "the standard errors and intervals assume independent errors and are "
+                     f"too narrow, by ~sqrt((1 + rho)/(1 - rho)) = "
+                     f"{math.sqrt((1 + rho) / (1 - rho)):.1f}x for AR(1) errors, more for a "
+                     "systematic misfit")
+    return FitStats(
+        keys=[q.key for q in params], x=pr.values(zhat), params=estimates, cov=un["cov"],
+        cov_internal=un["cov_internal"], correlation=un["corr"], covariance=un["kind"],
+        rank=un["rank"], singular_values=un["sv"], n=n, p=p, dof=n - p, **gof,
+        cost=float(res.cost), loss=loss, f_scale=float(f_scale),
+        converged=bool(res.status > 0) and not local, status=int(res.status),
+        message=str(res.message) + (" (a profile found a lower cost)" if local else ""),
+        nfev=int(best["nfev"]), nfev_total=int(nfev_total), data=y,
+        sigma=sg, starts=reports, warnings=warns)
+
+
+
+def _uncertainty(pr: _Problem, zhat, J, r, corr_max: float, confidence: float) -> dict:
+    """Covariance, standard errors, correlations and Wald intervals at the optimum, and
+    the Jacobian's reasons for non-identifiability."""
+    params, n, p = pr.params, r.size, len(pr.params)
+    keys = [q.key for q in params]
+    sigma_known = pr.sigma is not None
+    cov_i, rank, sv, null, kind = _covariance(J, r, pr.loss, pr.f_scale, n, p, sigma_known)
+    # values' covariance (delta method); parameters in null directions unresolved
+    dz = np.array([q.dvalue_dz(z) for q, z in zip(params, zhat, strict=True)], float)
+    cov = cov_i * np.outer(dz, dz)
+    in_null = np.zeros(p, bool)
+    for v in null:
+        in_null |= np.abs(v) > _NULL_SHARE
+    se_i = np.sqrt(np.maximum(np.diag(cov_i), 0.0))
+    se = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    se_i[in_null] = np.inf
+    se[in_null] = np.inf
+    with np.errstate(divide="ignore", invalid="ignore"):
+        corr = cov / np.outer(se, se)
+    corr[in_null, :] = np.nan
+    corr[:, in_null] = np.nan
+    np.fill_diagonal(corr, 1.0)
+    reasons: list[list[str]] = [[] for _ in range(p)]
+    if rank < p:
+        involved = ", ".join(k for k, b in zip(keys, in_null, strict=True) if b)
+        for i in np.nonzero(in_null)[0]:
+            reasons[i].append(f"Jacobian rank {rank} < {p}: a combination of {involved} "
+                              "does not change the model")
+    for i in range(p):
+        for k in range(p):
+            if k != i and np.isfinite(corr[i, k]) and abs(corr[i, k]) > corr_max:
+                reasons[i].append(f"|correlation| with {keys[k]} = {abs(corr[i, k]):.4f} "
+                                  f"> {corr_max:g}")
+    warns = []
+    for i, q in enumerate(params):
+        tol = _AT_BOUND * (pr.hi[i] - pr.lo[i])
+        if zhat[i] <= pr.lo[i] + tol or zhat[i] >= pr.hi[i] - tol:
+            side = "lower" if zhat[i] <= pr.lo[i] + tol else "upper"
+            warns.append(f"{q.key} is at its {side} bound: its standard error assumes an "
+                         "interior optimum")
+    qw = (stats.norm.ppf(0.5 + confidence / 2) if sigma_known or pr.loss != "linear"
+          else stats.t.ppf(0.5 + confidence / 2, n - p))
+    wald = [(float(q.from_internal(zhat[i] - qw * se_i[i])),
+             float(q.from_internal(zhat[i] + qw * se_i[i]))) if np.isfinite(se_i[i])
+            else (q.lower, q.upper) for i, q in enumerate(params)]
+    return dict(cov=cov, cov_internal=cov_i, corr=corr, kind=kind, rank=rank, sv=sv,
+                se=se, se_internal=se_i, reasons=reasons, warnings=warns, wald=wald)
+
