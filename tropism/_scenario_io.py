@@ -78,7 +78,12 @@ def _parse_value(text: str):
 
 
 def apply_overrides(table: dict, overrides: list[str] | dict | None) -> dict:
-    """Return a copy of ``table`` with ``KEY=VALUE`` overrides applied (dotted keys)."""
+    """Return a copy of ``table`` with ``KEY=VALUE`` overrides applied (dotted keys).
+
+    A numeric part indexes a list: ``stimulus.0.C`` a key of the first stimulus,
+    ``rod.initial_curvature.1`` the second component of a vector (the list must exist:
+    in the file, or in a resolved table). Errors name the key.
+    """
     table = copy.deepcopy(table)
     if not overrides:
         return table
@@ -107,9 +112,14 @@ def apply_overrides(table: dict, overrides: list[str] | dict | None) -> dict:
                     raise ScenarioError(where, "is a value, not a table")
                 node = nxt
         last = parts[-1]
-        if isinstance(node, list):
-            raise ScenarioError(key, "cannot replace a whole list entry; set its keys")
-        node[last] = value
+        if isinstance(node, list):  # a component of a vector: rod.initial_curvature.1=0.2
+            if not last.isdigit() or int(last) >= len(node):
+                raise ScenarioError(key, f"no entry {last!r} (the list has {len(node)})")
+            if isinstance(node[int(last)], dict):
+                raise ScenarioError(key, "cannot replace a whole list entry; set its keys")
+            node[int(last)] = value
+        else:
+            node[last] = value
     return table
 
 
