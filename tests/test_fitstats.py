@@ -391,8 +391,10 @@ def test_work_is_picklable_and_the_map_does_not_change_the_answer(rng):
 def test_fit_json_has_the_contract_shape(rng):
     fs = fit_least_squares(rise(T), noisy(rng), rise_params())
     d = json.loads(json.dumps(fs.to_json(), allow_nan=False))
+    # the contract's keys, and the serial correlation the uncertainty rests on
     assert set(d) == {"params", "r2", "rmse", "n", "dof", "aic", "bic", "nfev", "converged",
-                      "correlation"}
+                      "correlation", "autocorr", "errors"}
+    assert d["errors"] == "iid" and abs(d["autocorr"]) < 1
     assert list(d["params"]) == ["A", "tau"]
     for v in d["params"].values():
         assert set(v) == {"value", "stderr", "ci95", "identifiable"}

@@ -29,6 +29,7 @@ from scipy import stats
 from ._params import FitError, Parameter
 from ._problem import _AT_BOUND, _covariance, _fd_jacobian, _multistart, _Problem
 from ._profiles import _profiles
+from ._serial import ar1_inflation, serial_correlation
 from ._stats import FitStats, ParamEstimate, goodness
 
 __all__ = ["fit_least_squares", "LOSSES"]
@@ -100,6 +101,9 @@ def fit_least_squares(
     profile_refine: int = 4,
     corr_max: float = 0.99,
     options: Mapping[str, Any] | None = None,
+    errors: str = "iid",
+    times: Sequence[float] | np.ndarray | None = None,
+    blocks: Sequence | np.ndarray | None = None,
 ) -> FitStats:
     """Fit ``model(values) ~ data`` by bounded nonlinear least squares.
 
@@ -154,6 +158,14 @@ def fit_least_squares(
     options
         More ``least_squares`` arguments (``ftol``, ``xtol``, ``gtol``, ``max_nfev``,
         ``diff_step``, ``method``).
+    errors
+        ``"iid"``: independent errors. ``"ar1"``: AR(1) errors, the uncertainty of the
+        independent-error fit inflated by the effective sample size (see Notes). The
+        estimate is the same either way; both standard errors are reported.
+    times, blocks
+        Time and independent stretch (series, component) of each datum, ``(n,)``, for
+        the lag-1 autocorrelation of the residuals (:func:`serial_correlation`: in time
+        order within each block, replicates averaged); default: the data's order.
 
     Returns
     -------
@@ -171,6 +183,17 @@ def fit_least_squares(
     Wald intervals use Student's t with ``n - p`` degrees of freedom when the noise is
     estimated, the normal quantile with ``sigma`` or a robust loss.
 
+    With ``errors = "ar1"``, ``rho`` the lag-1 autocorrelation of the weighted residuals
+    at the optimum and ``phi = (1 + rho)/(1 - rho)`` (1 for ``rho <= 0``), the data count
+    as ``n_eff = n / phi`` independent ones: the covariance is multiplied by ``phi`` (the
+    standard errors by ``sqrt(phi)``), the Wald intervals use Student's t with
+    ``max(n_eff - p, 1)`` degrees of freedom (the normal quantile with ``sigma`` or a
+    robust loss), and the profile deviance is divided by ``phi`` and compared with F(1,
+    ``max(n_eff - p, 1)``) (chi-square(1) with ``sigma`` or a robust loss). It assumes the
+    residuals are a stationary AR(1) process and the Jacobian columns vary slowly along
+    the series (see :mod:`tropism._fit._serial`); a systematic misfit is not such a
+    process, so the corrected intervals are a better order of magnitude, not exact.
+
     A parameter is non-identifiable (with the reason given) when its profile does not
     close on a side inside the bounds, when it takes part in a null direction of ``J``,
     or when its correlation with another exceeds ``corr_max`` in absolute value.
@@ -179,6 +202,11 @@ def fit_least_squares(
     y, sg = _check_inputs(data, sigma, params, loss, f_scale, starts, sampler, confidence)
     if profile_test not in ("lr", "f"):
         raise FitError("profile_test", f"must be 'lr' or 'f', got {profile_test!r}")
+    if errors not in ("iid", "ar1"):
+        raise FitError("errors", f"must be 'iid' or 'ar1', got {errors!r}")
+    for name, v in (("times", times), ("blocks", blocks)):
+        if v is not None and np.asarray(v).size != y.size:
+            raise FitError(name, f"{np.asarray(v).size} values for {y.size} data")
     bad = {"bounds", "loss", "f_scale", "args", "kwargs", "jac"} & set(options or {})
     if bad:
         raise FitError(sorted(bad)[0], "is set by the fit itself, not through options")
@@ -197,12 +225,15 @@ def fit_least_squares(
         J = _fd_jacobian(pr.residuals, zhat, r, pr.lo, pr.hi, rel)
         nfev_total += pr.calls
     J = np.asarray(J.todense() if hasattr(J, "todense") else J, float)
-    un = _uncertainty(pr, zhat, J, r, corr_max, confidence)
+    rho = serial_correlation(r, times, blocks)
+    phi = ar1_inflation(rho)
+    un = _uncertainty(pr, zhat, J, r, corr_max, confidence, phi, errors == "ar1")
     warns = un["warnings"]
     ci, traces = list(un["wald"]), [None] * p
     if profile:
         prof = _profiles(pr, zhat, un["se_internal"], r, float(res.cost), profile_test,
-                         confidence, profile_steps, profile_refine, mapper)
+                         confidence, profile_steps, profile_refine, mapper,
+                         inflation=phi if errors == "ar1" else 1.0)
         nfev_total += prof["nfev"]
         for i in range(p):
             ci[i], traces[i] = prof["ci"][i], prof["traces"][i]
@@ -215,19 +246,26 @@ def fit_least_squares(
         estimates[q.key] = ParamEstimate(
             key=q.key, value=float(q.from_internal(zhat[i])), stderr=float(un["se"][i]),
             ci95=ci[i], wald95=un["wald"][i], identifiable=not rs, reason="; ".join(rs),
-            profile=traces[i])
-    gof = goodness(y, r, sg, p)
-    rho = gof["autocorr"]
-    if rho > _AUTOCORR:
-        warns.append(f"the residuals are autocorrelated (lag-1 {rho:.2f}, in the data's order): "
-                     "the standard errors and intervals assume independent errors and are "
-                     f"too narrow, by ~sqrt((1 + rho)/(1 - rho)) = "
-                     f"{math.sqrt((1 + rho) / (1 - rho)):.1f}x for AR(1) errors, more for a "
-                     "systematic misfit")
+            profile=traces[i], stderr_iid=float(un["se_iid"][i]),
+            stderr_ar1=float(un["se_iid"][i] * math.sqrt(phi)),
+            wald95_iid=un["wald_iid"][i], wald95_ar1=un["wald_ar1"][i])
+    gof = goodness(y, r, sg, p, blocks)
+    n_eff = n / phi
+    if errors == "iid" and rho > _AUTOCORR:
+        warns.append(f"the residuals are autocorrelated (lag-1 {rho:.2f}): the standard "
+                     "errors and intervals assume independent errors and are too narrow, by "
+                     f"~sqrt((1 + rho)/(1 - rho)) = {math.sqrt(phi):.1f}x for AR(1) errors "
+                     "(errors = 'ar1' applies it), more for a systematic misfit")
+    if errors == "ar1" and n_eff < p + 1:
+        warns.append(f"the effective sample size n (1 - rho)/(1 + rho) = {n_eff:.1f} is "
+                     f"below p + 1 = {p + 1}: the series holds fewer independent pieces of "
+                     "information than parameters, and its ar1 intervals are indicative "
+                     "only (fit replicate series separately and use their spread)")
     return FitStats(
         keys=[q.key for q in params], x=pr.values(zhat), params=estimates, cov=un["cov"],
         cov_internal=un["cov_internal"], correlation=un["corr"], covariance=un["kind"],
         rank=un["rank"], singular_values=un["sv"], n=n, p=p, dof=n - p, **gof,
+        autocorr=rho, errors=errors, inflation=phi, n_eff=n_eff,
         cost=float(res.cost), loss=loss, f_scale=float(f_scale),
         converged=bool(res.status > 0) and not local, status=int(res.status),
         message=str(res.message) + (" (a profile found a lower cost)" if local else ""),
@@ -236,13 +274,20 @@ def fit_least_squares(
 
 
 
-def _uncertainty(pr: _Problem, zhat, J, r, corr_max: float, confidence: float) -> dict:
+def _uncertainty(pr: _Problem, zhat, J, r, corr_max: float, confidence: float,
+                 phi: float = 1.0, ar1: bool = False) -> dict:
     """Covariance, standard errors, correlations and Wald intervals at the optimum, and
-    the Jacobian's reasons for non-identifiability."""
+    the Jacobian's reasons for non-identifiability; ``phi``: the AR(1) variance factor,
+    applied when ``ar1``. ``se_iid``, ``wald_iid`` and ``wald_ar1`` are given either
+    way."""
+    inflation = phi if ar1 else 1.0
     params, n, p = pr.params, r.size, len(pr.params)
     keys = [q.key for q in params]
     sigma_known = pr.sigma is not None
-    cov_i, rank, sv, null, kind = _covariance(J, r, pr.loss, pr.f_scale, n, p, sigma_known)
+    cov_iid, rank, sv, null, kind = _covariance(J, r, pr.loss, pr.f_scale, n, p, sigma_known)
+    cov_i = cov_iid * inflation
+    if inflation != 1.0:
+        kind += f", times (1 + rho)/(1 - rho) = {inflation:.4g} for AR(1) errors"
     # values' covariance (delta method); parameters in null directions unresolved
     dz = np.array([q.dvalue_dz(z) for q, z in zip(params, zhat, strict=True)], float)
     cov = cov_i * np.outer(dz, dz)
@@ -276,11 +321,21 @@ def _uncertainty(pr: _Problem, zhat, J, r, corr_max: float, confidence: float) -
             side = "lower" if zhat[i] <= pr.lo[i] + tol else "upper"
             warns.append(f"{q.key} is at its {side} bound: its standard error assumes an "
                          "interior optimum")
-    qw = (stats.norm.ppf(0.5 + confidence / 2) if sigma_known or pr.loss != "linear"
-          else stats.t.ppf(0.5 + confidence / 2, n - p))
-    wald = [(float(q.from_internal(zhat[i] - qw * se_i[i])),
-             float(q.from_internal(zhat[i] + qw * se_i[i]))) if np.isfinite(se_i[i])
-            else (q.lower, q.upper) for i, q in enumerate(params)]
+    qn = stats.norm.ppf(0.5 + confidence / 2)
+    q_iid = qn if sigma_known or pr.loss != "linear" else stats.t.ppf(0.5 + confidence / 2,
+                                                                      n - p)
+    se_i_iid = se_i / math.sqrt(inflation)
+
+    def wald(q_se):  # z -+ q se_z mapped back; the bounds where se is unresolved
+        return [(float(q.from_internal(zhat[i] - q_se[i])),
+                 float(q.from_internal(zhat[i] + q_se[i]))) if np.isfinite(q_se[i])
+                else (q.lower, q.upper) for i, q in enumerate(params)]
+
+    q_ar1 = qn if sigma_known or pr.loss != "linear" else stats.t.ppf(
+        0.5 + confidence / 2, max(n / phi - p, 1.0))
+    w_iid, w_ar1 = wald(q_iid * se_i_iid), wald(q_ar1 * se_i_iid * math.sqrt(phi))
     return dict(cov=cov, cov_internal=cov_i, corr=corr, kind=kind, rank=rank, sv=sv,
-                se=se, se_internal=se_i, reasons=reasons, warnings=warns, wald=wald)
+                se=se, se_internal=se_i, se_iid=se / math.sqrt(inflation), reasons=reasons,
+                warnings=warns, wald=w_ar1 if ar1 else w_iid, wald_iid=w_iid,
+                wald_ar1=w_ar1)
 

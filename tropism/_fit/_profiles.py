@@ -44,9 +44,14 @@ class _ProfileTask:
     max_steps: int
     refine: int
     scale: float = 1.0  # robust: deviance per unit of 2 (cost - cost_min)
+    inflation: float = 1.0  # errors = "ar1": the deviance is divided by (1 + rho)/(1 - rho)
 
 
 def _deviance(cost: float, task: _ProfileTask) -> float:
+    return _raw_deviance(cost, task) / task.inflation
+
+
+def _raw_deviance(cost: float, task: _ProfileTask) -> float:
     if task.deviance in ("chi2", "robust"):
         return 2.0 * (cost - task.cost_min) * task.scale
     ratio = cost / task.cost_min if task.cost_min > 0 else math.inf
@@ -133,10 +138,15 @@ def _crossing(zs, devs, threshold: float, d: int) -> float:
     return float(d * brentq(f, t[k - 1], t[k]))
 
 
-
 def _profiles(pr: _Problem, zhat, se_i, r, cost_min: float, profile_test: str,
-              confidence: float, max_steps: int, refine: int, mapper) -> dict:
-    """Profile-likelihood intervals: both sides of every parameter as independent tasks."""
+              confidence: float, max_steps: int, refine: int, mapper,
+              inflation: float = 1.0) -> dict:
+    """Profile-likelihood intervals: both sides of every parameter as independent tasks.
+
+    ``inflation > 1`` (``errors = "ar1"``): every deviance is divided by it, i.e. the
+    data count as ``n_eff = n / inflation`` independent ones; without ``sigma`` (and with
+    the linear loss) the threshold is then F(1, ``max(n_eff - p, 1)``) for either test.
+    """
     params, n, p = pr.params, r.size, len(pr.params)
     dof = n - p
     thr = float(stats.chi2.ppf(confidence, 1))
@@ -149,6 +159,9 @@ def _profiles(pr: _Problem, zhat, se_i, r, cost_min: float, profile_test: str,
         dev_kind = "robust"
     elif pr.sigma is not None:
         dev_kind = "chi2"
+    elif inflation > 1.0:
+        dev_kind = "f" if profile_test == "f" else "lr"
+        thr = float(stats.f.ppf(confidence, 1, max(n / inflation - p, 1.0)))
     elif profile_test == "f":
         dev_kind, thr = "f", float(stats.f.ppf(confidence, 1, dof))
     else:
@@ -159,7 +172,8 @@ def _profiles(pr: _Problem, zhat, se_i, r, cost_min: float, profile_test: str,
         h0 = _PROFILE_DRHO * se_i[i] if np.isfinite(se_i[i]) and se_i[i] > 0 else span / 20
         for d in (-1, 1):
             tasks.append(_ProfileTask(pr, i, d, zhat.copy(), min(h0, span / 4), cost_min,
-                                      dev_kind, n, thr, max_steps, refine, scale))
+                                      dev_kind, n, thr, max_steps, refine, scale,
+                                      inflation))
     sides = list(mapper(_run_profile_side, tasks))
     out = {"ci": [], "traces": [], "reasons": [[] for _ in range(p)], "warnings": [],
            "nfev": sum(sd["nfev"] for sd in sides), "lower_cost": False}

@@ -41,6 +41,8 @@ class ParamEstimate:
     ``ci95`` is the profile-likelihood interval (a bound of the parameter on a side where
     the profile does not close; the Wald interval when profiles were not computed);
     ``wald95`` the Wald interval ``z +- q se_z`` in the internal coordinate, mapped back.
+    ``stderr``, ``wald95`` and ``ci95`` follow the fit's ``errors``; the ``_iid`` and
+    ``_ar1`` variants give both error models' standard errors and Wald intervals.
     """
 
     key: str
@@ -51,6 +53,10 @@ class ParamEstimate:
     identifiable: bool
     reason: str  # why not identifiable ("" when identifiable)
     profile: ProfileTrace | None = None
+    stderr_iid: float = math.nan  # independent errors
+    stderr_ar1: float = math.nan  # AR(1) errors: stderr_iid sqrt((1 + rho)/(1 - rho))
+    wald95_iid: tuple[float, float] = (math.nan, math.nan)
+    wald95_ar1: tuple[float, float] = (math.nan, math.nan)
 
 
 @dataclass
@@ -77,6 +83,11 @@ class FitStats:
     rank deficient: then it is valid only for combinations in the Jacobian's row space
     (e.g. ``log a + log b`` when only ``a b`` enters), with ``s^2 = SSR/(n - rank)``, and
     the parameters in the null space get ``stderr = inf``.
+
+    ``autocorr`` is the lag-1 autocorrelation of the weighted residuals in time order
+    (:func:`~tropism._fit._serial.serial_correlation`), ``inflation = (1 + rho)/(1 - rho)``
+    and ``n_eff = n / inflation``; with ``errors = "ar1"`` the covariance and intervals are
+    inflated by it (see :func:`fit_least_squares`).
     """
 
     keys: list[str]
@@ -95,7 +106,7 @@ class FitStats:
     chi2: float | None
     reduced_chi2: float | None
     sigma_hat: float  # sqrt(SSR/dof) (unweighted residual scale)
-    autocorr: float  # lag-1 autocorrelation of the weighted residuals, in the data's order
+    autocorr: float  # lag-1 autocorrelation of the weighted residuals, in time order
     r2: float
     rmse: float
     aic: float
@@ -114,6 +125,9 @@ class FitStats:
     sigma: np.ndarray | None  # (n,)
     starts: list[StartReport] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
+    errors: str = "iid"  # the error model of stderr, ci95: "iid" or "ar1"
+    inflation: float = 1.0  # AR(1) variance factor (1 + rho)/(1 - rho), 1 for rho <= 0
+    n_eff: float = math.nan  # n / inflation: independent data the series is worth
 
     @property
     def identifiable(self) -> bool:
@@ -127,8 +141,10 @@ class FitStats:
         "ci95", "identifiable"}}, "r2", "rmse", "n", "dof", "aic", "bic", "nfev",
         "converged", "correlation"}``; non-finite numbers become ``null``.
 
-        ``detail`` adds what the contract does not fix (reasons, Wald intervals,
-        reduced chi-square, rank, the starts, warnings).
+        ``autocorr`` (lag-1, of the residuals in time order) and ``errors`` (the error
+        model of ``stderr`` and ``ci95``) are always given. ``detail`` adds what the
+        contract does not fix (reasons, Wald intervals, both error models' standard
+        errors, reduced chi-square, rank, the starts, warnings).
         """
         params = {}
         for k, pe in self.params.items():
@@ -137,18 +153,22 @@ class FitStats:
                  "identifiable": bool(pe.identifiable)}
             if detail:
                 d["reason"] = pe.reason
-                d["wald95"] = [_num(pe.wald95[0]), _num(pe.wald95[1])]
+                d["wald95"] = _pair(pe.wald95)
+                d.update(stderr_iid=_num(pe.stderr_iid), stderr_ar1=_num(pe.stderr_ar1),
+                         wald95_iid=_pair(pe.wald95_iid), wald95_ar1=_pair(pe.wald95_ar1))
             params[k] = d
         out = {"params": params, "r2": _num(self.r2), "rmse": _num(self.rmse),
                "n": int(self.n), "dof": int(self.dof), "aic": _num(self.aic),
                "bic": _num(self.bic), "nfev": int(self.nfev),
                "converged": bool(self.converged),
-               "correlation": [[_num(c) for c in row] for row in self.correlation]}
+               "correlation": [[_num(c) for c in row] for row in self.correlation],
+               "autocorr": _num(self.autocorr), "errors": self.errors}
         if detail:
             out.update(
                 reduced_chi2=_num(self.reduced_chi2), chi2=_num(self.chi2),
                 ssr=_num(self.ssr), sigma_hat=_num(self.sigma_hat),
-                autocorr=_num(self.autocorr), loss=self.loss,
+                inflation=_num(self.inflation), se_inflation=_num(math.sqrt(self.inflation)),
+                n_eff=_num(self.n_eff), loss=self.loss,
                 f_scale=self.f_scale, covariance=self.covariance, rank=self.rank,
                 nfev_total=self.nfev_total, message=self.message,
                 warnings=list(self.warnings),
@@ -166,24 +186,31 @@ def _num(v):
     return f if math.isfinite(f) else None
 
 
+def _pair(v):
+    return [_num(v[0]), _num(v[1])]
 
-def goodness(y, r, sg, p) -> dict:
-    """SSR, chi2, R^2, RMSE, AIC, BIC (the formulas are in :class:`FitStats`)."""
+
+def goodness(y, r, sg, p, blocks=None) -> dict:
+    """SSR, chi2, R^2, RMSE, AIC, BIC (the formulas are in :class:`FitStats`); with
+    ``blocks`` (``(n,)`` labels: the components of a position) ``R^2`` takes the spread of
+    each block about its own mean."""
     n = y.size
     mhat = y + (r if sg is None else r * sg)
     resid = y - mhat
     ssr = float(resid @ resid)
-    sst = float(np.sum((y - y.mean()) ** 2))
+    if blocks is None:
+        sst = float(np.sum((y - y.mean()) ** 2))
+    else:
+        inv = np.unique(np.asarray(blocks), return_inverse=True)[1].ravel()
+        means = np.bincount(inv, weights=y) / np.bincount(inv)
+        sst = float(np.sum((y - means[inv]) ** 2))
     chi2 = float(r @ r) if sg is not None else None
     if sg is None:
         ll = n * math.log(ssr / n) if ssr > 0 else -math.inf
         aic, bic = ll + 2 * (p + 1), ll + (p + 1) * math.log(n)
     else:
         aic, bic = chi2 + 2 * p, chi2 + p * math.log(n)
-    rc = r - r.mean()
-    den = float(rc @ rc)
-    autocorr = float(rc[1:] @ rc[:-1]) / den if den > 0 and n > 2 else math.nan
-    return dict(autocorr=autocorr, ssr=ssr, chi2=chi2,
+    return dict(ssr=ssr, chi2=chi2,
                 reduced_chi2=chi2 / (n - p) if chi2 is not None else None,
                 sigma_hat=math.sqrt(ssr / (n - p)), r2=1.0 - ssr / sst if sst > 0 else math.nan,
                 rmse=math.sqrt(ssr / n), aic=aic, bic=bic, model=mhat, residuals=resid)
