@@ -9,7 +9,11 @@ command.
 >>> res.tip[-1]                                    # doctest: +SKIP
 
 Plots (:mod:`tropism.plot`), renders (:mod:`tropism.render`) and sweeps
-(:mod:`tropism.sweep`) are imported on use (they need matplotlib, pyvista, dask).
+(:mod:`tropism.sweep`) are imported on use (they need matplotlib, pyvista, dask); so are
+``tropism.fit`` and ``tropism.FitResult`` (scipy's statistics take a second to import).
+
+>>> fr = tropism.fit("my-fit.toml", "runs/my-fit")  # doctest: +SKIP
+>>> fr.stats.params["stimulus.0.C"].ci95             # doctest: +SKIP
 """
 
 from importlib.metadata import PackageNotFoundError, version
@@ -34,13 +38,27 @@ try:
 except PackageNotFoundError:  # pragma: no cover - running from a source tree
     __version__ = "0+unknown"
 
+# Loaded on first use, so that 'import tropism' and a run stay fast.
+_LAZY = {"fit": "fit", "FitResult": "FitResult"}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        from . import _fit
+
+        return getattr(_fit, _LAZY[name])
+    raise AttributeError(f"module 'tropism' has no attribute {name!r}")
+
+
 __all__ = [
+    "FitResult",
     "Result",
     "Scenario",
     "ScenarioError",
     "SimulationError",
     "TropismError",
     "apply_overrides",
+    "fit",
     "load_run",
     "load_scenario",
     "preset_names",

@@ -1,5 +1,5 @@
 """The ``tropism`` command (see the contract): run, presets, show, plot, render,
-sweep.
+sweep, section, fit.
 
 User errors print one line ``tropism: error: ...`` and exit with status 2; a run that
 cannot be completed exits with status 1 after keeping what it wrote. Never a traceback
@@ -14,6 +14,7 @@ from pathlib import Path
 
 from coupling import ScenarioError, SimulationError, TropismError
 
+from ._cmd_fit import register as register_fit
 from ._cmd_section import register as register_section
 
 __all__ = ["main"]
@@ -151,6 +152,7 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("-q", "--quiet", action="store_true")
     sw.set_defaults(func=_cmd_sweep)
     register_section(sub)
+    register_fit(sub)
     return p
 
 

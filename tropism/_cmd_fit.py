@@ -1,0 +1,76 @@
+"""``tropism fit``: fit a scenario's parameters to data, as a fit file says.
+
+    tropism fit FIT.toml [-o OUT] [--workers N] [--scheduler ADDR] [-q]
+    tropism fit --example > my-fit.toml
+
+prints the summary (parameters with their intervals, goodness of fit, the residuals'
+autocorrelation and which intervals to trust) and writes ``fit.json``, ``fitted.toml``,
+``residuals.csv``, ``fit.png`` (with series also ``series.csv``, ``fitted/LABEL.toml``,
+``params.png``) into OUT. Bad input is refused with one line naming the key, exit 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+__all__ = ["register"]
+
+
+class _PrintExample(argparse.Action):
+    """``--example``: print the commented fit file and exit 0 (before the positional
+    argument is checked, as ``--version`` does)."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS,
+                 help=None):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        sys.stdout.write(example())
+        parser.exit(0)
+
+
+def example() -> str:
+    """The commented template of a fit file."""
+    from ._fit._template import EXAMPLE
+
+    return EXAMPLE
+
+
+def register(subparsers) -> None:
+    """Add the ``fit`` subcommand to the ``tropism`` parser's subparsers."""
+    p = subparsers.add_parser(
+        "fit", help="fit scenario parameters to data (a fit file: scenario, data, "
+                    "[[param]], [observable], [options])",
+        description="Fit scenario parameters to data by bounded least squares, with "
+                    "standard errors, profile-likelihood intervals and identifiability.",
+        epilog="examples:\n  tropism fit --example > my-fit.toml\n"
+               "  tropism fit my-fit.toml -o runs/my-fit\n"
+               "  tropism fit lines.toml --workers 2          # series in parallel on Dask",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("fit_file", metavar="FIT.toml", help="the fit file (TOML)")
+    p.add_argument("-o", "--output", help="output folder (default: the file's 'output', "
+                                          "else runs/fit-NAME)")
+    p.add_argument("--workers", type=int, default=1,
+                   help="local Dask worker processes for the starts, profile sides or "
+                        "series (default 1: no Dask)")
+    p.add_argument("--scheduler", help="address of an existing Dask scheduler")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress, no summary")
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="a progress bar (model runs, or series); default: on a terminal")
+    p.add_argument("--example", action=_PrintExample,
+                   help="print a commented fit file to start from, and exit")
+    p.set_defaults(func=_cmd_fit)
+
+
+def _cmd_fit(args) -> int:
+    from ._fit import fit, load_fit
+
+    spec = load_fit(args.fit_file, args.output)
+    progress = False if args.quiet else args.progress
+    result = fit(spec, workers=args.workers, scheduler=args.scheduler, progress=progress)
+    out = result.write(spec.output)
+    if not args.quiet:
+        print(result.summary())
+        print(f"-> {out}")
+    return 0
