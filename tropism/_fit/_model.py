@@ -118,11 +118,15 @@ def prepare(spec, data: Data) -> tuple[ScenarioModel, np.ndarray, np.ndarray | N
     times, blocks)``, all ``(n,)`` in the model's order (see :class:`ScenarioModel`).
 
     ``relative`` data are less the mean of the rows at the series' first time. For
-    ``shape`` the datum is 0 and the model the point's distance to the centreline.
+    ``shape`` the datum is 0 and the model the point's distance to the centreline. When a
+    latency is fitted every output interval is one time step (see :func:`plan_times`),
+    so that the model is continuous in it.
     """
     obs = spec.observable
     sc = load_scenario(spec.table)
-    plan = plan_times(data.t, obs.time_scale, sc.time.dt, sc.time.output_interval)
+    latency = any(k.startswith("stimulus.") and k.endswith(".latency") for k in spec.keys)
+    plan = plan_times(data.t, obs.time_scale, sc.time.dt, sc.time.output_interval,
+                      one_step=latency)
     model = ScenarioModel(spec.table, spec.keys, obs, plan, data)
     vals = data.values
     if obs.relative:

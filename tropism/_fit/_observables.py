@@ -49,7 +49,7 @@ class TimePlan:
 
 
 def plan_times(t_data: np.ndarray, time_scale: float, dt: float,
-               output_interval: float) -> TimePlan:
+               output_interval: float, one_step: bool = False) -> TimePlan:
     """Choose ``time.end`` and ``time.output_every`` for the data times ``t_data`` (data
     units; scenario time = data time / ``time_scale``).
 
@@ -58,6 +58,14 @@ def plan_times(t_data: np.ndarray, time_scale: float, dt: float,
     distinct times (0 included); then the output interval is ``h`` and no interpolation
     is needed. Otherwise the output interval is ``min(dt, output_interval)`` (rounded to
     divide ``end``) and the observable is interpolated.
+
+    ``one_step``: every output interval is at most one time step (the grid's interval
+    ``h`` split into ``m = ceil(h/dt)`` outputs): the loop divides each stretch between
+    breakpoints into equal steps, so with several steps per output interval their number
+    jumps where a latency's switch-on time crosses a multiple of ``dt`` past an output
+    time, and the run (hence the cost) jumps by a fraction of the time-stepping error.
+    With one step per interval only the step holding the switch-on time is split: the
+    run is continuous in the latency. The steps are the same ``h/m`` either way.
     """
     tau = np.unique(np.asarray(t_data, float) / time_scale)
     end = float(tau[-1])
@@ -68,9 +76,10 @@ def plan_times(t_data: np.ndarray, time_scale: float, dt: float,
     if K <= MAX_OUTPUTS:
         h = end / K
         k = np.rint(tau / h)
-        if np.all(np.abs(tau / h - k) <= GRID_TOL):
-            return TimePlan(end=end, output_every=h, mode="grid", tau=tau,
-                            index=k.astype(int))
+        m = max(1, math.ceil(h / dt - 1e-9)) if one_step else 1
+        if np.all(np.abs(tau / h - k) <= GRID_TOL) and K * m <= MAX_OUTPUTS:
+            return TimePlan(end=end, output_every=h / m, mode="grid", tau=tau,
+                            index=k.astype(int) * m)
     K = min(MAX_OUTPUTS, max(4, math.ceil(end / min(dt, output_interval) - 1e-9)))
     return TimePlan(end=end, output_every=end / K, mode="interpolate", tau=tau, index=None)
 

@@ -42,6 +42,7 @@ class SeriesFit:
     component: np.ndarray
     points: np.ndarray | None = None  # (n, 3) shape: the digitised points
     curve: dict = field(default_factory=dict)
+    time_grid: str = ""  # how the output times meet the data's
     error: str = ""
     seconds: float = 0.0
 
@@ -155,19 +156,13 @@ class FitResult:
                 "seconds": round(self.seconds, 3)}
         if not spec.has_series:
             f = self._single()
-            return {**f.stats.to_json(detail=True), **meta,
-                    "time_grid": self._plan_text(f), "trust": trust(f.stats)}
+            return {**f.stats.to_json(detail=True), **meta, "time_grid": f.time_grid,
+                    "trust": trust(f.stats)}
         series = {}
         for label, f in self.fits.items():
             series[label] = ({**f.stats.to_json(detail=True), "trust": trust(f.stats)}
                              if f.stats is not None else {"error": f.error})
         return {**self.population(), **meta, "series": series}
-
-    def _plan_text(self, f: SeriesFit) -> str:
-        sc = f.scenario
-        return (f"time.end = {sc.time.end:.10g}, time.output_every = "
-                f"{sc.time.output_interval:.10g} (scenario units; data time / "
-                f"{self.spec.observable.time_scale:g})")
 
     # -- text ---------------------------------------------------------------------------
 

@@ -8,6 +8,7 @@ import math
 import os
 import sys
 import time
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,7 +54,8 @@ def fit_series(spec: FitSpec, data: Data, map=None, band: bool = True,
             "tip": np.repeat(np.array(["x", "y", "z"]), data.t.size)}[kind]
     tt = np.tile(data.t, 3) if kind == "tip" else data.t
     out = SeriesFit(label=data.label, stats=stats, scenario=model.scenario(stats.x), t=tt,
-                    component=comp, points=data.values if kind == "shape" else None)
+                    component=comp, points=data.values if kind == "shape" else None,
+                    time_grid=model.plan.describe())
     out.curve = _curve(model, stats, spec.params, spec.options.confidence,
                        band and kind != "shape")
     out.seconds = time.perf_counter() - t0
@@ -116,8 +118,10 @@ def _client(scheduler: str | None, workers: int):
         raise FitError("workers", "needs dask: pip install 'tropism[sweep]'") from err
     if scheduler:
         return Client(scheduler), None
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=None)
+    with warnings.catch_warnings():  # its health-check server moves off a busy port 8787
+        warnings.filterwarnings("ignore", message="Port .* is already in use")
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None)
     return Client(cluster), cluster
 
 

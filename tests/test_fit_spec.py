@@ -1,0 +1,217 @@
+"""The fit file and its data refused, when bad, with one line naming the key (exit status
+2 through the command line, as every user error); generated documents either refused
+with a named key or evaluated to finite predictions; vector components set by index."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+import tomli_w
+
+import tropism
+from tropism._fit import FitError, load_fit
+from tropism._fit._model import prepare
+from tropism.cli import main
+
+from .synthetic_fit import shoot, write_csv
+
+TABLE = shoot(**{"rod.nodes": 11, "time.dt": 0.4, "time.output_every": 0.4})
+GOOD = {
+    "scenario": "scenario.toml",
+    "data": "data.csv",
+    "observable": {"kind": "tip_angle", "zero": [1.0, 0.0, 0.0], "towards": [0.0, 0.0, 1.0]},
+    "param": [{"key": "stimulus.0.C", "bounds": [0.1, 5.0]},
+              {"key": "growth.autotropism", "bounds": [0.0, 2.0]}],
+    "options": {"starts": 1, "profile": False},
+}
+ROWS = "t,value,series\n" + "".join(f"{0.4 * i:g},{9.0 * i:g},a\n" for i in range(11))
+
+
+def _folder(tmp_path, fit=None, rows=ROWS, raw: bytes | None = None):
+    (tmp_path / "scenario.toml").write_text(tomli_w.dumps(TABLE))
+    (tmp_path / "data.csv").write_text(rows)
+    path = tmp_path / "fit.toml"
+    if raw is not None:
+        path.write_bytes(raw)
+    else:
+        path.write_text(tomli_w.dumps(fit if fit is not None else GOOD))
+    return path
+
+
+def _edit(**changes):
+    fit = copy.deepcopy(GOOD)
+    for k, v in changes.items():
+        node = fit
+        parts = k.split("__")
+        for p in parts[:-1]:
+            node = node[int(p)] if isinstance(node, list) else node.setdefault(p, {})
+        node[parts[-1]] = v
+    return fit
+
+
+def _param(**kw):
+    return _edit(param=[{"key": "stimulus.0.C", "bounds": [0.1, 5.0], **kw}])
+
+
+CASES = {
+    "unknown top key": (_edit(colour=1), None, "colour"),
+    "unknown option": (_edit(options__strats=3), None, "options.strats"),
+    "unknown param key": (_edit(param__0__kee="x"), None, "param.0.kee"),
+    "not a scenario key": (_edit(param__0__key="stimulus.0.Cx"), None, "stimulus.0.Cx"),
+    "no such stimulus": (_edit(param__0__key="stimulus.3.C"), None, "stimulus.3.C"),
+    "start outside bounds": (_param(start=20.0), None, "stimulus.0.C"),
+    "bounds invalid for the scenario": (_edit(param__1__bounds=[-1.0, 1.0]), None,
+                                        "growth.autotropism"),
+    "bounds reversed": (_param(bounds=[5.0, 1.0]), None, "stimulus.0.C"),
+    "log with lower 0": (_edit(param__1__log=True), None, "growth.autotropism"),
+    "integer key": (_edit(param__0__key="rod.nodes"), None, "rod.nodes"),
+    "boolean key": (_edit(param__0__key="output.vtk"), None, "output.vtk"),
+    "time set by the fit": (_edit(param__0__key="time.end"), None, "time.end"),
+    "fitted twice": (_edit(param__1__key="stimulus.0.C"), None, "stimulus.0.C"),
+    "no params": (_edit(param=[]), None, "param"),
+    "missing scenario": ({k: v for k, v in GOOD.items() if k != "scenario"}, None,
+                         "scenario"),
+    "no such preset": (_edit(scenario="no-such-preset"), None, "scenario"),
+    "bad set key": (_edit(set={"rod.lenght": 2.0}), None, "rod.lenght"),
+    "bad kind": (_edit(observable__kind="angle"), None, "observable.kind"),
+    "towards parallel to zero": (_edit(observable__towards=[2.0, 0.0, 0.0]), None,
+                                 "observable.towards"),
+    "zero for tips": (_edit(observable__kind="tip"), None, "observable.zero"),
+    "relative shape": (_edit(observable={"kind": "shape", "relative": True}), None,
+                       "observable.relative"),
+    "time_scale zero": (_edit(observable__time_scale=0.0), None, "observable.time_scale"),
+    "bad loss": (_edit(options__loss="l2"), None, "options.loss"),
+    "bad errors": (_edit(options__errors="ar2"), None, "options.errors"),
+    "unknown series": (_edit(options__series=["zz"]), None, "options.series"),
+    "missing data file": (_edit(data="none.csv"), None, "data"),
+    "missing column": (None, "t,angle\n0,1\n1,2\n", "column value"),
+    "non-finite value": (None, "t,value\n0,1\n1,nan\n2,3\n", "line 3, column value"),
+    "not a number": (None, "t,value\n0,1\n1,abc\n2,3\n", "line 3, column value"),
+    "negative time": (None, "t,value\n-1,1\n1,2\n2,3\n", "line 2, column t"),
+    "ragged row": (None, "t,value\n0,1\n1,2,3\n", "line 3"),
+    "sigma zero": (None, "t,value,sigma\n0,1,1\n1,2,0\n2,3,1\n", "column sigma"),
+    "too few points in a series": (None, ROWS + "0.4,1,b\n0.8,2,b\n", "series 'b'"),
+    "empty data": (None, "", "data.csv"),
+}
+
+
+@pytest.mark.parametrize("case", list(CASES), ids=list(CASES))
+def test_bad_input_is_one_line_naming_the_key(case, tmp_path, capsys):
+    fit, rows, key = CASES[case]
+    path = _folder(tmp_path, fit, rows if rows is not None else ROWS)
+    assert main(["fit", str(path), "-o", str(tmp_path / "out"), "-q"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("tropism: error: "), err
+    assert key in err, err
+    assert "Traceback" not in err
+
+
+@pytest.mark.parametrize("raw, what", [(b"scenario = \n", "not valid TOML"),
+                                       (b"scenario = '\xff\xfe'\n", "not UTF-8")])
+def test_a_fit_file_that_is_not_utf8_toml(raw, what, tmp_path, capsys):
+    path = _folder(tmp_path, raw=raw)
+    assert main(["fit", str(path), "-q"]) == 2
+    err = capsys.readouterr().err
+    assert what in err and "fit.toml" in err and err.count("\n") == 1, err
+
+
+def test_workers_must_be_positive(tmp_path):
+    path = _folder(tmp_path)
+    with pytest.raises(FitError, match="workers"):
+        tropism.fit(path, workers=0)
+
+
+def test_fit_error_is_a_scenario_error():
+    """So every caller that handles user errors handles it (the CLI prints one line)."""
+    assert issubclass(FitError, tropism.ScenarioError)
+
+
+def _mutations(rng, n: int):
+    """Valid and invalid fit tables: GOOD with keys dropped, values of the wrong type or
+    range, unknown keys added (a seeded generator in place of Hypothesis, which the
+    project does not depend on)."""
+    values = [None, True, -1, 0, 0.5, 3, 1e9, float("inf"), "x", "tip", [], [1.0],
+              [0.1, 5.0], [5.0, 0.1], [1.0, 0.0, 0.0], {"a": 1}]
+    paths = [("scenario",), ("data",), ("observable", "kind"), ("observable", "zero"),
+             ("observable", "towards"), ("observable", "relative"),
+             ("observable", "time_scale"), ("param", 0, "key"), ("param", 0, "bounds"),
+             ("param", 0, "start"), ("param", 0, "log"), ("param", 1, "bounds"),
+             ("options", "starts"), ("options", "loss"), ("options", "confidence"),
+             ("options", "seed"), ("unknown",), ("options", "unknown")]
+    for _ in range(n):
+        fit = copy.deepcopy(GOOD)
+        for _ in range(int(rng.integers(1, 3))):
+            path = paths[int(rng.integers(len(paths)))]
+            node = fit
+            for p in path[:-1]:
+                node = node[p]
+            if rng.random() < 0.2:
+                node.pop(path[-1], None)
+            else:
+                v = values[int(rng.integers(len(values)))]
+                if v is None:
+                    node.pop(path[-1], None)
+                else:
+                    node[path[-1]] = copy.deepcopy(v)
+        yield fit
+
+
+def test_generated_fit_files_are_refused_by_key_or_evaluate(tmp_path, rng):
+    """150 generated fit tables: each raises a FitError with a non-empty key, or loads
+    and its model evaluates at the parameters' starts to finite predictions."""
+    _folder(tmp_path)
+    refused = evaluated = 0
+    for fit in _mutations(rng, 150):
+        try:
+            spec = load_fit(fit, base=tmp_path)
+        except FitError as err:
+            assert err.key, err
+            refused += 1
+            continue
+        model, y, *_ = prepare(spec, next(iter(spec.series.values())))
+        start = [q.start if q.start is not None else 0.5 * (q.lower + q.upper)
+                 for q in spec.params]
+        pred = model(start)
+        assert pred.shape == y.shape and np.all(np.isfinite(pred)), fit
+        evaluated += 1
+    assert refused > 20 and evaluated > 5, (refused, evaluated)
+
+
+def test_vector_components_by_index():
+    """rod.initial_curvature.1 sets the second component; an index past the end or a
+    whole table entry is refused naming the key."""
+    t = tropism.scenario_table(tropism.load_scenario(TABLE))
+    out = tropism.apply_overrides(t, {"rod.initial_curvature.1": -0.2})
+    assert out["rod"]["initial_curvature"] == [0.0, -0.2]
+    assert t["rod"]["initial_curvature"] == [0.0, 0.0]  # a copy
+    sc = tropism.load_scenario(t, ["rod.initial_curvature.0=0.3"])
+    assert tuple(sc.rod.initial_curvature) == (0.3, 0.0)
+    with pytest.raises(tropism.ScenarioError, match=r"rod.initial_curvature.2"):
+        tropism.apply_overrides(t, {"rod.initial_curvature.2": 1.0})
+    with pytest.raises(tropism.ScenarioError, match=r"^stimulus.0: cannot replace"):
+        tropism.apply_overrides(t, {"stimulus.0": 1.0})
+
+
+def test_an_indexed_key_of_a_default_vector_can_be_fitted(tmp_path):
+    """A fit of rod.initial_curvature.1 on a scenario file that leaves the vector to its
+    default: the list is taken from the resolved scenario, the component set."""
+    path = _folder(tmp_path, _edit(param=[{"key": "rod.initial_curvature.1",
+                                           "bounds": [-1.0, 1.0], "start": 0.1}]))
+    spec = load_fit(path)
+    assert spec.table["rod"]["initial_curvature"] == [0.0, 0.0]
+    model, *_ = prepare(spec, spec.series["a"])
+    assert model.scenario([0.25]).rod.initial_curvature[1] == 0.25
+
+
+def test_example_template_is_valid(tmp_path, capsys):
+    """The template's keys are the fit file's (it loads once its data file exists)."""
+    from tropism._fit import EXAMPLE
+    from tropism._scenario_io import tomllib
+
+    table = tomllib.loads(EXAMPLE)
+    write_csv(tmp_path / "angles.csv", {"t": np.arange(5.0), "value": np.arange(5.0)})
+    spec = load_fit(table, base=tmp_path)
+    assert spec.keys == ["stimulus.0.C", "growth.autotropism"]
+    assert spec.observable.kind == "tip_angle"
