@@ -62,14 +62,15 @@ def fit_figure(result):
         sel = f.component == c
         top, bot = axes[0, j], axes[1, j]
         top.errorbar(f.t[sel], s.data[sel], yerr=err[sel], fmt="o", ms=2.5, lw=0.6,
-                     color="0.35", errorevery=every, label="data" + (
+                     mfc="none", mew=0.6, color="0.45", errorevery=every, zorder=1,
+                     label="data" + (
                          " +- sigma" if s.sigma is not None else " +- s (fitted scale)"))
         t, y = f.curve["t"], f.curve["y"]
         yc = y if kind == "tip_angle" else y[:, j]
-        top.plot(t, yc, color="C0", lw=1.6, label="model")
+        top.plot(t, yc, color="C0", lw=1.4, label="model", zorder=3)
         if "band" in f.curve:
             b = f.curve["band"] if kind == "tip_angle" else f.curve["band"][:, j]
-            top.fill_between(t, yc - b, yc + b, color="C0", alpha=0.3, lw=0,
+            top.fill_between(t, yc - b, yc + b, color="C0", alpha=0.3, lw=0, zorder=2,
                              label="95% band (parameters)")
         top.set_ylabel(_ylabel(result, c))
         bot.axhline(0.0, color="0.5", lw=0.8)
