@@ -107,3 +107,28 @@ def test_ar1_intervals_cover_under_ar1_noise():
     print("\nAR(1) noise rho 0.8, coverage of A:", rates)
     assert rates["iid"] <= IID_MAX_COVERAGE
     assert rates["ar1"] >= AR1_MIN_COVERAGE and rates["profile_ar1"] >= AR1_MIN_COVERAGE
+
+
+def test_trust_says_which_intervals_to_use():
+    """The summary's advice follows the residuals' lag-1 autocorrelation against
+    2/sqrt(m), m the distinct times: independent noise -> the profile intervals; AR(1)
+    noise with rho = +0.8 -> too narrow, errors = 'ar1'; rho = -0.6 -> conservative."""
+    from tropism._fit._report import trust_text
+
+    rng = np.random.default_rng(5)
+    texts = {}
+    for rho in (0.0, 0.8, -0.6):
+        y = rise(TRUTH) + ar1_noise(rng, T.size, rho, 0.03)
+        texts[rho] = trust_text(fit_least_squares(rise, y, params(), profile=False))
+    assert "look independent" in texts[0.0] and "use ci95" in texts[0.0]
+    assert "too narrow" in texts[0.8] and "errors = 'ar1'" in texts[0.8]
+    assert "too wide" in texts[-0.6]
+
+
+def test_serial_count_counts_distinct_times_per_block():
+    from tropism._fit._serial import serial_count
+
+    t = np.array([0.0, 0.0, 1.0, 2.0, 0.0, 1.0])
+    assert serial_count(6) == 6
+    assert serial_count(6, t) == 3
+    assert serial_count(6, t, np.array([0, 0, 0, 0, 1, 1])) == 5

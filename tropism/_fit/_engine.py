@@ -29,7 +29,7 @@ from scipy import stats
 from ._params import FitError, Parameter
 from ._problem import _AT_BOUND, _covariance, _fd_jacobian, _multistart, _Problem
 from ._profiles import _profiles
-from ._serial import ar1_inflation, serial_correlation
+from ._serial import ar1_inflation, serial_correlation, serial_count
 from ._stats import FitStats, ParamEstimate, goodness
 
 __all__ = ["fit_least_squares", "LOSSES"]
@@ -266,6 +266,7 @@ def fit_least_squares(
         cov_internal=un["cov_internal"], correlation=un["corr"], covariance=un["kind"],
         rank=un["rank"], singular_values=un["sv"], n=n, p=p, dof=n - p, **gof,
         autocorr=rho, errors=errors, inflation=phi, n_eff=n_eff,
+        n_serial=serial_count(n, times, blocks),
         cost=float(res.cost), loss=loss, f_scale=float(f_scale),
         converged=bool(res.status > 0) and not local, status=int(res.status),
         message=str(res.message) + (" (a profile found a lower cost)" if local else ""),

@@ -20,14 +20,20 @@ def trust_text(s: FitStats) -> str:
     0 about 95% of the time; beyond it the independent-error intervals are too narrow.
     """
     rho, n = s.autocorr, s.n
-    band = 2.0 / math.sqrt(n)
+    m = s.n_serial or n
+    band = 2.0 / math.sqrt(m)
     if not math.isfinite(rho) or abs(rho) <= band:
         text = (f"the residuals look independent (lag-1 autocorrelation {rho:.2f}, within "
-                f"2/sqrt(n) = {band:.2f} of 0): use ci95 (profile likelihood); the "
+                f"2/sqrt({m}) = {band:.2f} of 0): use ci95 (profile likelihood); the "
                 "standard errors give the Wald intervals, close to it when the model is "
                 "nearly linear in the parameters")
+    elif rho < 0:
+        text = (f"the residuals alternate (lag-1 autocorrelation {rho:.2f}, beyond "
+                f"2/sqrt({m}) = {band:.2f}): a negative correlation makes the independent-"
+                "error intervals if anything too wide; use ci95 (profile likelihood), and "
+                "look at the residuals for a pattern the model misses")
     elif s.errors == "iid":
-        text = (f"the residuals are autocorrelated (lag-1 {rho:.2f} > 2/sqrt(n) = "
+        text = (f"the residuals are autocorrelated (lag-1 {rho:.2f} > 2/sqrt({m}) = "
                 f"{band:.2f}): stderr and ci95 assume independent errors and are too "
                 f"narrow, ~{math.sqrt(s.inflation):.1g}x for AR(1) errors (n_eff = "
                 f"{s.n_eff:.3g} of n = {n}); errors = 'ar1' reports the inflated ones, "

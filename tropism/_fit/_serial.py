@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-__all__ = ["serial_correlation", "ar1_inflation", "RHO_MAX"]
+__all__ = ["serial_correlation", "serial_count", "ar1_inflation", "RHO_MAX"]
 
 # Largest lag-1 coefficient used for the inflation: beyond it (1 + rho)/(1 - rho) > 2000
 # and n_eff < 1 for every series this project meets; the estimate of rho from n samples
@@ -67,6 +67,19 @@ def serial_correlation(r: np.ndarray, times: np.ndarray | None = None,
         den += float(c @ c)
         usable = True
     return num / den if usable and den > 0 else math.nan
+
+
+def serial_count(n: int, times: np.ndarray | None = None,
+                 blocks: np.ndarray | None = None) -> int:
+    """How many per-time means :func:`serial_correlation` uses: distinct (block, time)
+    pairs (``n`` without times). Independent residuals give a lag-1 autocorrelation
+    within ``2/sqrt(count)`` of 0 about 95% of the time."""
+    if times is None:
+        return int(n)
+    t = np.asarray(times, float).ravel()
+    b = np.zeros(t.size) if blocks is None else np.unique(np.asarray(blocks).ravel(),
+                                                          return_inverse=True)[1]
+    return int(np.unique(np.column_stack([b, t]), axis=0).shape[0])
 
 
 def ar1_inflation(rho: float) -> float:

@@ -128,6 +128,7 @@ class FitStats:
     errors: str = "iid"  # the error model of stderr, ci95: "iid" or "ar1"
     inflation: float = 1.0  # AR(1) variance factor (1 + rho)/(1 - rho), 1 for rho <= 0
     n_eff: float = math.nan  # n / inflation: independent data the series is worth
+    n_serial: int = 0  # distinct (block, time) pairs behind autocorr
 
     @property
     def identifiable(self) -> bool:
@@ -168,7 +169,7 @@ class FitStats:
                 reduced_chi2=_num(self.reduced_chi2), chi2=_num(self.chi2),
                 ssr=_num(self.ssr), sigma_hat=_num(self.sigma_hat),
                 inflation=_num(self.inflation), se_inflation=_num(math.sqrt(self.inflation)),
-                n_eff=_num(self.n_eff), loss=self.loss,
+                n_eff=_num(self.n_eff), n_serial=int(self.n_serial), loss=self.loss,
                 f_scale=self.f_scale, covariance=self.covariance, rank=self.rank,
                 nfev_total=self.nfev_total, message=self.message,
                 warnings=list(self.warnings),
