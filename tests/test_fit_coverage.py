@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from tropism._fit import load_fit
+from tropism._fit._data import Data
 from tropism._fit._run import fit_series
-from tropism._fit._spec import Data
 
 from .synthetic_fit import run_angle, shoot, write_csv, write_fit
 

@@ -12,8 +12,9 @@ from coupling import Result, Scenario, TropismError
 
 from .._api import simulate
 from .._scenario_io import apply_overrides, load_scenario
+from ._data import Data
 from ._observables import TimePlan, curve_at, nearest_on_polyline, plan_times, tip_angle
-from ._spec import Data, Observable
+from ._spec import Observable
 
 __all__ = ["ScenarioModel", "prepare"]
 

@@ -13,10 +13,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._data import Data
 from ._engine import fit_least_squares
 from ._model import ScenarioModel, prepare
 from ._outputs import FitResult, SeriesFit
-from ._spec import Data, FitSpec, load_fit
+from ._spec import FitSpec, load_fit
 from ._stats import FitStats
 
 __all__ = ["fit", "fit_series"]
