@@ -309,3 +309,27 @@ def test_model_at_the_truth_is_the_run(tmp_path):
     model, y, *_ = prepare(spec, spec.series[""])
     assert np.array_equal(model([0.7]), model([0.7]))
     assert np.abs(model([0.7]) - a).max() < 1e-12
+
+
+@pytest.mark.filterwarnings("ignore:Port .* is already in use")
+def test_starts_and_profiles_on_a_dask_scheduler_match_the_serial_fit(tmp_path, rng):
+    """A single series with 2 starts and profiles, sent to a running Dask scheduler
+    (--scheduler ADDR): the starts and the 2p profile sides run there, and the estimate,
+    standard error and interval equal the serial fit's (the same deterministic tasks)."""
+    from dask.distributed import LocalCluster
+
+    table = shoot(**{"rod.nodes": 11, "time.dt": 0.4, "time.output_every": 0.4})
+    t, y = angle_data(rng, table, {"stimulus.0.C": 1.0}, NOISE)
+    write_csv(tmp_path / "data.csv", {"t": t, "value": y})
+    fit_file = write_fit(tmp_path, table, [{"key": "stimulus.0.C", "bounds": [0.1, 5.0]}],
+                         options={"starts": 2, "band": False})
+    serial = tropism.fit(fit_file).stats.params["stimulus.0.C"]
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        out = tmp_path / "out"
+        assert main(["fit", str(fit_file), "-o", str(out), "-q", "--scheduler",
+                     cluster.scheduler_address]) == 0
+    d = json.loads((out / "fit.json").read_text())["params"]["stimulus.0.C"]
+    assert d["value"] == pytest.approx(serial.value, rel=1e-12)
+    assert d["stderr"] == pytest.approx(serial.stderr, rel=1e-9)
+    assert d["ci95"] == pytest.approx(list(serial.ci95), rel=1e-9)
