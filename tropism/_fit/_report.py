@@ -35,7 +35,7 @@ def trust_text(s: FitStats) -> str:
     elif s.errors == "iid":
         text = (f"the residuals are autocorrelated (lag-1 {rho:.2f} > 2/sqrt({m}) = "
                 f"{band:.2f}): stderr and ci95 assume independent errors and are too "
-                f"narrow, ~{math.sqrt(s.inflation):.1g}x for AR(1) errors (n_eff = "
+                f"narrow, ~{math.sqrt(s.inflation):.2g}x for AR(1) errors (n_eff = "
                 f"{s.n_eff:.3g} of n = {n}); errors = 'ar1' reports the inflated ones, "
                 "themselves only an order of magnitude when the misfit is systematic; for "
                 "a population, fit replicate series separately and use their spread")
