@@ -209,13 +209,16 @@ def lines_table(fr, mean_fit) -> list[str]:
     pop = fr.population()
     ok = [f for f in fr.fits.values() if f.stats is not None]
     rows = ["| key | mean over lines | SD | SE of the mean | 95% CI of the mean | 5% | 50% | "
-            "95% | mean-curve fit |", "|---|---|---|---|---|---|---|---|---|"]
+            "95% | at a bound | mean-curve fit |", "|---|---|---|---|---|---|---|---|---|---|"]
+    bounds = {q.key: (q.lower, q.upper) for q in fr.spec.params}
     for k, d in pop["params"].items():
         x = np.array([f.stats.values()[k] for f in ok])
         q = np.percentile(x, [5, 50, 95])
+        lo, hi = bounds[k]
+        edge = int(np.sum((x - lo < 1e-6 * (hi - lo)) | (hi - x < 1e-6 * (hi - lo))))
         rows.append(f"| `{k}` | {d['value']:.4f} | {d['sd']:.3f} | {d['stderr']:.4f} | "
                     f"[{d['ci95'][0]:.4f}, {d['ci95'][1]:.4f}] | {q[0]:.3f} | {q[1]:.3f} | "
-                    f"{q[2]:.3f} | {mean_fit.values()[k]:.4f} |")
+                    f"{q[2]:.3f} | {edge} | {mean_fit.values()[k]:.4f} |")
     r2 = np.array([f.stats.r2 for f in ok])
     conv = sum(f.stats.converged for f in ok)
     rows += ["", f"{len(fr.fits)} lines, {conv} converged, {pop['n_failed']} failed; R^2 from "
@@ -223,7 +226,10 @@ def lines_table(fr, mean_fit) -> list[str]:
                  f"autocorrelation of the residuals {pop['autocorr']:.3f}.",
              "The spread across lines is real biology (the point of the data set: a QTL "
              "map); its SE/sqrt(k) is the honest uncertainty of a population mean. The fit "
-             "of the mean curve is not the mean of the per-line fits (nonlinear averaging)."]
+             "of the mean curve is not the mean of the per-line fits (nonlinear averaging). "
+             "Lines whose estimate sits on a bound (a latency of 0: their tip turns from the "
+             "first frames) are censored there, which biases the mean over lines up; the "
+             "median is the safer summary for them."]
     return rows
 
 
