@@ -42,8 +42,10 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "fit", help="fit scenario parameters to data (a fit file: scenario, data, "
                     "[[param]], [observable], [options])",
-        description="Fit scenario parameters to data by bounded least squares, with "
-                    "standard errors, profile-likelihood intervals and identifiability.",
+        description="Fit scenario parameters to data by bounded least squares, with standard\n"
+                    "errors, profile-likelihood intervals, identifiability and the residuals'\n"
+                    "autocorrelation. Outputs: fit.json, fitted.toml, residuals.csv, fit.png\n"
+                    "(with series: series.csv, fitted/LABEL.toml, params.png), summary.txt.",
         epilog="examples:\n  tropism fit --example > my-fit.toml\n"
                "  tropism fit my-fit.toml -o runs/my-fit\n"
                "  tropism fit lines.toml --workers 2          # series in parallel on Dask",
