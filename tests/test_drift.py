@@ -71,7 +71,7 @@ def test_moment_identities_hold_to_round_off(make, r0, D, order):
 
 
 def test_radial_solution_without_drift_converges_at_second_order_on_an_aligned_ring():
-    """f = 0, D > 0: the Bessel solution of tests/analytical_tissue.drift_disk_f0 (ring and
+    """f = 0, D > 0: the Bessel solution of tropism.analytical.tissue.drift_disk_f0 (ring and
     central sink). Mesh-aligned ring: L2 error O(h^2); with the sink's log singularity the
     global L2 error is only O(h), so the rate is fitted without the sink and the wall
     values (far from it) are checked with it."""
@@ -124,7 +124,7 @@ def test_ring_cutting_through_elements_converges_at_order_one_and_a_half():
 def test_manufactured_solution_converges_at_orders_two_and_one():
     """A = exp(k f.x/D) (2 + cos(pi r^2/a^2)) on the unit disk with f = (0.6, -0.8),
     k = 1, D = 0.5, Q = 1: no flux through r = a, body source
-    S = exp(k f.x/D) (Q B - k f.grad B - D Lap B) (tests/analytical_tissue.manufactured_drift).
+    S = exp(k f.x/D) (Q B - k f.grad B - D Lap B) (tropism.analytical.tissue.manufactured_drift).
     P1: L2 error O(h^2), H1 seminorm O(h)."""
     k, f, D, Q = 1.0, np.array([0.6, -0.8]), 0.5, 1.0
     A_ex, grad_ex, S = manufactured_drift(1.0, k, f, D, Q)
@@ -161,7 +161,7 @@ def test_closed_form_holds_when_the_auxin_decays_before_the_wall():
 def test_D0_is_the_limit_computed_by_characteristics():
     """With k/Q = a = 1 the drift reaches the wall. The D = 0 result (extrapolated from the
     two smallest resolved D) against the D -> 0+ limit by characteristics
-    (tests/analytical_tissue.drift_disk_limit_D0, bulk + sliding wall layer + sink line):
+    (tropism.analytical.tissue.drift_disk_limit_D0, bulk + sliding wall layer + sink line):
     the error falls at second order (model error O(D_res^2) plus P1 O(h^2)); and the
     closed form overstates M2 by more than a factor 2 there."""
     a, r0, k, Q, cin, cout = 1.0, 0.8, 1.0, 1.0, 1.0, 0.5

@@ -150,7 +150,7 @@ def thin_stem_case(a: float = 0.02, n_planes: int = 201, steps: int = 40):
 def test_tube_reference_above_20k_unknowns_is_within_its_error_of_the_exact_solution():
     """The direct 3D reference at >= 20,000 unknowns (assembly, steady solve, 40
     Crank-Nicolson steps; its wall time is measured by ``benchmarks/bench_tube.py``, not
-    here) against the delayed exact moments (tests/analytical_axial), and the modal method
+    here) against the delayed exact moments (tropism.analytical.axial), and the modal method
     within the tube's discretisation error of them."""
     E_TUBE_20K = 3e-4  # its discretisation error here: 8.2e-5 measured (modal: 2.9e-5)
     s, tb, tr, ex = thin_stem_case()

@@ -32,17 +32,13 @@ import time
 from pathlib import Path
 
 import numpy as np
+from _common import Check, parser, report, write_sections
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-
-from _common import Check, parser, report, write_sections  # noqa: E402
-from analytical import sine_law_steady_angle  # noqa: E402
-
-import tropism  # noqa: E402
-from tropism._fit import load_fit  # noqa: E402
-from tropism._fit._observables import tip_angle  # noqa: E402
-from tropism._scenario_io import tomllib  # noqa: E402
+import tropism
+from tropism._fit import load_fit
+from tropism._fit._observables import tip_angle
+from tropism._scenario_io import tomllib
+from tropism.analytical.laws import sine_law_steady_angle
 
 DATA = Path(__file__).resolve().parent / "data" / "moore2013"
 ZERO, DOWN = [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]
