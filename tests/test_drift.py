@@ -17,8 +17,8 @@ from tissue import (
     solve_drift,
     wall_layer,
 )
-
-from .analytical_tissue import drift_disk_f0, drift_disk_limit_D0, manufactured_drift
+from tropism.analytical import fitted_order
+from tropism.analytical.tissue import drift_disk_f0, drift_disk_limit_D0, manufactured_drift
 
 # Identities hold in exact arithmetic for the discrete solution; what remains is round-off
 # amplified by the conditioning of K (measured 1e-14 here; 3e-11 at k a/D = 1e4).
@@ -29,10 +29,6 @@ RATE_TOL = 0.2  # house rule for fitted orders
 # conditioning of K: measured 5e-15 relative; any asymmetry of the mesh or of the
 # discretisation shows at O(h^2) = 1e-3.
 SYMMETRY_TOL = 1e-12
-
-
-def fitted_rate(h, err):
-    return float(np.polyfit(np.log(h), np.log(err), 1)[0])
 
 
 def jittered_ellipse():
@@ -75,7 +71,7 @@ def test_moment_identities_hold_to_round_off(make, r0, D, order):
 
 
 def test_radial_solution_without_drift_converges_at_second_order_on_an_aligned_ring():
-    """f = 0, D > 0: the Bessel solution of tests/analytical_tissue.drift_disk_f0 (ring and
+    """f = 0, D > 0: the Bessel solution of tropism.analytical.tissue.drift_disk_f0 (ring and
     central sink). Mesh-aligned ring: L2 error O(h^2); with the sink's log singularity the
     global L2 error is only O(h), so the rate is fitted without the sink and the wall
     values (far from it) are checked with it."""
@@ -97,8 +93,8 @@ def test_radial_solution_without_drift_converges_at_second_order_on_an_aligned_r
                 b = s.mesh.boundary_nodes()
                 ex = drift_disk_f0(np.hypot(s.x1[b], s.x2[b]), a, r0, D, Q, 1.0, cout)
                 out.append(np.abs(A[b] - ex).max())
-    assert abs(fitted_rate(hs, l2) - 2.0) < RATE_TOL, l2
-    assert abs(fitted_rate(hs, wall) - 2.0) < RATE_TOL, wall
+    assert abs(fitted_order(hs, l2) - 2.0) < RATE_TOL, l2
+    assert abs(fitted_order(hs, wall) - 2.0) < RATE_TOL, wall
 
 
 def test_ring_cutting_through_elements_converges_at_order_one_and_a_half():
@@ -122,13 +118,13 @@ def test_ring_cutting_through_elements_converges_at_order_one_and_a_half():
                 bq, A=bq.interpolate(A))
             errs.append(math.sqrt(e2))
         worst.append(max(errs))
-    assert abs(fitted_rate(hs, worst) - 1.5) < RATE_TOL, worst
+    assert abs(fitted_order(hs, worst) - 1.5) < RATE_TOL, worst
 
 
 def test_manufactured_solution_converges_at_orders_two_and_one():
     """A = exp(k f.x/D) (2 + cos(pi r^2/a^2)) on the unit disk with f = (0.6, -0.8),
     k = 1, D = 0.5, Q = 1: no flux through r = a, body source
-    S = exp(k f.x/D) (Q B - k f.grad B - D Lap B) (tests/analytical_tissue.manufactured_drift).
+    S = exp(k f.x/D) (Q B - k f.grad B - D Lap B) (tropism.analytical.tissue.manufactured_drift).
     P1: L2 error O(h^2), H1 seminorm O(h)."""
     k, f, D, Q = 1.0, np.array([0.6, -0.8]), 0.5, 1.0
     A_ex, grad_ex, S = manufactured_drift(1.0, k, f, D, Q)
@@ -144,8 +140,8 @@ def test_manufactured_solution_converges_at_orders_two_and_one():
         l2.append(math.sqrt(Functional(lambda w: (w["A"] - A_ex(w.x)) ** 2).assemble(bq, A=Ah)))
         h1.append(math.sqrt(Functional(lambda w: ((w["A"].grad - grad_ex(w.x)) ** 2).sum(0))
                             .assemble(bq, A=Ah)))
-    assert abs(fitted_rate(hs, l2) - 2.0) < RATE_TOL, l2
-    assert abs(fitted_rate(hs, h1) - 1.0) < RATE_TOL, h1
+    assert abs(fitted_order(hs, l2) - 2.0) < RATE_TOL, l2
+    assert abs(fitted_order(hs, h1) - 1.0) < RATE_TOL, h1
 
 
 def test_closed_form_holds_when_the_auxin_decays_before_the_wall():
@@ -165,7 +161,7 @@ def test_closed_form_holds_when_the_auxin_decays_before_the_wall():
 def test_D0_is_the_limit_computed_by_characteristics():
     """With k/Q = a = 1 the drift reaches the wall. The D = 0 result (extrapolated from the
     two smallest resolved D) against the D -> 0+ limit by characteristics
-    (tests/analytical_tissue.drift_disk_limit_D0, bulk + sliding wall layer + sink line):
+    (tropism.analytical.tissue.drift_disk_limit_D0, bulk + sliding wall layer + sink line):
     the error falls at second order (model error O(D_res^2) plus P1 O(h^2)); and the
     closed form overstates M2 by more than a factor 2 there."""
     a, r0, k, Q, cin, cout = 1.0, 0.8, 1.0, 1.0, 1.0, 0.5
@@ -178,7 +174,7 @@ def test_D0_is_the_limit_computed_by_characteristics():
         sol = solve_drift(s, DriftParams(k=k, Q=Q, r0=r0, C_in=cin, C_out=cout, D=0.0),
                           (0.0, 1.0))
         errs.append(abs(sol.M2 - M2_ex))
-    assert abs(fitted_rate(hs, errs) - 2.0) < RATE_TOL, errs
+    assert abs(fitted_order(hs, errs) - 2.0) < RATE_TOL, errs
     assert errs[-1] < 3e-4 * M2_ex  # measured 1.2e-4 at h = 0.025
     assert k * (cin - cout) / Q**2 > 2 * M2_ex
 
@@ -197,7 +193,7 @@ def test_resolved_D_approaches_D0_linearly():
         sol = op.solve((0.0, 1.0))
         assert sol.D_solved == (D,)
         d.append(abs(sol.M2 - M0))
-    assert abs(fitted_rate(Ds, d) - 1.0) < RATE_TOL, d
+    assert abs(fitted_order(Ds, d) - 1.0) < RATE_TOL, d
 
 
 def test_unresolved_D_is_continuous_with_resolved_D():
@@ -306,7 +302,7 @@ def test_boltzmann_limit_moment_converges_at_order_2p(order, hs, expected):
         s = disk(1.0, h, ring=0.5, wall_layer=wall_layer(0.1, 1.0, h))
         sol = solve_drift(s, DriftParams(**BOLTZMANN), (0.0, -1.0), order=order)
         errs.append(abs(sol.M2 / sol.M0 - exact))
-    assert abs(fitted_rate(hs, errs) - expected) < RATE_TOL, errs
+    assert abs(fitted_order(hs, errs) - expected) < RATE_TOL, errs
 
 
 def test_curved_p2_geometry_converges_at_fourth_order():
@@ -321,8 +317,8 @@ def test_curved_p2_geometry_converges_at_fourth_order():
         assert q.curved
         area.append(abs(q.area / math.pi - 1))
         inertia.append(abs(q.I1 / (math.pi / 4) - 1))
-    assert abs(fitted_rate(hs, area) - 4.0) < RATE_TOL, area
-    assert abs(fitted_rate(hs, inertia) - 4.0) < RATE_TOL, inertia
+    assert abs(fitted_order(hs, area) - 4.0) < RATE_TOL, area
+    assert abs(fitted_order(hs, inertia) - 4.0) < RATE_TOL, inertia
 
 
 def test_p2_wall_vectors_are_the_boundary_integrals():
@@ -361,4 +357,4 @@ def test_p2_manufactured_solution_converges_at_order_three():
         A = op.field(f, load=load)
         e2 = Functional(lambda w: (w["A"] - A_ex(w.x)) ** 2).assemble(b, A=b.interpolate(A))
         l2.append(math.sqrt(e2))
-    assert abs(fitted_rate(hs, l2) - 3.0) < RATE_TOL, l2
+    assert abs(fitted_order(hs, l2) - 3.0) < RATE_TOL, l2

@@ -1,4 +1,4 @@
-"""The least-squares engine behind ``tropism fit`` (``tropism/_fitstats.py``), checked as
+"""The least-squares engine behind ``tropism fit`` (``tropism/_fit/``), checked as
 statistics: recovery of known parameters, coverage of the 95% intervals over replicates,
 non-identifiability, the covariance of weighted and log-scale fits against closed forms,
 robust losses, and bad input refused with the key named.
@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from tropism._fitstats import FitError, Parameter, fit_least_squares
+from tropism._fit import FitError, Parameter, fit_least_squares
 
 # Coverage over R replicates: the binomial standard error of a 95% rate is
 # sqrt(0.95 * 0.05 / R) ~ 2.2% for R = 100; the accepted range [0.90, 0.99] is about
@@ -391,8 +391,10 @@ def test_work_is_picklable_and_the_map_does_not_change_the_answer(rng):
 def test_fit_json_has_the_contract_shape(rng):
     fs = fit_least_squares(rise(T), noisy(rng), rise_params())
     d = json.loads(json.dumps(fs.to_json(), allow_nan=False))
+    # the contract's keys, and the serial correlation the uncertainty rests on
     assert set(d) == {"params", "r2", "rmse", "n", "dof", "aic", "bic", "nfev", "converged",
-                      "correlation"}
+                      "correlation", "autocorr", "errors"}
+    assert d["errors"] == "iid" and abs(d["autocorr"]) < 1
     assert list(d["params"]) == ["A", "tau"]
     for v in d["params"].values():
         assert set(v) == {"value", "stderr", "ci95", "identifiable"}

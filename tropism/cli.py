@@ -1,5 +1,5 @@
 """The ``tropism`` command: run, validate, presets, show, plot, render, export, sweep,
-section. Bare ``tropism`` prints the usage and the commands (exit status 2); every
+section, fit. Bare ``tropism`` prints the usage and the commands (exit status 2); every
 command's help (``tropism COMMAND -h``) ends with examples.
 
 User errors print one line ``tropism: error: ...`` and exit with status 2; a run that
@@ -15,6 +15,7 @@ from pathlib import Path
 
 from coupling import ScenarioError, SimulationError, TropismError
 
+from ._cmd_fit import register as register_fit
 from ._cmd_section import register as register_section
 
 __all__ = ["main"]
@@ -351,6 +352,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_example_option(sw, _sweep_example, "sweep")
     sw.set_defaults(func=_cmd_sweep)
     register_section(sub)
+    register_fit(sub)
     return p
 
 
