@@ -123,7 +123,7 @@ def _runs(mask: np.ndarray) -> list[np.ndarray]:
 
 def refresh(eq, shape, gamma, active: ActiveSet, obstacles, *, release: bool,
             between: bool, single: bool = False, depth: float = 0.0, shift=None,
-            moves: bool = True) -> bool:
+            moves: bool = True, avoid=None) -> bool:
     """Update ``active`` in place from the iterate ``shape``; ``True`` if it changed.
 
     ``release``: drop contacts with a negative multiplier. ``between``: the iterate is
@@ -138,6 +138,9 @@ def refresh(eq, shape, gamma, active: ActiveSet, obstacles, *, release: bool,
     point-like nodal contact next to penetrating nodes may move to the deepest of them
     (:func:`_moved`); else they join it (a warm start: a touch carrying its force rolls
     onto the next node continuously, and the end it leaves peels off when it pulls).
+    ``avoid``: with ``single``, signatures (:meth:`ActiveSet.signature`) already visited:
+    the change made is the first, in the order of the rule above, that leads to a set not
+    among them (:func:`_unseen`), if there is one.
     """
     changed = False
     n, S, r, tol = eq.n, eq.S, shape.r, eq.gap_tol
@@ -162,6 +165,9 @@ def refresh(eq, shape, gamma, active: ActiveSet, obstacles, *, release: bool,
             raise ContactError(f"the clamped base is inside obstacle {j} (gap {g[0]:.3g})")
         gaps.append(g if shift is None else g + shift[j])
     if single:  # one change: the deepest penetration, else the most pulling contact
+        if avoid and _unseen(eq, shape, gamma, active, obstacles, gaps, release, between,
+                             moves, avoid):
+            return True
         worst = None
         for j, g in enumerate(gaps):
             pen = np.where(~_on(active, j, n) & (np.arange(n) > 0), g, np.inf)
@@ -220,6 +226,56 @@ def refresh(eq, shape, gamma, active: ActiveSet, obstacles, *, release: bool,
             if ob.wraps:
                 changed |= _collapse(eq, shape, gamma, active, j, ob)
     return changed
+
+
+def _unseen(eq, shape, gamma, active: ActiveSet, obstacles, gaps, release: bool,
+            between: bool, moves: bool, avoid) -> bool:
+    """One change of ``active`` (in place; ``True`` if made) to a set not in ``avoid``:
+    the penetrating nodes deepest first, then the pulling contacts most pulling first
+    (ends of runs before the rest), released, then moved to a sliding point contact where
+    the rod touches next to them (on a pole, a point-like touch), each tried on a copy.
+
+    An anti-cycling rule: one change at a time can alternate between two sets, holding a
+    node that pulls and releasing it to have it penetrate again, while the set that holds
+    a neighbour instead, or the touch between the nodes (a wrap's end lying between two
+    nodes, under large forces), is never tried."""
+    n, tol = eq.n, eq.gap_tol
+    adds = []  # (gap, obstacle, node)
+    for j, g in enumerate(gaps):
+        free = ~_on(active, j, n) & (np.arange(n) > 0) & (g < -tol)
+        adds += [(float(g[k]), j, int(k)) for k in np.flatnonzero(free)]
+    trials = [("add", j, k) for _, j, k in sorted(adds)]
+    if release and active.n_nodal:
+        ends = _ends(active)
+        pull = sorted((not ends[i], float(active.lam[i]), int(i))
+                      for i in np.flatnonzero(active.lam < 0))
+        trials += [("release", None, i) for *_, i in pull]
+        trials += [("slide", int(active.ob[i]), i) for *_, i in pull
+                   if obstacles[int(active.ob[i])].wraps]
+    if release:
+        trials += [("unslide", None, i) for _, i in sorted(
+            (s.f, i) for i, s in enumerate(active.sliding) if s.f < 0)]
+    for kind, j, k in trials:
+        trial = active.copy()
+        if kind == "add":
+            pen = np.zeros(n, dtype=bool)
+            pen[k] = True
+            _add(eq, shape, gamma, trial, j, obstacles[j], gaps[j], pen, between, moves)
+        elif kind == "release":
+            trial.keep(np.arange(trial.n_nodal) != k)
+        elif kind == "slide":  # the touch between the node and a neighbour, point-like
+            Sc = obstacles[j].touch_point(shape, gamma, eq.radius, int(active.node[k]))
+            if Sc is None or any(abs(s.S - Sc) <= eq.h for s in active.sliding if s.ob == j):
+                continue
+            trial.keep(np.arange(trial.n_nodal) != k)
+            trial.sliding.append(Sliding(j, 0, Sc, 0.0))
+        else:
+            del trial.sliding[k]
+        if trial.signature() not in avoid:
+            active.ob, active.node, active.feature = trial.ob, trial.node, trial.feature
+            active.lam, active.sliding = trial.lam, trial.sliding
+            return True
+    return False
 
 
 def _ends(active: ActiveSet) -> np.ndarray:

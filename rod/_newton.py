@@ -51,6 +51,9 @@ _PULL = 1e-2
 # is slow: the exact Newton direction is tried too (rod._krylov), and kept from then on
 # in this solve if it does better.
 _SLOW = 0.25
+# Times a contact solve may return to its last converged iterate when Newton fails after
+# an active-set change, and try another change (see contact_solve).
+_BACKTRACKS = 8
 
 
 def converged(eq, ev: Eval) -> bool:
@@ -261,7 +264,10 @@ def contact_solve(eq, p: Problem, u: np.ndarray, active: ActiveSet, obstacles, *
     and pulling contacts released; once converged, between-node penetrations are checked
     too); after ``_BULK`` bulk updates, or as soon as an active set recurs, one change at
     a time once converged (principal pivoting: near where a wrapped rod leaves a pole the
-    nodal multipliers and gaps both vanish, and bulk updates chase each other).
+    nodal multipliers and gaps both vanish, and bulk updates chase each other). One change
+    at a time avoids the sets already visited where it can (anti-cycling, see
+    :func:`rod._active_set.refresh`), and a set with which Newton fails is left for the
+    converged iterate before it, counted as visited (at most ``_BACKTRACKS`` times).
 
     Returns ``(Eval, iterations)``; raises :class:`EquilibriumError` (Newton failed) or
     :class:`ContactError` (no admissible active set found).
@@ -290,28 +296,41 @@ def contact_solve(eq, p: Problem, u: np.ndarray, active: ActiveSet, obstacles, *
         ev = evaluate(eq, p, ev.u, active, obstacles)
         cref = max(cref, ev.c_abs)
 
+    good, backtracks = None, 0
     while True:
         if accept or converged(eq, ev):
             if cycling and _tolerable(eq, ev, obstacles):
                 return ev, it
+            good = (ev.u.copy(), active.copy(), p)
             if refresh(eq, ev.shape, p.gamma, active, obstacles, release=True, between=True,
-                       single=single, shift=p.shift, moves=moves):
+                       single=single, shift=p.shift, moves=moves, avoid=seen):
                 changed_set()
                 continue
             if active.n_nodal and active.lam.min() < 0:
                 single = True  # pulling contacts inside runs: release them one by one
                 continue
             return ev, it
-        if since >= eq.max_iter:
+        trial = None
+        if since < eq.max_iter:
+            trial = _step(eq, p, ev, obstacles, cref, exact=exact)
+            exact = exact or (trial is not None and trial.exact)
+            if trial is None and stalled(eq, ev):
+                accept = True  # converged to round-off a little above the tolerance
+                continue
+        if trial is None and good is not None and backtracks < _BACKTRACKS:
+            # Newton failed with the set a change made: back to the converged iterate
+            # before it, the failed set counted as visited (the next change avoids it)
+            backtracks += 1
+            seen.add(active.signature())
+            u_good, active, p = good[0], good[1].copy(), good[2]
+            ev = evaluate(eq, p, u_good, active, obstacles)
+            single, accept, since, good = True, True, 0, None
+            continue
+        if trial is None and since >= eq.max_iter:
             raise EquilibriumError(f"no convergence in {since} Newton iterations with "
                                    f"{active.n_nodal + len(active.sliding)} contacts",
                                    ev.residual, it)
-        trial = _step(eq, p, ev, obstacles, cref, exact=exact)
-        exact = exact or (trial is not None and trial.exact)
         if trial is None:
-            if stalled(eq, ev):
-                accept = True  # converged to round-off a little above the tolerance
-                continue
             end_on = active.n_nodal and np.abs(np.einsum(
                 "ia,ia->i", ev.nodal_nu, ev.shape.R[active.node, :, 2])).max() > 1 - 1e-6
             raise EquilibriumError("the Newton step does not reduce the residual (with "
