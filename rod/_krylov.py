@@ -75,6 +75,8 @@ def _gmres(apply, b: np.ndarray, tol: float, maxiter: int) -> np.ndarray:
     y = np.zeros(0)
     for j in range(maxiter):
         w = apply(Q[j])
+        if not np.isfinite(w).all():  # a product at a diverging iterate: stop here
+            break
         for i in range(j + 1):
             H[i, j] = Q[i] @ w
             w = w - H[i, j] * Q[i]

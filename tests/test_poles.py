@@ -13,8 +13,10 @@ from tropism import load_scenario, simulate
 PENETRATION = 2e-9
 
 
-def _axis_distance(res, i: int) -> np.ndarray:
-    ob = res.scenario.obstacle[0]
+def _axis_distance(res, i: int, ob=None) -> np.ndarray:
+    """Distance of each node of output ``i`` from the axis of ``ob`` (default: the run's
+    first obstacle)."""
+    ob = res.scenario.obstacle[0] if ob is None else ob
     p, a = np.asarray(ob.point), np.asarray(ob.axis) / np.linalg.norm(ob.axis)
     v = res.r[i] - p
     v -= np.outer(v @ a, a)
@@ -88,3 +90,29 @@ def test_mechanics_csv_reports_the_contact_set(tmp_path):
     assert int(last["contact_count"]) >= 1
     assert float(last["contact_S_min"]) <= float(last["contact_S_max"])
     assert float(last["contact_total"]) >= 0.0
+
+
+@pytest.mark.parametrize("name, free", [("fig8d-pole", "fig8d-s7-thigmotropism"),
+                                        ("fig8e-pole", "fig8e-s8-thigmotropism"),
+                                        ("fig8f-pole", "fig8f-s9-thigmotropism")])
+def test_a_solid_pole_on_the_frozen_helix_axis_holds_it_without_changing_it(name, free):
+    """Fig. 8D-F with the pole solid, on the axis of the frozen helix (SI Sec. 8F,
+    wrap = "freeze"): the frozen helix lies on the pole's surface, so the stem touches it
+    with gaps and forces near zero (the degenerate contact on which the active set did not
+    settle at t ~ 1.45 before). To t = 2, past the first freezes: the pole-free run
+    dips into the pole by its discretisation error (~1e-6 here), the run with the pole
+    keeps every node outside (PENETRATION) with at least one contact, and the two shapes
+    differ by no more than that dip turned into a rotation over one element, dip/h, times
+    the stem's length L: a contact that lifts one node by the dip bends the stem there by
+    at most dip/h and carries the rest along (measured ~0.55 of the bound)."""
+    res = simulate(load_scenario(name, {"time.end": 2.0}))
+    ref = simulate(load_scenario(free, {"time.end": 2.0}))
+    pole = res.scenario.obstacle[0]
+    reach = pole.radius + res.scenario.rod.radius
+    closest = min(_axis_distance(res, i).min() for i in range(len(res.t)))
+    dip = reach - min(_axis_distance(ref, i, pole).min() for i in range(len(ref.t)))
+    assert closest > reach - PENETRATION
+    assert dip > 100 * PENETRATION  # the pole has something to hold: the test can fail
+    assert res.equilibrium["contact_count"].max() >= 1
+    h = res.S[1] - res.S[0]
+    assert np.abs(res.r - ref.r).max() < dip / h * res.scenario.rod.length
