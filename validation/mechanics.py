@@ -13,9 +13,11 @@ h), a rod with intrinsic curvature tighter than a pole wrapping it (tension, lin
 moment in closed form), a wrap leaving the pole where uhat = 1/(a + c) (tension, base
 moment, tail, resultant and its order), the frozen-curvature helix of SI Sec. 8F and a
 helix wound on a coaxial pole (radius; its pitch against the SI's, a finding), a heavy
-rod lying on a face, and every node's gap >= -gap_tol throughout. Exit status 1 when
+rod lying on a face, and every node's gap >= -gap_tol throughout; in the time loop, every
+preset with a pole: its closest approach relative to c + a, and the pole dance's contact
+(stays on, first contact and winding against the SI, findings). Exit status 1 when
 any error exceeds its tolerance. (One script for the rod's mechanics, free and in contact,
-as the validation test runs it: a little over 450 lines.)
+as the validation test runs it: a little over 500 lines.)
 """
 
 from __future__ import annotations
@@ -414,6 +416,68 @@ def check_face() -> list[Check]:
             Check("heavy rod on a face: -min node gap", max(-gap, 0.0), GAP_TOL, "")]
 
 
+# The SI's pole dance (Sec. 8G): the contact from which it places the pole.
+SI_CONTACT = {"t": 3.0, "S": 0.8, "psi": 2.26}
+# Output frames are the converged equilibria: a node at most GAP_TOL inside a pole, and as
+# much again for the round-off of the distance to an oblique axis (as in tests/test_poles).
+PENETRATION = 2 * GAP_TOL
+
+
+def _axis_distance(r: np.ndarray, ob) -> np.ndarray:
+    """Distance of the points ``r`` ``(..., 3)`` from the axis of the pole spec ``ob``."""
+    a = np.asarray(ob.axis, float) / np.linalg.norm(ob.axis)
+    v = r - np.asarray(ob.point, float)
+    return np.linalg.norm(v - (v @ a)[..., None] * a, axis=-1)
+
+
+def check_pole_presets(quick: bool) -> list[Check]:
+    """Every preset with a pole, run in the time loop (quick: the pole dance to its end,
+    t = 4.5, and fig8d-pole to t = 2, past its first freezes; else all to their ends):
+    the closest approach of the centreline to each pole's axis over all output frames,
+    relative to c + a (no interpenetration); for the pole dance, that the stem stays in
+    contact once it touches, and against the SI its first contact (t, S_c, psi_c; findings:
+    the pole sits where the SI's contact at t = 3 puts it, and the nutating stem reaches
+    it earlier) and the winding angle about the pole reached by t = 4.5 (a finding)."""
+    from tropism import load_scenario, preset_names, simulate
+
+    names = [n for n in preset_names()
+             if any(ob.type == "pole" for ob in load_scenario(n).obstacle)]
+    if quick:
+        names = [n for n in names if n in ("pole-dance", "fig8d-pole")]
+    checks = []
+    for name in names:
+        over = {"time.end": 2.0} if quick and name != "pole-dance" else {}
+        res = simulate(load_scenario(name, over or None))
+        sc = res.scenario
+        for j, ob in enumerate(sc.obstacle):
+            if ob.type != "pole":
+                continue
+            reach = ob.radius + sc.rod.radius
+            closest = float(_axis_distance(res.r, ob).min())
+            checks.append(Check(f"{name} to t = {res.t[-1]:g}: closest approach to pole {j}, "
+                                "1 - d_min/(c + a)", max(1.0 - closest / reach, 0.0),
+                                PENETRATION / reach, f"d_min/(c + a) = {closest / reach:.10f}"))
+        if name != "pole-dance":
+            continue
+        e, log = res.events[0], res.equilibrium
+        after = log["t"] > e["t"] + 1e-9
+        checks.append(Check("pole dance: output times after the first contact with none",
+                            float((log["contact_count"][after] == 0).sum()), 0.0,
+                            f"of {int(after.sum())}"))
+        for key in ("t", "S", "psi"):
+            checks.append(Check(f"pole dance: first contact {key} - SI's {SI_CONTACT[key]}",
+                                abs(e[key] - SI_CONTACT[key]), np.inf,
+                                f"a finding: ours {e[key]:.6g}"))
+        at = int(np.argmin(np.abs(log["t"] - 4.5)))
+        wound = log["t"][np.nan_to_num(log["winding"]) > 0]
+        checks.append(Check(f"pole dance: winding about the pole at t = {log['t'][at]:g} (rad)",
+                            float(np.nan_to_num(log["winding"][at])), np.inf,
+                            f"a finding: {int(log['contact_count'][at])} contact(s); "
+                            + (f"the wrap starts at t = {wound[0]:g}" if wound.size else
+                               "no wrap yet")))
+    return checks
+
+
 def figure(outdir: Path) -> None:
     import matplotlib
 
@@ -450,7 +514,7 @@ def main(argv=None) -> int:
               check_continuum_balance(), *check_quasi_static(args.quick),
               *check_canopy_sequence(), *check_propped_cantilever(args.quick),
               *check_tight_wrap(args.quick), *check_departure_wrap(args.quick),
-              *check_helix(args.quick), *check_face()]
+              *check_helix(args.quick), *check_face(), *check_pole_presets(args.quick)]
     if args.outdir is not None:
         figure(args.outdir)
     return report("Rod mechanics", checks, args.outdir)
