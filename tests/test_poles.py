@@ -116,3 +116,22 @@ def test_a_solid_pole_on_the_frozen_helix_axis_holds_it_without_changing_it(name
     assert res.equilibrium["contact_count"].max() >= 1
     h = res.S[1] - res.S[0]
     assert np.abs(res.r - ref.r).max() < dip / h * res.scenario.rod.length
+
+
+@pytest.mark.slow
+def test_the_wound_pole_dance_runs_past_the_pulling_end_node():
+    """With wrap = "contact" the stem wound on the pole past t = 4.8 presses on it with
+    its growing intrinsic curvature (twice the pole's by t = 5.7, forces ~250). At t = 5.96
+    one change of the active set at a time alternated between holding a node that pulls
+    (1.02 % of the largest force) and releasing it to have it penetrate again; the
+    anti-cycling rule (rod._active_set._unseen: another change, the pulling node's touch
+    as a sliding contact) and the return to the last converged iterate when Newton fails
+    get past it. To t = 5.98 (it fails at ~6.0, see README): no node inside the pole,
+    always in contact, the winding past pi."""
+    res = simulate(load_scenario("pole-dance", {"time.end": 5.98}))
+    reach = res.scenario.obstacle[0].radius + res.scenario.rod.radius
+    closest = min(_axis_distance(res, i).min() for i in range(len(res.t)))
+    assert closest > reach - PENETRATION
+    log = res.equilibrium
+    assert (log["contact_count"][log["t"] > res.events[0]["t"] + 1e-9] > 0).all()
+    assert log["winding"][-1] > np.pi
