@@ -94,23 +94,35 @@ def test_contact_events_need_a_pole():
 PENETRATION = 2e-9
 
 
-def test_the_canopy_block_is_solid_until_the_stem_snaps_past_its_edge():
+def test_the_canopy_block_is_solid_and_the_stem_slides_round_its_edge():
     """A light straight above the canopy drives the stem against the underside of the
-    block: it slides along the face to the edge (contact on the face, then the edge;
-    no node ever inside the block) and then snaps past the edge, a jump the
-    quasi-static model cannot follow: one clear error naming the time."""
-    from coupling import SimulationError
+    block: it slides along the face to the edge (contact on the face, then the edge; no
+    node ever inside the block) and round it, leaning on the edge with a compressive force
+    while the contact point moves down the stem, to t = 10, the tip above the block.
+
+    (Until the contact tangent took every contact row's kinematics from the base,
+    d82c6d5, Newton lost this branch at t = 4.6 and the run stopped on a jump of the
+    equilibrium, which this test then expected as a snap past the edge. With the exact
+    rows the branch continues: the edge force stays >= 0.39, S_c decreases from 0.93 to
+    0.46 and no output moves by more than 0.031 after the edge. Whether it is the stable
+    branch is not checked here.)"""
     from rod import Corner
 
     ov = {"stimulus.0.light.position": [2.0, 4.0, 0.0]}
-    sc = load_scenario("fig7de-canopy-escape", {**ov, "time.end": 4.6})
+    sc = load_scenario("fig7de-canopy-escape", ov)
     res = simulate(sc)
     block = Corner(point=tuple(sc.obstacle[0].point), faces=True)
     assert min(block.node_gaps(r).min() for r in res.r) > -PENETRATION
-    touching = res.equilibrium["contact_count"] > 0
-    assert touching[res.equilibrium["t"] > 2.0].all()
-    with pytest.raises(SimulationError, match=r"jumped by .* at t = 4\.6"):
-        simulate(load_scenario("fig7de-canopy-escape", ov))
+    log = res.equilibrium
+    on = log["t"] > 2.0
+    assert (log["contact_count"][on] > 0).all() and (log["contact_force"][on] > 0).all()
+    S_c = log["contact_S"][log["t"] > 3.0]  # past the edge: the contact moves down the stem
+    assert (np.diff(S_c) <= 0).all() and S_c[-1] < S_c[0] - 0.3
+    # quasi-static: between outputs (0.1 apart) the stem moves by < 5 % of its length
+    # after the slide along the face (measured 3.1 %; a snap would move it by ~25 %+)
+    late = res.t[1:] > 2.5
+    assert np.abs(np.diff(res.r, axis=0)).max(axis=(1, 2))[late].max() < 0.05 * sc.rod.length
+    assert res.r[-1, -1, 1] > sc.obstacle[0].point[1]  # the tip above the block's face
 
 
 def test_heun_order_with_self_weight():
