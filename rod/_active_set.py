@@ -260,7 +260,10 @@ def _unseen(eq, shape, gamma, active: ActiveSet, obstacles, gaps, release: bool,
         if kind == "add":
             pen = np.zeros(n, dtype=bool)
             pen[k] = True
-            _add(eq, shape, gamma, trial, j, obstacles[j], gaps[j], pen, between, moves)
+            try:
+                _add(eq, shape, gamma, trial, j, obstacles[j], gaps[j], pen, between, moves)
+            except ContactError:  # (refused by the obstacle: the rule below says so)
+                continue
         elif kind == "release":
             trial.keep(np.arange(trial.n_nodal) != k)
         elif kind == "slide":  # the touch between the node and a neighbour, point-like
