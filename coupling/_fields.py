@@ -26,6 +26,15 @@ def spec_field(default: Any = dataclasses.MISSING, *, check: Check | None = None
     return dataclasses.field(default=default, metadata=meta)
 
 
+# longest text of a value quoted in a message
+_SHOW_MAX = 60
+
+
+def _show(v) -> str:
+    text = repr(v)
+    return text if len(text) <= _SHOW_MAX else text[: _SHOW_MAX - 3] + "..."
+
+
 def positive(v) -> str | None:
     return None if v > 0 else f"must be > 0, got {v!r}"
 
@@ -43,8 +52,11 @@ def at_least(lo) -> Check:
 
 def one_of(*choices) -> Check:
     def check(v):
-        if v in choices:
-            return None
-        return f"must be one of {', '.join(repr(c) for c in choices)}; got {v!r}"
+        try:
+            if v in choices:
+                return None
+        except TypeError:  # an unhashable or incomparable value is none of them
+            pass
+        return f"must be one of {', '.join(repr(c) for c in choices)}; got {_show(v)}"
 
     return check

@@ -288,7 +288,7 @@ class Light:
     def __post_init__(self):
         given = [k for k in ("position", "direction", "path") if getattr(self, k) is not None]
         if len(given) != 1:
-            raise ScenarioError("", "light: give exactly one of 'position', 'direction', 'path'"
+            raise ScenarioError("", "give exactly one of 'position', 'direction', 'path'"
                                 f" (got {given or 'none'})")
         if self.path == "arc":
             for k in ("R", "Y", "omega"):

@@ -21,7 +21,7 @@ import tomli_w
 
 from coupling import STIMULI, Obstacle, Scenario, ScenarioError, check_cross, resolve
 
-from ._schema import build, to_table
+from ._schema import build, show, to_table, toml_key
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -38,6 +38,8 @@ __all__ = [
     "preset_text",
     "preset_description",
     "close_match",
+    "check_depth",
+    "read_text_file",
     "tomllib",
 ]
 
@@ -54,7 +56,7 @@ def preset_text(name: str) -> str:
     f = root / f"{name}.toml"
     if not f.is_file():
         near = close_match(name, preset_names())
-        raise ScenarioError("", f"no scenario file or preset named {name!r}{near}")
+        raise ScenarioError(name, f"no scenario file or preset of this name{near}")
     return f.read_text()
 
 
@@ -73,65 +75,110 @@ def _parse_value(text: str):
     """A ``--set`` value as TOML (numbers, lists, booleans, quoted strings), else a string."""
     try:
         return tomllib.loads(f"v = {text}")["v"]
-    except tomllib.TOMLDecodeError:
+    except (tomllib.TOMLDecodeError, RecursionError):
         return text
 
 
+def _index(part: str, node: list, where: str) -> int:
+    """The list index a key part names (``0``, ``12``; ASCII digits only)."""
+    if not (part.isascii() and part.isdigit()) or int(part) >= len(node):
+        raise ScenarioError(where, f"no entry {toml_key(part)} (the list has {len(node)})")
+    return int(part)
+
+
 def apply_overrides(table: dict, overrides: list[str] | dict | None) -> dict:
-    """Return a copy of ``table`` with ``KEY=VALUE`` overrides applied (dotted keys)."""
+    """Return a copy of ``table`` with ``KEY=VALUE`` overrides applied (dotted keys).
+
+    A key part that is a number indexes a list (``stimulus.0.C``); a part that does not
+    exist yet is created as a table, so that a new key reaches validation (which names
+    it if it is unknown). Setting a key inside a value, or replacing a list entry
+    whole, is refused naming the key.
+    """
+    check_depth(table, "scenario")
     table = copy.deepcopy(table)
     if not overrides:
         return table
-    items = overrides.items() if isinstance(overrides, dict) else None
-    if items is None:
+    if isinstance(overrides, dict):
+        items = [(str(k), v) for k, v in overrides.items()]
+    elif isinstance(overrides, (list, tuple)):
         items = []
         for ov in overrides:
-            if "=" not in ov:
-                raise ScenarioError(ov, "an override is KEY=VALUE (e.g. stimulus.0.C=2.5)")
+            if not isinstance(ov, str) or "=" not in ov:
+                raise ScenarioError(ov if isinstance(ov, str) else show(ov),
+                                    "an override is KEY=VALUE (e.g. stimulus.0.C=2.5)")
             k, v = ov.split("=", 1)
             items.append((k.strip(), _parse_value(v.strip())))
+    else:
+        raise ScenarioError("overrides", f"must be a list of KEY=VALUE or a table, got "
+                                         f"{show(overrides)}")
     for key, value in items:
+        check_depth(value, key)
         parts = key.split(".")
+        shown = [toml_key(p) for p in parts]
         node = table
         for j, part in enumerate(parts[:-1]):
-            where = ".".join(parts[: j + 1])
+            where = ".".join(shown[: j + 1])
             if isinstance(node, list):
-                if not part.isdigit() or int(part) >= len(node):
-                    raise ScenarioError(where, f"no entry {part!r} (the list has {len(node)})")
-                node = node[int(part)]
+                node = node[_index(part, node, where)]
             else:
                 nxt = node.get(part)
                 if nxt is None:
                     nxt = node[part] = {}
-                if not isinstance(nxt, (dict, list)):
-                    raise ScenarioError(where, "is a value, not a table")
                 node = nxt
-        last = parts[-1]
+            if not isinstance(node, (dict, list)):
+                raise ScenarioError(where, "is a value, not a table")
         if isinstance(node, list):
-            raise ScenarioError(key, "cannot replace a whole list entry; set its keys")
-        node[last] = value
+            i = _index(parts[-1], node, ".".join(shown))
+            if isinstance(node[i], dict):
+                raise ScenarioError(".".join(shown), "cannot replace a whole list entry; set "
+                                                     "its keys")
+            node[i] = copy.deepcopy(value)  # an entry of a vector: rod.base.d3.0=1
+        else:
+            node[parts[-1]] = copy.deepcopy(value)
     return table
 
 
+# deepest nesting of tables and lists a scenario may have: the deepest key of the schema
+# is 4 levels down (stimulus.0.light.position); a value nested deeper than this is
+# refused before anything recurses into it (Python's recursion limit is ~1000)
+_MAX_DEPTH = 32
+
+
+def check_depth(value, where: str) -> None:
+    """Refuse tables and lists nested deeper than :data:`_MAX_DEPTH` (iteratively)."""
+    stack = [(value, 0)]
+    while stack:
+        v, d = stack.pop()
+        if d > _MAX_DEPTH:
+            raise ScenarioError(where or "scenario",
+                                f"nested deeper than {_MAX_DEPTH} tables or lists")
+        if isinstance(v, dict):
+            stack.extend((x, d + 1) for x in v.values())
+        elif isinstance(v, (list, tuple)):
+            stack.extend((x, d + 1) for x in v)
+
+
 def _build_list(items, key: str, factory) -> tuple:
-    if not isinstance(items, list):
-        raise ScenarioError(key, f"must be an array of tables ([[{key}]])")
+    if not isinstance(items, (list, tuple)):
+        raise ScenarioError(key, f"must be an array of tables ([[{key}]]), got {show(items)}")
     return tuple(factory(item, f"{key}.{i}") for i, item in enumerate(items))
 
 
 def _build_stimulus(item, where: str):
     if not isinstance(item, dict):
-        raise ScenarioError(where, "must be a table")
+        raise ScenarioError(where, f"must be a table, got {show(item)}")
     kind = item.get("type")
-    if kind not in STIMULI:
+    if not isinstance(kind, str) or kind not in STIMULI:
         raise ScenarioError(f"{where}.type", f"must be one of {', '.join(map(repr, STIMULI))}; "
-                                             f"got {kind!r}")
+                                             f"got {show(kind)}")
     return build(STIMULI[kind], item, where)
 
 
 def scenario_from_table(table: dict) -> Scenario:
     """Validate a whole scenario table (as read from TOML) and build the resolved
     :class:`~coupling.Scenario`."""
+    if not isinstance(table, dict):
+        raise ScenarioError("scenario", f"must be a table, got {show(table)}")
     table = dict(table)
     stimuli = _build_list(table.pop("stimulus", []), "stimulus", _build_stimulus)
     obstacles = _build_list(table.pop("obstacle", []), "obstacle",
@@ -163,21 +210,45 @@ def load_scenario(source: str | os.PathLike | dict | Scenario,
         table = scenario_table(source)
     elif isinstance(source, dict):
         table = source
-    else:
-        path = Path(source)
-        if path.is_file():
-            text = path.read_text()
-            origin = str(path)
-        elif path.suffix == ".toml" or os.sep in str(source):
-            raise ScenarioError("", f"no scenario file {str(source)!r}")
-        else:
-            text = preset_text(str(source))
-            origin = f"preset {source}"
+    elif isinstance(source, (str, os.PathLike)):
+        text, origin = _read_source(source)
         try:
             table = tomllib.loads(text)
         except tomllib.TOMLDecodeError as err:
-            raise ScenarioError("", f"{origin}: not valid TOML ({err})") from None
+            raise ScenarioError(origin, f"not valid TOML ({err})") from None
+        except RecursionError:
+            raise ScenarioError(origin, "not valid TOML (nested too deeply)") from None
+    else:
+        raise ScenarioError("scenario", "must be a file, a preset name, a table or a "
+                                        f"Scenario, got {show(source)}")
     return scenario_from_table(apply_overrides(table, overrides))
+
+
+def read_text_file(path: Path, what: str = "scenario file") -> str:
+    """The UTF-8 text of a file, or a :class:`ScenarioError` naming it (a directory, a
+    file that cannot be read, bytes that are not UTF-8 text)."""
+    if path.is_dir():
+        raise ScenarioError(str(path), f"is a directory, not a {what}")
+    try:
+        data = path.read_bytes()
+    except OSError as err:
+        raise ScenarioError(str(path), f"cannot read the {what} ({err.strerror or err})") \
+            from None
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise ScenarioError(str(path), f"not a text file (not UTF-8: byte "
+                                       f"0x{data[err.start]:02x} at offset {err.start})") from None
+
+
+def _read_source(source) -> tuple[str, str]:
+    """``(text, origin)`` of a scenario file or a preset name."""
+    path = Path(source)
+    if path.is_file() or path.is_dir():
+        return read_text_file(path), str(path)
+    if path.suffix == ".toml" or os.sep in str(source):
+        raise ScenarioError(str(source), "no scenario file at this path")
+    return preset_text(str(source)), f"preset {source}"
 
 
 def scenario_table(sc: Scenario) -> dict:

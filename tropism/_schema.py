@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import json
 import math
+import re
 import types
 import typing
 from collections.abc import Mapping
@@ -19,7 +21,31 @@ from typing import Any
 
 from coupling import ScenarioError
 
-__all__ = ["build", "to_table"]
+__all__ = ["build", "to_table", "toml_key", "show"]
+
+
+_BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
+# longest text of a value quoted in a message (a pasted file as a value stays one line)
+_SHOW_MAX = 60
+
+
+def toml_key(part: str) -> str:
+    """One part of a dotted key as TOML writes it: bare (``nodes``) when it can be, else
+    quoted with escapes (``""``, ``"a.b"``, ``"a\\nb"``), so that every key a message
+    names is visible and on one line."""
+    part = str(part)
+    if _BARE_KEY.fullmatch(part):
+        return part
+    return json.dumps(part, ensure_ascii=False)
+
+
+def show(value) -> str:
+    """``repr(value)``, shortened to :data:`_SHOW_MAX` characters for a message."""
+    try:
+        text = repr(value)
+    except RecursionError:  # a value nested too deeply to print
+        text = f"<a {type(value).__name__} nested too deeply>"
+    return text if len(text) <= _SHOW_MAX else text[: _SHOW_MAX - 3] + "..."
 
 
 def _key(f: dataclasses.Field) -> str:
@@ -27,22 +53,41 @@ def _key(f: dataclasses.Field) -> str:
 
 
 def _join(prefix: str, key: str) -> str:
+    """``prefix.key`` (``key`` already shown as a dotted key); either may be empty."""
+    if not key:
+        return prefix
     return f"{prefix}.{key}" if prefix else key
 
 
 def _number(value, where: str, integer: bool = False):
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         kind = "an integer" if integer else "a number"
-        raise ScenarioError(where, f"must be {kind}, got {value!r}")
+        raise ScenarioError(where, f"must be {kind}, got {show(value)}")
     if integer:
         if isinstance(value, float):
+            if not math.isfinite(value):
+                raise ScenarioError(where, f"must be a finite integer, got {value!r}")
             if not value.is_integer():
                 raise ScenarioError(where, f"must be an integer, got {value!r}")
             value = int(value)
         return int(value)
-    value = float(value)
+    try:
+        value = float(value)
+    except OverflowError:  # an integer beyond the float range (10**400)
+        raise ScenarioError(where, f"must be finite, got an integer of {len(str(value))} "
+                                   "digits") from None
     if not math.isfinite(value):
         raise ScenarioError(where, f"must be finite, got {value!r}")
+    return value
+
+
+def _string(value, where: str) -> str:
+    if not isinstance(value, str):
+        raise ScenarioError(where, f"must be a string, got {show(value)}")
+    try:
+        value.encode("utf-8")
+    except UnicodeEncodeError:  # a lone surrogate: no file could hold it
+        raise ScenarioError(where, f"must be valid Unicode text, got {show(value)}") from None
     return value
 
 
@@ -63,12 +108,10 @@ def _convert(tp, value, where: str, meta: Mapping):
             raise ScenarioError(where, f"must be true or false, got {value!r}")
         return value
     if tp is str:
-        if not isinstance(value, str):
-            raise ScenarioError(where, f"must be a string, got {value!r}")
-        return value
+        return _string(value, where)
     if origin is tuple:
         if not isinstance(value, (list, tuple)):
-            raise ScenarioError(where, f"must be a list, got {value!r}")
+            raise ScenarioError(where, f"must be a list, got {show(value)}")
         n = meta.get("length")
         if n is not None and len(value) != n:
             raise ScenarioError(where, f"must have {n} entries, got {len(value)}")
@@ -78,7 +121,7 @@ def _convert(tp, value, where: str, meta: Mapping):
         return tuple(_convert(item, v, f"{where}[{i}]", {}) for i, v in enumerate(value))
     if dataclasses.is_dataclass(tp):
         if not isinstance(value, Mapping):
-            raise ScenarioError(where, f"must be a table, got {value!r}")
+            raise ScenarioError(where, f"must be a table, got {show(value)}")
         return build(tp, value, where)
     raise TypeError(f"unsupported spec type {tp!r}")  # a programming error, not user input
 
@@ -92,13 +135,13 @@ def build(cls, table: Mapping, prefix: str = ""):
         Naming the dotted key of the first problem found.
     """
     if not isinstance(table, Mapping):
-        raise ScenarioError(prefix, f"must be a table, got {table!r}")
+        raise ScenarioError(prefix or "scenario", f"must be a table, got {show(table)}")
     fields = {_key(f): f for f in dataclasses.fields(cls) if f.init}
     for k in table:
         if k not in fields:
             near = difflib.get_close_matches(str(k), list(fields), n=1)
             hint = f" (did you mean '{_join(prefix, near[0])}'?)" if near else ""
-            raise ScenarioError(_join(prefix, str(k)), f"unknown key{hint}")
+            raise ScenarioError(_join(prefix, toml_key(k)), f"unknown key{hint}")
     hints = typing.get_type_hints(cls)
     kwargs = {}
     for k, f in fields.items():

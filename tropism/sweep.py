@@ -26,6 +26,7 @@ from __future__ import annotations
 import csv
 import itertools
 import json
+import math
 import sys
 import time
 from dataclasses import dataclass, field
@@ -34,10 +35,14 @@ from pathlib import Path
 from coupling import ScenarioError
 
 from ._api import simulate
-from ._scenario_io import load_scenario, tomllib
+from ._scenario_io import load_scenario, read_text_file, tomllib
+from ._schema import show, toml_key
 from ._vtk import atomic_write_text
 
 __all__ = ["Sweep", "load_sweep", "run_sweep", "run_point"]
+
+# most points a sweep may have: each is a run folder, validated up front
+_MAX_POINTS = 100_000
 
 _SWEEP_KEYS = {"scenario", "output", "set", "grid", "points", "name", "description"}
 
@@ -65,33 +70,55 @@ def load_sweep(path: str | Path, output: str | Path | None = None) -> Sweep:
     """Read and validate a sweep file; every point's scenario is validated up front so a
     typo fails at once, with the key named, before any work is sent out."""
     path = Path(path)
-    if not path.is_file():
-        raise ScenarioError("", f"no sweep file {str(path)!r}")
+    if not path.exists():
+        raise ScenarioError(str(path), "no sweep file at this path")
+    text = read_text_file(path, "sweep file")
     try:
-        table = tomllib.loads(path.read_text())
+        table = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
-        raise ScenarioError("", f"{path}: not valid TOML ({err})") from None
+        raise ScenarioError(str(path), f"not valid TOML ({err})") from None
+    except RecursionError:
+        raise ScenarioError(str(path), "not valid TOML (nested too deeply)") from None
     for k in table:
         if k not in _SWEEP_KEYS:
-            raise ScenarioError(k, f"unknown sweep key (known: {', '.join(sorted(_SWEEP_KEYS))})")
+            raise ScenarioError(toml_key(k), "unknown sweep key (known: "
+                                             f"{', '.join(sorted(_SWEEP_KEYS))})")
     if "scenario" not in table:
         raise ScenarioError("scenario", "missing required key")
-    src = str(table["scenario"])
+    for k in ("scenario", "output"):
+        if k in table and not isinstance(table[k], str):
+            raise ScenarioError(k, f"must be a string, got {show(table[k])}")
+    src = table["scenario"]
     if (path.parent / src).is_file():
         src = str((path.parent / src).resolve())
-    common = dict(table.get("set", {}))
+    common = table.get("set", {})
     grid = table.get("grid", {})
     listed = table.get("points", [])
+    for k, v, kind in (("set", common, dict), ("grid", grid, dict), ("points", listed, list)):
+        if not isinstance(v, kind):
+            raise ScenarioError(k, f"must be {'a table' if kind is dict else 'an array of tables'}"
+                                   f", got {show(v)}")
+    common = dict(common)
     if grid and listed:
         raise ScenarioError("grid", "give either [grid] or [[points]], not both")
     if grid:
         for k, v in grid.items():
             if not isinstance(v, list) or not v:
-                raise ScenarioError(f"grid.{k}", "must be a non-empty list of values")
+                raise ScenarioError(f"grid.{toml_key(k)}", "must be a non-empty list of values")
         keys = list(grid)
+        n = math.prod(len(grid[k]) for k in keys)
+        if n > _MAX_POINTS:
+            raise ScenarioError("grid", f"has {n:.3g} points, more than {_MAX_POINTS} (each "
+                                        "point is a run folder)")
         points = tuple(dict(zip(keys, vals, strict=True))
                        for vals in itertools.product(*(grid[k] for k in keys)))
     elif listed:
+        for i, p in enumerate(listed):
+            if not isinstance(p, dict):
+                raise ScenarioError(f"points.{i}", f"must be a table, got {show(p)}")
+        if len(listed) > _MAX_POINTS:
+            raise ScenarioError("points", f"has {len(listed)} points, more than {_MAX_POINTS} "
+                                          "(each point is a run folder)")
         points = tuple(dict(p) for p in listed)
     else:
         points = ({},)
