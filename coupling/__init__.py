@@ -13,13 +13,23 @@ the application's (:mod:`tropism`).
 from ._errors import ScenarioError as ScenarioError
 from ._errors import SimulationError as SimulationError
 from ._errors import TropismError as TropismError
+from ._errors import one_line as one_line
 from ._events import ContactEvents as ContactEvents
 from ._growth import GrowthField as GrowthField
 from ._growth import SectionMoments as SectionMoments
+from ._guard import ResolutionWarning as ResolutionWarning
+from ._guard import RunGuard as RunGuard
 from ._laws import Context as Context
 from ._laws import make_law as make_law
 from ._laws import pole_limited_curvature as pole_limited_curvature
 from ._laws import tip_growth_rate as tip_growth_rate
+from ._limits import MAX_MAGNITUDE as MAX_MAGNITUDE
+from ._limits import MAX_OUTPUTS as MAX_OUTPUTS
+from ._limits import MAX_STEPS as MAX_STEPS
+from ._limits import MAX_TURN as MAX_TURN
+from ._limits import MIN_POSITIVE as MIN_POSITIVE
+from ._limits import ORTHO_TOL as ORTHO_TOL
+from ._limits import unit as unit
 from ._loop import Observer as Observer
 from ._loop import Simulation as Simulation
 from ._loop import output_times as output_times
@@ -68,6 +78,12 @@ def __getattr__(name: str):
 
 
 __all__ = [
+    "MAX_MAGNITUDE",
+    "MAX_OUTPUTS",
+    "MAX_STEPS",
+    "MAX_TURN",
+    "MIN_POSITIVE",
+    "ORTHO_TOL",
     "STIMULI",
     "AuxinSource",
     "AxialSource",
@@ -89,8 +105,10 @@ __all__ = [
     "Obstacle",
     "Output",
     "Phototropism",
+    "ResolutionWarning",
     "Result",
     "Rod",
+    "RunGuard",
     "Scenario",
     "ScenarioError",
     "SectionMoments",
@@ -109,6 +127,7 @@ __all__ = [
     "gravity_in_sections",
     "inradius",
     "make_law",
+    "one_line",
     "oscillator_phase",
     "output_times",
     "pole_limited_curvature",
@@ -116,4 +135,5 @@ __all__ = [
     "section_defaults",
     "stem_grid",
     "tip_growth_rate",
+    "unit",
 ]

@@ -12,15 +12,22 @@ import dataclasses
 from collections.abc import Callable
 from typing import Any
 
-__all__ = ["spec_field", "positive", "nonnegative", "at_least", "one_of", "Check"]
+from ._limits import MIN_POSITIVE
+
+__all__ = ["spec_field", "positive", "nonnegative", "at_least", "in_range", "one_of", "Check"]
 
 Check = Callable[[Any], "str | None"]
 
 
 def spec_field(default: Any = dataclasses.MISSING, *, check: Check | None = None,
-               length: int | None = None, doc: str = "", key: str | None = None):
-    """A dataclass field with its check, fixed length (for vectors) and TOML key."""
-    meta = {"check": check, "length": length, "doc": doc, "key": key}
+               length: int | None = None, doc: str = "", key: str | None = None,
+               direction: bool = False):
+    """A dataclass field with its check, fixed length (for vectors) and TOML key.
+
+    ``direction``: a vector used only as a direction (normalised by
+    :func:`coupling._limits.unit`), exempt from the magnitude bound on numbers.
+    """
+    meta = {"check": check, "length": length, "doc": doc, "key": key, "direction": direction}
     if isinstance(default, (list, dict)):
         raise TypeError("use tuples for defaults")
     return dataclasses.field(default=default, metadata=meta)
@@ -36,7 +43,12 @@ def _show(v) -> str:
 
 
 def positive(v) -> str | None:
-    return None if v > 0 else f"must be > 0, got {v!r}"
+    if not v > 0:
+        return f"must be > 0, got {v!r}"
+    if v < MIN_POSITIVE:
+        return (f"must be >= {MIN_POSITIVE:g} (smaller is beyond what the computation "
+                f"resolves), got {v!r}")
+    return None
 
 
 def nonnegative(v) -> str | None:
@@ -46,6 +58,18 @@ def nonnegative(v) -> str | None:
 def at_least(lo) -> Check:
     def check(v):
         return None if v >= lo else f"must be >= {lo}, got {v!r}"
+
+    return check
+
+
+def in_range(lo, hi, why: str = "") -> Check:
+    """``lo <= v <= hi``; ``why`` says what the upper bound protects."""
+    def check(v):
+        if v < lo:
+            return f"must be >= {lo}, got {v!r}"
+        if v > hi:
+            return f"must be <= {hi}{f' ({why})' if why else ''}, got {v!r}"
+        return None
 
     return check
 

@@ -24,12 +24,19 @@ from rod import frenet, metrics
 
 from ._errors import SimulationError
 from ._events import ContactEvents
+from ._guard import RunGuard
 from ._laws import Context, tip_growth_rate
 from ._mechanics import StemMechanics
 from ._result import Frame, Result, collect
 from ._specs import Scenario, resolve
 
 __all__ = ["Observer", "Simulation", "output_times"]
+
+# Inside the loop numpy's floating-point overflow, division by zero and invalid values
+# raise (as the tests run) instead of printing a warning: the guard turns them into a
+# SimulationError naming the time and the likely cause. Underflow (to 0) is benign.
+def _fp_errors() -> np.errstate:
+    return np.errstate(over="raise", divide="raise", invalid="raise", under="ignore")
 
 
 class Observer(Protocol):
@@ -78,12 +85,19 @@ class Simulation:
         self.sc = sc
         n = sc.rod.nodes
         self.S = np.linspace(0.0, sc.rod.length, n)
-        self.mechanics = StemMechanics(sc, self.S)
-        if sources is None and sc.transport.model == "fem":
-            # imported here: the FEM stack (scikit-fem) loads only for fem runs
-            from ._sources import build_sources
+        self.guard = RunGuard(self.S, strict=sc.time.strict)
+        with _fp_errors():
+            try:
+                self.mechanics = StemMechanics(sc, self.S)
+                if sources is None and sc.transport.model == "fem":
+                    # imported here: the FEM stack (scikit-fem) loads only for fem runs
+                    from ._sources import build_sources
 
-            sources, growth_field = build_sources(sc, self.S)
+                    sources, growth_field = build_sources(sc, self.S)
+            except FloatingPointError as err:
+                raise SimulationError(f"setting up the run: floating-point {err}; likely "
+                                      "cause: a value of the scenario beyond what the "
+                                      "computation holds") from None
         self.sources = list(sources or [])
         fem_types = {src.stimulus_type for src in self.sources}
         specs = [st for st in sc.stimulus if st.type not in fem_types]
@@ -145,6 +159,7 @@ class Simulation:
         u, shape = self.mechanics.configuration(t, uhat, gamma)
         ctx = Context(t=t, shape=shape, u=u, uhat=uhat, gamma=gamma, accepted=accepted)
         if accepted:
+            self._accepted = (u, gamma, uhat)  # for the guard's resolution check
             if self.mechanics.loaded:
                 self.mechanics.record(t)
             self.laws = self.contact.check(ctx, self.laws, self.sources)
@@ -192,19 +207,19 @@ class Simulation:
         for src in self.sources:
             src.advance(t, dt)
         k1 = self.rates(t, y, accepted=True)
+        u0, gamma0, uhat0 = self._accepted
         if self.sc.time.scheme == "euler":
             new = {key: y[key] + dt * k1[key] for key in y}
         else:
             y1 = {key: y[key] + dt * k1[key] for key in y}
+            self.guard.state(t + dt, y1, "predicted state")
             k2 = self.rates(t + dt, y1)
             new = {key: y[key] + 0.5 * dt * (k1[key] + k2[key]) for key in y}
-        for key, v in new.items():
-            if not np.all(np.isfinite(v)):
-                raise SimulationError(f"the state ({key}) became non-finite at "
-                                      f"t = {t + dt:.6g}; reduce time.dt")
+        self.guard.state(t + dt, new)
         if self.tip_growth and np.any(new["gamma"] <= 0):
             raise SimulationError(f"the growth stretch reached zero at t = {t + dt:.6g} "
                                   "(SI Eq. 42 gives negative growth here)")
+        self.guard.step(t, dt, u0, gamma0, uhat0, self.curvature_and_stretch(t + dt, new)[0])
         for src in self.sources:
             src.accept()
         self.t, self.state = t + dt, new
@@ -241,31 +256,45 @@ class Simulation:
         frames: list[Frame] = []
         result = None
         _notify(observers, "start", self)
-        self._project()
         try:
-            frame = self.observe()
-            frames.append(frame)
-            _notify(observers, "output", self, frame)
-            for t_next in times[1:]:
-                # equal sub-steps no longer than time.dt that land on the output time
-                n_sub = max(1, math.ceil((t_next - self.t) / sc.time.dt - 1e-9))
-                h = (t_next - self.t) / n_sub
-                for _ in range(n_sub):
-                    self.step(h)
-                    _notify(observers, "step", self)
-                self.t = float(t_next)
-                frame = self.observe()
-                frames.append(frame)
-                _notify(observers, "output", self, frame)
-            result = collect(sc, self.S, frames, Path(outdir) if outdir is not None else None)
-            if self.mechanics.loaded:
-                self.mechanics.configuration(self.t, *self.curvature_and_stretch(self.t,
-                                                                                 self.state))
-                self.mechanics.record(self.t)
-                result.equilibrium = self.mechanics.log_table()
-            result.events = list(self.events)
+            with _fp_errors():
+                try:
+                    result = self._run(observers, times, frames, outdir)
+                except FloatingPointError as err:
+                    # numpy's overflow / invalid value, raised (not printed) in the loop
+                    raise SimulationError(f"floating-point {err} in the step from "
+                                          f"t = {self.t:.6g}; {self.guard.cause()}") from None
         finally:
             _notify(observers, "close", self, result)
+        return result
+
+    def _run(self, observers, times, frames, outdir) -> Result:
+        sc = self.sc
+        self._project()
+        frame = self.observe()
+        self.guard.frame(frame)
+        frames.append(frame)
+        _notify(observers, "output", self, frame)
+        for t_next in times[1:]:
+            # equal sub-steps no longer than time.dt that land on the output time
+            n_sub = max(1, math.ceil((t_next - self.t) / sc.time.dt - 1e-9))
+            h = (t_next - self.t) / n_sub
+            for _ in range(n_sub):
+                self.step(h)
+                _notify(observers, "step", self)
+            self.t = float(t_next)
+            frame = self.observe()
+            self.guard.frame(frame)  # before any observer writes it
+            frames.append(frame)
+            _notify(observers, "output", self, frame)
+        result = collect(sc, self.S, frames, Path(outdir) if outdir is not None else None)
+        if self.mechanics.loaded:
+            self.mechanics.configuration(self.t, *self.curvature_and_stretch(self.t,
+                                                                             self.state))
+            self.mechanics.record(self.t)
+            result.equilibrium = self.mechanics.log_table()
+        result.events = list(self.events)
+        result.warnings = list(self.guard.warnings)
         return result
 
 

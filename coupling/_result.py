@@ -76,6 +76,9 @@ class Result:
         (``nan`` without contact), each ``(steps + 1,)``; ``None`` without loads.
     events
         Contact events: ``{"t", "type", "S", "psi", "point"}`` dicts.
+    warnings
+        Resolution warnings of the run (:class:`~coupling.ResolutionWarning`), one line
+        each: a step or a segment beyond what the schemes resolve, and the fix.
     """
 
     scenario: Scenario
@@ -93,6 +96,7 @@ class Result:
     outdir: Path | None = None
     equilibrium: dict[str, np.ndarray] | None = None
     events: list = field(default_factory=list)
+    warnings: list = field(default_factory=list)
 
     @property
     def tip(self) -> np.ndarray:

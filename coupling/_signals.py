@@ -22,6 +22,7 @@ import numpy as np
 from rod import RodShape
 
 from ._errors import SimulationError
+from ._limits import unit
 from ._specs import Nutation, Phototropism, Thigmotropism
 
 __all__ = [
@@ -119,8 +120,7 @@ class LightSignal:
         light = self.spec.light
         p = light.position_at(t)
         if p is None:
-            d = np.asarray(light.direction, float)
-            return d / np.linalg.norm(d)
+            return unit(light.direction)
         d = p - tip
         dist = float(np.linalg.norm(d))
         if dist <= self.radius:

@@ -26,6 +26,7 @@ import tissue
 from ._errors import ScenarioError
 from ._growth import GrowthField
 from ._laws import Context
+from ._limits import MAX_MAGNITUDE
 from ._signals import LightSignal, gravity_in_sections, oscillator_phase, touch_amplitude
 from ._specs import (
     Gravitropism,
@@ -104,7 +105,36 @@ def build_section(sc: Scenario):
             return tissue.ellipse(spec.a, spec.b, h, ring=ring, wall_layer=wall)
         return tissue.disk(sc.rod.radius, h, ring=ring, wall_layer=wall)
     except tissue.TissueError as err:
-        raise ScenarioError(f"rod.section.{err.key}", err.detail) from None
+        keys = dict(_SECTION_KEYS)
+        if grav:
+            keys["ring"] = f"stimulus.{sc.stimulus.index(grav[0])}.r0"
+        raise ScenarioError(keys.get(err.key, f"rod.section.{err.key}"), err.detail) from None
+
+
+# the scenario key a tissue error is about (tissue names its own parameters)
+_SECTION_KEYS = {"radius": "rod.radius", "h": "transport.h", "wall_layer": "transport.h",
+                 "wall_ratio": "transport.h", "mesh": "rod.section.mesh"}
+_TRANSPORT_KEYS = {"refine": "transport.axial_refine", "tol": "transport.mode_tol",
+                   "scheme": "transport.scheme", "D_axial": "transport.D_axial",
+                   "D_section": "transport.D_section", "D": "transport.D",
+                   "n_rho": "transport.n_rho", "h": "transport.h"}
+
+
+def _tissue_key(key: str, where: str) -> str:
+    """The scenario key of a tissue parameter of the stimulus at ``where``."""
+    return _TRANSPORT_KEYS.get(key, f"{where}.{key}" if key else where)
+
+
+def _product(*factors: float, divisors: tuple[float, ...] = ()) -> float:
+    """``prod(factors) / prod(divisors)`` in floats, ``inf`` (or ``0``) where it leaves
+    the float range instead of an OverflowError."""
+    with np.errstate(over="ignore", under="ignore", divide="ignore", invalid="ignore"):
+        out = np.float64(1.0)
+        for f in factors:
+            out = out * np.float64(f)
+        for d in divisors:
+            out = out / np.float64(d)
+    return float(out)
 
 
 class DriftSource:
@@ -114,18 +144,24 @@ class DriftSource:
 
     waiting = False
 
-    def __init__(self, spec: Gravitropism, sc: Scenario, section):
+    def __init__(self, spec: Gravitropism, sc: Scenario, section, where: str = "stimulus"):
         r0, Q = section_defaults(sc, spec, section.inradius)
         dC = spec.C_in - spec.C_out
+        # SI Sec. 4B; refused where it leaves the float range (huge C, Q or tiny k, dC)
+        self.beta = _product(spec.C, section.I1, Q, Q, divisors=(spec.k, dC))
+        if not (math.isfinite(self.beta) and abs(self.beta) <= MAX_MAGNITUDE**2):
+            raise ScenarioError(f"{where}.C", f"gives the growth sensitivity beta = C I1 Q^2 "
+                                f"/ (k (C_in - C_out)) = {self.beta:.3g}, beyond what the "
+                                f"computation holds (C = {spec.C:g}, Q = {Q:g}, "
+                                f"k = {spec.k:g}, C_in - C_out = {dC:g})")
         try:
             params = tissue.DriftParams(k=spec.k, Q=Q, r0=r0, C_in=spec.C_in,
                                         C_out=spec.C_out, D=sc.transport.diffusivity_section)
             self.response = tissue.DriftResponse(section, params, n_rho=sc.transport.n_rho)
         except tissue.TissueError as err:
-            raise ScenarioError(f"stimulus.{err.key}", err.detail) from None
+            raise ScenarioError(_tissue_key(err.key, where), err.detail) from None
         self.params = params
         self.fields = self.response.fields
-        self.beta = spec.C * section.I1 * Q**2 / (spec.k * dC)
         self.A_star = dC / (Q * section.area) if spec.A_star is None else spec.A_star
         self.g = sc.mechanics.g
 
@@ -168,7 +204,9 @@ class AxialSource:
     the step is taken with the data at ``t``).
     """
 
-    def __init__(self, spec, sc: Scenario, section, modes, S: np.ndarray):
+    def __init__(self, spec, sc: Scenario, section, modes, S: np.ndarray,
+                 where: str = "stimulus"):
+        self.where = where
         self.spec = spec
         self.stimulus_type = spec.type
         self.sc = sc
@@ -201,7 +239,7 @@ class AxialSource:
                 D_section=sc.transport.diffusivity_section, omega=omega, source=S_c,
                 both_ways=S_c < L - 1e-12, gamma=1.0, scheme=sc.transport.scheme)
         except tissue.TissueError as err:
-            raise ScenarioError(f"transport.{err.key}", err.detail) from None
+            raise ScenarioError(_tissue_key(err.key, self.where), err.detail) from None
         self.S_c = S_c
 
     @property
@@ -286,16 +324,18 @@ def build_sources(sc: Scenario, S: np.ndarray):
     section = build_section(sc)
     sources = []
     modes = None
-    for st in sc.stimulus:
+    for i, st in enumerate(sc.stimulus):
         if st.type not in sc.transport.fem:
             continue
         if isinstance(st, Gravitropism):
-            sources.append(DriftSource(st, sc, section))
+            sources.append(DriftSource(st, sc, section, where=f"stimulus.{i}"))
         else:
             if modes is None:
-                modes = tissue.section_modes(section, tol=sc.transport.mode_tol)
-            sources.append(AxialSource(st, sc, section, modes, S))
-    if not math.isfinite(sum(src.beta for src in sources)):
-        raise ScenarioError("stimulus", "the derived growth sensitivity is not finite")
+                try:
+                    modes = tissue.section_modes(section, tol=sc.transport.mode_tol)
+                except tissue.TissueError as err:
+                    raise ScenarioError(_tissue_key(err.key, "transport"), err.detail) \
+                        from None
+            sources.append(AxialSource(st, sc, section, modes, S, where=f"stimulus.{i}"))
     gf = GrowthField(section, [src.fields for src in sources])
     return sources, gf

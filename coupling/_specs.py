@@ -21,7 +21,8 @@ import numpy as np
 from rod import rotation_about
 
 from ._errors import ScenarioError
-from ._fields import at_least, nonnegative, one_of, positive, spec_field
+from ._fields import at_least, in_range, nonnegative, one_of, positive, spec_field
+from ._limits import STABILITY_XI_DT, check_run_size, unit
 
 __all__ = [
     "Base",
@@ -72,22 +73,20 @@ class Base:
     """Clamped base (SI Eq. 12): position and frame at ``S = 0``; ``d2 = d3 x d1``."""
 
     position: Vec3 = spec_field((0.0, 0.0, 0.0), length=3)
-    d3: Vec3 = spec_field((0.0, 0.0, 1.0), length=3, check=_nonzero3)
-    d1: Vec3 = spec_field((1.0, 0.0, 0.0), length=3, check=_nonzero3)
+    d3: Vec3 = spec_field((0.0, 0.0, 1.0), length=3, check=_nonzero3, direction=True)
+    d1: Vec3 = spec_field((1.0, 0.0, 0.0), length=3, check=_nonzero3, direction=True)
 
     def __post_init__(self):
-        a = np.asarray(self.d3) / np.linalg.norm(self.d3)
-        b = np.asarray(self.d1) / np.linalg.norm(self.d1)
-        if abs(a @ b) > _ORTHO_TOL:
-            raise ScenarioError("d1", f"must be orthogonal to d3 (d1.d3 = {a @ b:.3g})")
+        if math.hypot(*self.d3) > 0 and math.hypot(*self.d1) > 0:
+            c = float(unit(self.d3) @ unit(self.d1))
+            if abs(c) > _ORTHO_TOL:
+                raise ScenarioError("d1", f"must be orthogonal to d3 (d1.d3 = {c:.3g})")
 
     def frame(self) -> np.ndarray:
         """``(3, 3)`` rotation with columns ``d1, d2, d3`` (d1 re-orthogonalised to d3)."""
-        d3 = np.asarray(self.d3, float)
-        d3 = d3 / np.linalg.norm(d3)
-        d1 = np.asarray(self.d1, float)
-        d1 = d1 - (d1 @ d3) * d3
-        d1 = d1 / np.linalg.norm(d1)
+        d3 = unit(self.d3)
+        d1 = unit(self.d1)
+        d1 = unit(d1 - (d1 @ d3) * d3)
         return np.column_stack([d1, np.cross(d3, d1), d3])
 
 
@@ -171,6 +170,8 @@ class Time:
                                             doc="output interval (default end/100)")
     scheme: str = spec_field("heun", check=one_of("heun", "euler"),
                              doc="'heun' (2nd order) or 'euler' (forward Euler, as the SI)")
+    strict: bool = spec_field(False, doc="stop, instead of warning, at a step or a segment "
+                                         "beyond what the schemes resolve")
 
     def __post_init__(self):
         if self.dt > self.end:
@@ -216,15 +217,14 @@ class Mechanics:
     ``K1 = K2 = 1``, ``K3 = mu J / (E I) = 1/(1 + poisson)``.
     """
 
-    gravity: Vec3 = spec_field((0.0, 0.0, -1.0), length=3, check=_nonzero3,
-                               doc="unit direction of gravity")
+    gravity: Vec3 = spec_field((0.0, 0.0, -1.0), length=3, check=_nonzero3, direction=True,
+                               doc="direction of gravity (normalised)")
     self_weight: float = spec_field(0.0, check=nonnegative, doc="G of SI Eq. 56")
     poisson: float = spec_field(0.5, check=_poisson, doc="Poisson ratio (K3 = 1/(1+nu))")
 
     @property
     def g(self) -> np.ndarray:
-        g = np.asarray(self.gravity, float)
-        return g / np.linalg.norm(g)
+        return unit(self.gravity)
 
 
 @dataclass(frozen=True)
@@ -245,10 +245,12 @@ class Transport:
     D_section: float | None = spec_field(None, check=nonnegative)
     D_axial: float | None = spec_field(None, check=nonnegative)
     h: float | None = spec_field(None, check=positive, doc="section mesh size")
-    n_rho: int = spec_field(13, check=at_least(2))
+    n_rho: int = spec_field(13, check=in_range(2, 200, "Chebyshev points converge "
+                                               "spectrally; each is a FEM solve"))
     scheme: str = spec_field("trbdf2", check=one_of("trbdf2", "cn"),
                              doc="time scheme of the axial transport")
-    axial_refine: int = spec_field(2, check=at_least(1),
+    axial_refine: int = spec_field(2, check=in_range(1, 64, "each multiplies the axial "
+                                                          "unknowns"),
                                    doc="axial elements per rod segment")
     mode_tol: float = spec_field(1e-6, check=positive,
                                  doc="section modes kept: all but this fraction of the "
@@ -279,7 +281,7 @@ class Light:
     the light), or ``path = "arc"``: ``p(t) = (R cos wt, Y, R sin wt)`` (SI Sec. 8C)."""
 
     position: Vec3 | None = spec_field(None, length=3)
-    direction: Vec3 | None = spec_field(None, length=3, check=_nonzero3)
+    direction: Vec3 | None = spec_field(None, length=3, check=_nonzero3, direction=True)
     path: str | None = spec_field(None, check=one_of("arc"))
     R: float | None = spec_field(None, check=positive)
     Y: float | None = spec_field(None)
@@ -452,7 +454,20 @@ class Scenario:
 
 
 def check_cross(sc: Scenario) -> None:
-    """Checks that involve several tables (:class:`ScenarioError` naming the key)."""
+    """Checks that involve several tables (:class:`ScenarioError` naming the key): among
+    them what a run can hold (output times, steps, memory: :mod:`coupling._limits`) and
+    the stability limit of the explicit schemes for autotropism."""
+    loaded = sc.mechanics.self_weight > 0 or any(ob.type == "corner" for ob in sc.obstacle)
+    size = check_run_size(sc.time.end, sc.time.dt, sc.time.output_interval, sc.rod.nodes,
+                          loaded)
+    if size is not None:
+        raise ScenarioError(*size)
+    xi = sc.growth.autotropism
+    if xi * sc.time.dt >= STABILITY_XI_DT:
+        raise ScenarioError("time.dt", f"xi dt = {xi * sc.time.dt:.3g} with "
+                            f"growth.autotropism = {xi:g}: the explicit schemes (heun, euler) "
+                            f"are stable for xi dt < {STABILITY_XI_DT:g}; use time.dt < "
+                            f"{STABILITY_XI_DT / xi:.3g}")
     L = sc.rod.length
     g_end = 1.0 + sc.growth.rate * sc.time.end
     if sc.growth.model == "uniform" and g_end <= 0:
@@ -470,10 +485,8 @@ def check_cross(sc: Scenario) -> None:
             if isinstance(st, Gravitropism) and st.r0 is not None and st.r0 >= a:
                 raise ScenarioError(f"stimulus.{i}.r0", f"must lie inside the section "
                                                         f"(< rod.radius = {a})")
-    S = np.linspace(0.0, L, sc.rod.nodes)
     R0 = sc.rod.base_frame(0.0)
     r0 = np.asarray(sc.rod.base.position, float)
-    centre = r0[None, :] + S[:, None] * R0[:, 2][None, :]  # initial centreline (straight part)
     for i, st in enumerate(sc.stimulus):
         key = f"stimulus.{i}"
         if isinstance(st, Phototropism):
@@ -486,7 +499,7 @@ def check_cross(sc: Scenario) -> None:
             else:
                 pts = None
             if pts is not None:
-                dist = np.min(np.linalg.norm(pts[:, None, :] - centre[None, :, :], axis=-1))
+                dist = _distance_to_segment(pts, r0, R0[:, 2], L)
                 if dist <= sc.rod.radius:
                     raise ScenarioError(f"{key}.light", f"is inside the stem (distance {dist:.3g} "
                                                         f"<= radius {sc.rod.radius})")
@@ -502,6 +515,13 @@ def check_cross(sc: Scenario) -> None:
                                         f"omega (a + c)/U = {ratio:.3g} > 1 (SI Sec. 8F)")
 
 
+
+
+def _distance_to_segment(points: np.ndarray, a: np.ndarray, d: np.ndarray, L: float) -> float:
+    """Least distance of ``points`` ``(m, 3)`` from the segment ``a + S d``, ``0 <= S <= L``
+    (``d`` a unit vector): the initial straight centreline, whatever its nodes."""
+    S = np.clip((points - a) @ d, 0.0, L)
+    return float(np.min(np.linalg.norm(points - a - S[:, None] * d, axis=-1)))
 
 
 def inradius(sc: Scenario) -> float:

@@ -3,6 +3,7 @@ line naming the key (or the file), or runs to finite outputs, or stops with one 
 naming the time, the quantity and the likely cause. (The generated cases are in
 tests/test_fuzz.py.)"""
 
+import numpy as np
 import pytest
 
 from coupling import ScenarioError
@@ -181,3 +182,247 @@ def test_an_integer_beyond_the_float_range(value):
 def test_a_non_finite_integer_field(value):
     err = refused(base_table(), {"rod.nodes": value})
     assert err.key == "rod.nodes" and "integer" in err.detail
+
+
+# -- sizes -------------------------------------------------------------------------------
+
+def test_nodes_beyond_the_magnitude_bound():
+    err = refused(base_table(), {"rod.nodes": 99999999999999999999999999999101})
+    assert err.key == "rod.nodes" and "digits" in err.detail
+
+
+def test_nodes_beyond_memory_name_the_estimate():
+    """1e11 nodes: ~ 2e14 B for the frames alone, more than any machine this runs on."""
+    err = refused(base_table(), {"rod.nodes": 10**11})
+    assert err.key == "rod.nodes" and "GB of memory" in err.detail
+
+
+def test_memory_estimate_against_a_given_memory():
+    from coupling._limits import check_run_size, memory_estimate
+
+    # 1001 nodes, 11 output times: 1001 (11 x 176 + 2048) B; loaded adds 88 n^2 B
+    assert memory_estimate(1001, 11, False) == 1001 * (11 * 176 + 2048)
+    assert memory_estimate(1001, 11, True) == 1001 * (11 * 176 + 2048) + 88 * 1001**2
+    assert check_run_size(1.0, 0.01, 0.1, 1001, False, memory=10**8) is None
+    key, why = check_run_size(1.0, 0.01, 0.1, 1001, True, memory=10**7)
+    assert key == "rod.nodes" and "equilibrium" in why
+
+
+@pytest.mark.parametrize("overrides,key,words", [
+    ({"time.end": 1e12, "time.output_every": 1e-12, "time.dt": 1.0}, "time.output_every",
+     "output times"),
+    ({"time.end": 1e300, "time.output_every": 1e-300}, "time.end", "at most"),
+    ({"time.end": 1.0, "time.dt": 1e-9}, "time.dt", "time steps"),
+    ({"time.dt": 1e-300}, "time.dt", ">= 1e-12"),
+    ({"rod.radius": 1e-300}, "rod.radius", ">= 1e-12"),
+    ({"stimulus.0.C": 1e300}, "stimulus.0.C", "at most 1e+12"),
+    ({"rod.base.position": [0.0, 0.0, -1e13]}, "rod.base.position[2]", "at most"),
+    ({"transport.n_rho": 10**6}, "transport.n_rho", "<= 200"),
+    ({"transport.axial_refine": 10**6}, "transport.axial_refine", "<= 64"),
+])
+def test_counts_and_magnitudes_beyond_range(overrides, key, words):
+    err = refused(base_table(), overrides)
+    assert err.key == key and words in err.detail, str(err)
+
+
+def test_a_derived_default_beyond_range_is_named():
+    """Q = 40 k / a = 2e15 with k = 1e12: the resolved file could not be loaded again."""
+    t = base_table()
+    t["stimulus"] = [{"type": "gravitropism", "C": 1.0, "k": 1e12}]
+    err = refused(t)
+    assert err.key == "stimulus.0.Q" and "derived" in err.detail
+
+
+# -- directions of any magnitude ---------------------------------------------------------
+
+def _run(overrides):
+    from tropism import simulate
+
+    return simulate(load_scenario("fig4-s2-C1", {"time.end": 0.2, "rod.nodes": 21,
+                                                 "time.dt": 0.02, **overrides}))
+
+
+@pytest.mark.parametrize("overrides", [
+    {"mechanics.gravity": [0.0, 0.0, -1e300]},
+    {"mechanics.gravity": [0.0, 0.0, -5e-324]},
+    {"rod.base.d1": [-5e299, 0.0, 0.0], "rod.base.d3": [0.0, 0.0, 1e-300]},
+    {"rod.base.d3": [0.0, 0.0, 1e300], "rod.base.d1": [1e-300, 0.0, 0.0]},
+])
+def test_directions_are_normalised_whatever_their_norm(overrides):
+    """A direction is its unit vector: the run is that of the unit vectors (to
+    round-off: the scaled normalisation is exact up to an ulp per entry)."""
+    unit = {k: [float(x != 0) * (1 if x > 0 else -1) for x in v] for k, v in overrides.items()}
+    a, b = _run(overrides), _run(unit)
+    assert np.isfinite(a.r).all() and np.isfinite(a.R).all()
+    assert np.allclose(a.r, b.r, rtol=0, atol=1e-14) and np.allclose(a.R, b.R, rtol=0,
+                                                                        atol=1e-14)
+
+
+def test_a_far_light_runs_to_finite_outputs():
+    from tropism import simulate
+
+    res = simulate(load_scenario(base_table(), {"stimulus.0.light.position": [1e12, 0, 0]}))
+    assert all(np.isfinite(v).all() for v in (res.r, res.R, res.u, res.kappa, res.tau))
+
+
+# -- stability of autotropism ------------------------------------------------------------
+
+def test_autotropism_beyond_the_stability_limit_is_refused():
+    err = refused(base_table(), {"growth.autotropism": 1e3, "time.dt": 0.5, "time.end": 9.0})
+    assert err.key == "time.dt" and "growth.autotropism" in err.detail
+    assert "xi dt < 2" in err.detail and "time.dt < 0.002" in err.detail
+    refused(base_table(), {"growth.autotropism": 200.0})  # xi dt = 2 exactly: no decay
+
+
+@pytest.mark.filterwarnings("ignore::coupling.ResolutionWarning")  # euler at z = 1.9
+@pytest.mark.parametrize("scheme,factor", [
+    ("euler", lambda z: 1 - z),
+    ("heun", lambda z: 1 - z + z * z / 2),
+])
+@pytest.mark.parametrize("z", [0.5, 1.9])
+def test_autotropism_per_step_factor_is_the_scheme_s(scheme, factor, z):
+    """Autotropism alone, d u/dt = -xi u: every step multiplies u by the scheme's factor
+    R(z), z = xi dt; |R| < 1 on 0 < z < 2 (the limit the check enforces). Exact up to
+    round-off (1e-12 over 10 steps)."""
+    from tropism import simulate
+
+    xi, dt = z / 0.01, 0.01
+    t = {"time": {"end": 0.1, "dt": dt, "output_every": 0.1, "scheme": scheme},
+         "rod": {"nodes": 5, "initial_curvature": [0.3, -0.2]},
+         "growth": {"autotropism": xi}}
+    res = simulate(load_scenario(t))
+    ratio = res.uhat[-1, :, :2] / np.array([0.3, -0.2])
+    assert abs(factor(z)) < 1
+    assert np.allclose(ratio, factor(z) ** 10, rtol=1e-12, atol=0)
+
+
+# -- the run-time guard ------------------------------------------------------------------
+
+def _grav(**ov):
+    return load_scenario("fig4-s2-C1", {"time.end": 0.2, "time.dt": 0.01, "rod.nodes": 21,
+                                        "time.output_every": 0.02, **ov})
+
+
+def _poison(monkeypatch, after: float, value):
+    """Make the gravitropic law return ``value`` from time ``after`` on."""
+    from coupling import _laws
+
+    rate = _laws.GravitropismLaw.rate
+
+    def poisoned(self, ctx):
+        out = rate(self, ctx)
+        if ctx.t > after:
+            out[3, 0] = value(out[3, 0])
+        return out
+
+    monkeypatch.setattr(_laws.GravitropismLaw, "rate", poisoned)
+
+
+def test_a_state_turning_non_finite_stops_before_it_is_written(monkeypatch, tmp_path):
+    """A NaN rate at t > 0.1: the run stops naming the time and the quantity; every
+    output time written before stays readable and finite."""
+    from coupling import SimulationError
+    from tropism import load_run, simulate
+
+    _poison(monkeypatch, 0.1, lambda v: np.nan)
+    with pytest.raises(SimulationError) as info:
+        simulate(_grav(), tmp_path / "run")
+    msg = str(info.value)
+    assert "intrinsic curvature uhat" in msg and "non-finite at t = 0.1" in msg
+    assert "likely cause" in msg
+    res = load_run(tmp_path / "run")
+    assert res.t[-1] == pytest.approx(0.1) and np.isfinite(res.r).all()
+    rows = (tmp_path / "run" / "tip.csv").read_text().splitlines()[1:]
+    assert len(rows) == len(res.t)
+    assert np.isfinite(np.array([r.split(",") for r in rows], float)).all()
+
+
+def test_an_overflow_in_a_law_is_the_guard_s_message(monkeypatch):
+    """numpy's overflow raises inside the loop (no RuntimeWarning printed) and stops the
+    run with the time, as under the tests' np.seterr(all='raise')."""
+    from coupling import SimulationError
+    from tropism import simulate
+
+    _poison(monkeypatch, 0.05, lambda v: np.float64(1e308) * 10.0)
+    with np.errstate(all="warn"):  # what a user's session has
+        with pytest.raises(SimulationError, match=r"floating-point overflow .* t = 0\.05"):
+            simulate(_grav())
+
+
+def test_frames_orthonormal_to_the_named_tolerance():
+    """|R^T R - I| <= ORTHO_TOL = 1e-9 passes (a run's frames are at ~1e-15); a rotation
+    perturbed by 1e-8 stops the run."""
+    import dataclasses
+
+    from coupling import ORTHO_TOL, RunGuard, Simulation, SimulationError
+    from rod import RodShape
+
+    sim = Simulation(_grav())
+    frame = sim.observe()
+    guard = RunGuard(sim.S)
+    guard.frame(frame)
+    R = frame.shape.R
+    assert np.abs(np.einsum("nki,nkj->nij", R, R) - np.eye(3)).max() < 1e-3 * ORTHO_TOL
+    for eps, stops in ((1e-11, False), (1e-8, True)):
+        bad = R.copy()
+        bad[5, 0, 0] += eps
+        sh = RodShape(S=frame.shape.S, s=frame.shape.s, r=frame.shape.r, R=bad)
+        f = dataclasses.replace(frame, shape=sh)
+        if stops:
+            with pytest.raises(SimulationError, match="orthonormality"):
+                guard.frame(f)
+        else:
+            guard.frame(f)
+
+
+# -- resolution --------------------------------------------------------------------------
+
+def test_under_resolved_in_time_and_space_warns_with_the_fix():
+    """Gravitropism with C = 1e6: the first step turns the stem by ~C dt L |f| (> 0.5
+    rad): reduce time.dt; the curvature it builds turns segments by more than 0.5 rad:
+    increase rod.nodes."""
+    from coupling import ResolutionWarning
+    from tropism import simulate
+
+    with pytest.warns(ResolutionWarning) as rec:
+        res = simulate(_grav(**{"stimulus.0.C": 1e6}))
+    msgs = [str(w.message) for w in rec]
+    assert any("reduce time.dt" in m for m in msgs)
+    assert any("increase rod.nodes (to >= " in m for m in msgs)
+    assert res.warnings == msgs and len(msgs) == 2  # once per kind
+
+
+def test_under_resolved_in_space_only_names_only_the_nodes():
+    """A stem coiled by its initial curvature (u h = 0.6 rad per segment), nothing
+    changing: the nodes are the cause, not the step."""
+    from coupling import ResolutionWarning
+    from tropism import simulate
+
+    t = {"time": {"end": 0.1, "dt": 0.05}, "rod": {"nodes": 11, "initial_curvature": [6, 0]}}
+    with pytest.warns(ResolutionWarning) as rec:
+        simulate(load_scenario(t))
+    (msg,) = [str(w.message) for w in rec]
+    assert "increase rod.nodes (to >= 13)" in msg and "time.dt" not in msg
+
+
+def test_the_presets_resolution_is_left_alone():
+    """A preset at its own nodes and dt warns of nothing (fig4-s4-C50 turns the stem by
+    0.16 rad in its largest step)."""
+    import warnings
+
+    from coupling import ResolutionWarning
+    from tropism import simulate
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ResolutionWarning)
+        simulate(load_scenario("fig4-s4-C50", {"time.end": 0.2}))
+
+
+def test_strict_stops_at_the_first_resolution_problem():
+    from coupling import SimulationError
+    from tropism import simulate
+
+    with pytest.raises(SimulationError, match=r"at t = 0, one step turns .* reduce time\.dt "
+                                              r".*\(time\.strict = true\)"):
+        simulate(_grav(**{"stimulus.0.C": 1e6, "time.strict": True}))
+

@@ -21,7 +21,7 @@ import tomli_w
 
 from coupling import STIMULI, Obstacle, Scenario, ScenarioError, check_cross, resolve
 
-from ._schema import build, show, to_table, toml_key
+from ._schema import build, check_values, show, to_table, toml_key
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -186,7 +186,9 @@ def scenario_from_table(table: dict) -> Scenario:
     sc = build(Scenario, table)
     sc = dataclasses.replace(sc, stimulus=stimuli, obstacle=obstacles)
     check_cross(sc)
-    return resolve(sc)
+    sc = resolve(sc)
+    check_values(sc)  # the defaults resolve derived from other keys
+    return sc
 
 
 def load_scenario(source: str | os.PathLike | dict | Scenario,

@@ -19,9 +19,9 @@ import typing
 from collections.abc import Mapping
 from typing import Any
 
-from coupling import ScenarioError
+from coupling import MAX_MAGNITUDE, ScenarioError
 
-__all__ = ["build", "to_table", "toml_key", "show"]
+__all__ = ["build", "check_values", "to_table", "toml_key", "show"]
 
 
 _BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
@@ -59,7 +59,9 @@ def _join(prefix: str, key: str) -> str:
     return f"{prefix}.{key}" if prefix else key
 
 
-def _number(value, where: str, integer: bool = False):
+def _number(value, where: str, integer: bool = False, bounded: bool = True):
+    """A finite number of the scenario: ``|x| <= MAX_MAGNITUDE`` unless not ``bounded``
+    (a direction's entries: normalised by scaling first)."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         kind = "an integer" if integer else "a number"
         raise ScenarioError(where, f"must be {kind}, got {show(value)}")
@@ -69,16 +71,27 @@ def _number(value, where: str, integer: bool = False):
                 raise ScenarioError(where, f"must be a finite integer, got {value!r}")
             if not value.is_integer():
                 raise ScenarioError(where, f"must be an integer, got {value!r}")
-            value = int(value)
+        if abs(value) > MAX_MAGNITUDE:
+            raise ScenarioError(where, f"must be at most {MAX_MAGNITUDE:g} in magnitude, got "
+                                       f"{_big(value)}")
         return int(value)
     try:
         value = float(value)
     except OverflowError:  # an integer beyond the float range (10**400)
-        raise ScenarioError(where, f"must be finite, got an integer of {len(str(value))} "
-                                   "digits") from None
+        raise ScenarioError(where, f"must be finite, got {_big(value)}") from None
     if not math.isfinite(value):
         raise ScenarioError(where, f"must be finite, got {value!r}")
+    if bounded and abs(value) > MAX_MAGNITUDE:
+        raise ScenarioError(where, f"must be at most {MAX_MAGNITUDE:g} in magnitude (beyond, "
+                                   f"products of the model overflow), got {value!r}")
     return value
+
+
+def _big(value) -> str:
+    """A number for a message: an integer of hundreds of digits by its digit count."""
+    if isinstance(value, int) and abs(value) > 10**15:
+        return f"an integer of {len(str(abs(value)))} digits"
+    return repr(value)
 
 
 def _string(value, where: str) -> str:
@@ -100,7 +113,7 @@ def _convert(tp, value, where: str, meta: Mapping):
             return None
         return _convert(inner[0], value, where, meta)
     if tp is float:
-        return _number(value, where)
+        return _number(value, where, bounded=not meta.get("direction"))
     if tp is int:
         return _number(value, where, integer=True)
     if tp is bool:
@@ -118,7 +131,8 @@ def _convert(tp, value, where: str, meta: Mapping):
         item = args[0]
         if item is Any:
             return tuple(value)
-        return tuple(_convert(item, v, f"{where}[{i}]", {}) for i, v in enumerate(value))
+        inner = {"direction": meta.get("direction")}
+        return tuple(_convert(item, v, f"{where}[{i}]", inner) for i, v in enumerate(value))
     if dataclasses.is_dataclass(tp):
         if not isinstance(value, Mapping):
             raise ScenarioError(where, f"must be a table, got {show(value)}")
@@ -164,6 +178,33 @@ def build(cls, table: Mapping, prefix: str = ""):
         if prefix:
             raise ScenarioError(_join(prefix, err.key), err.detail) from None
         raise
+
+
+def check_values(obj, prefix: str = "") -> None:
+    """Check every number of a built spec again, defaults filled in by
+    :func:`coupling.resolve` included (a derived ``Q = 40 k / a`` must be a value the
+    resolved file can be loaded with): its magnitude and its field's check."""
+    for f in dataclasses.fields(obj):
+        if not f.init:
+            continue
+        value = getattr(obj, f.name)
+        where = _join(prefix, _key(f))
+        if dataclasses.is_dataclass(value):
+            check_values(value, where)
+        elif isinstance(value, tuple) and value and dataclasses.is_dataclass(value[0]):
+            for i, v in enumerate(value):
+                check_values(v, f"{where}.{i}")
+        elif isinstance(value, (int, float)) and not isinstance(value, bool):
+            try:
+                _number(value, where, integer=isinstance(value, int),
+                        bounded=not f.metadata.get("direction"))
+                check = f.metadata.get("check")
+                problem = check(value) if check is not None else None
+                if problem:
+                    raise ScenarioError(where, problem)
+            except ScenarioError as err:
+                raise ScenarioError(err.key, f"{err.detail} (the default derived from the "
+                                             "other keys; set it)") from None
 
 
 def to_table(obj) -> dict:
