@@ -426,3 +426,133 @@ def test_strict_stops_at_the_first_resolution_problem():
                                               r".*\(time\.strict = true\)"):
         simulate(_grav(**{"stimulus.0.C": 1e6, "time.strict": True}))
 
+
+# -- the run folder ----------------------------------------------------------------------
+
+def _dead_pid() -> int:
+    import subprocess
+    import sys
+
+    p = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                       capture_output=True, text=True, check=True)
+    return int(p.stdout)
+
+
+def test_rerun_into_a_run_folder_needs_overwrite(tmp_path):
+    """A second run into the same folder is refused naming it; with overwrite the
+    previous run's frames, plots and temporary files of killed runs are cleared."""
+    from tropism import load_run, simulate
+
+    out = tmp_path / "run"
+    simulate(_grav(**{"time.end": 0.1}), out)
+    err = pytest.raises(ScenarioError, simulate, _grav(), out).value
+    assert err.key == str(out) and "--overwrite" in err.detail
+    pid = _dead_pid()
+    stale = [out / "rod" / "rod_00099.vtp", out / "plots" / "shape.png",
+             out / f".rod.pvd.tmp{pid}", out / "rod" / f".rod_00003.vtp.tmp{pid}",
+             out / "mechanics.csv"]
+    (out / "plots").mkdir()
+    for f in stale:
+        f.write_text("stale")
+    live = out / f".rod.pvd.tmp{__import__('os').getppid()}"  # a live process's: kept
+    live.write_text("in use")
+    keep = out / "notes.txt"  # not a run's output
+    keep.write_text("mine")
+    res = simulate(_grav(**{"time.end": 0.04}), out, overwrite=True)
+    assert not any(f.exists() for f in stale)
+    assert live.exists() and keep.exists()
+    assert len(list((out / "rod").glob("*.vtp"))) == len(res.t) == 3
+    assert len(load_run(out).t) == 3
+
+
+def test_stale_temporaries_are_removed_from_a_fresh_folder(tmp_path):
+    from tropism import simulate
+
+    out = tmp_path / "run"
+    (out / "tissue").mkdir(parents=True)
+    pid = _dead_pid()
+    stale = [out / f".tip.csv.tmp{pid}", out / "tissue" / f".tissue_00000.tmp{pid}.vtu"]
+    for f in stale:
+        f.write_text("x")
+    simulate(_grav(**{"time.end": 0.02}), out)
+    assert not any(f.exists() for f in stale)
+
+
+def test_a_file_as_the_run_folder_is_refused(tmp_path):
+    from tropism import simulate
+
+    f = tmp_path / "file"
+    f.write_text("x")
+    err = pytest.raises(ScenarioError, simulate, _grav(), f).value
+    assert err.key == str(f) and "not a folder" in err.detail
+
+
+# -- the command line --------------------------------------------------------------------
+
+def _main(capsys, *argv):
+    from tropism.cli import main
+
+    code = main(list(argv))
+    cap = capsys.readouterr()
+    return code, cap.err.splitlines()
+
+
+def test_cli_rerun_refused_then_overwritten(tmp_path, capsys):
+    out = str(tmp_path / "run")
+    args = ["run", "fig4-s2-C1", "-q", "-o", out, "--set", "time.end=0.05"]
+    assert _main(capsys, *args) == (0, [])
+    code, err = _main(capsys, *args)
+    assert code == 2 and len(err) == 1 and out in err[0] and "--overwrite" in err[0]
+    assert _main(capsys, *args, "--overwrite") == (0, [])
+
+
+def test_cli_resolution_warnings_are_one_line_each(tmp_path, capsys):
+    code, err = _main(capsys, "run", "fig4-s2-C1", "-q", "-o", str(tmp_path / "r"),
+                      "--set", "stimulus.0.C=1e6", "--set", "time.end=0.05")
+    assert code == 0 and len(err) == 2, err
+    assert all(line.startswith("tropism: warning: at t = ") for line in err)
+
+
+def test_cli_strict_stops_with_status_1(tmp_path, capsys):
+    code, err = _main(capsys, "run", "fig4-s2-C1", "-q", "-o", str(tmp_path / "r"),
+                      "--set", "stimulus.0.C=1e6", "--set", "time.strict=true")
+    assert code == 1 and len(err) == 1 and err[0].startswith("tropism: run stopped: at t = 0")
+    assert "reduce time.dt" in err[0]
+
+
+def test_cli_an_internal_error_is_one_line_and_status_3(monkeypatch, tmp_path, capsys):
+    import tropism._api
+
+    def broken(*args, **kwargs):
+        return {}["no such key"]
+
+    monkeypatch.setattr(tropism._api, "simulate", broken)
+    code, err = _main(capsys, "run", "fig4-s2-C1", "-o", str(tmp_path / "r"))
+    assert code == 3 and err == ["tropism: internal error: KeyError: 'no such key' (rerun "
+                                 "with --debug for the traceback)"]
+    code, err = _main(capsys, "--debug", "run", "fig4-s2-C1", "-o", str(tmp_path / "r"))
+    assert code == 3 and err[0] == "Traceback (most recent call last):"
+    assert err[-1].startswith("tropism: internal error: KeyError")
+
+
+def test_cli_debug_shows_the_traceback_of_a_user_error(capsys):
+    code, err = _main(capsys, "--debug", "run", "fig4-s2-C1", "--set", "time.dt=-1")
+    assert code == 2 and err[0] == "Traceback (most recent call last):"
+    assert err[-1] == "tropism: error: time.dt: must be > 0, got -1.0"
+
+
+def test_cli_subprocess_refusals_are_one_line(tmp_path):
+    """Through a real process (the interpreter's own warnings included): one stderr line,
+    exit 2, no traceback, for a file that is not text and for a deep nesting."""
+    import subprocess
+    import sys
+
+    bad = tmp_path / "bad.toml"
+    bad.write_bytes(b"\xff\xfe\x00garbage")
+    deep = tmp_path / "deep.toml"
+    deep.write_text("a = " + "[" * 3000 + "]" * 3000)
+    for f in (bad, deep):
+        p = subprocess.run([sys.executable, "-m", "tropism.cli", "run", str(f)],
+                           capture_output=True, text=True, cwd=tmp_path)
+        assert p.returncode == 2 and len(p.stderr.splitlines()) == 1, p.stderr
+        assert str(f) in p.stderr and "Traceback" not in p.stderr

@@ -78,3 +78,43 @@ def test_bad_point_is_refused_up_front(tmp_path):
     f.write_text('scenario = "fig8a-nutation"\n[grid]\n"stimulus.0.U" = [1.0, 0.0]\n')
     with pytest.raises(ScenarioError, match=r"point 1 .*stimulus\.0\.U"):
         load_sweep(f)
+
+
+LONG = """
+scenario = "fig5-Q1-C2.5"
+[set]
+"time.dt" = 0.002
+"output.vtk" = false
+[grid]
+"stimulus.0.C" = [0.5, 1.0, 2.5, 3.0]
+"""
+
+
+@pytest.mark.parametrize("when", ["starting", "running"])
+def test_ctrl_c_stops_the_sweep_with_one_line(tmp_path, when):
+    """Ctrl-C at the terminal (SIGINT to the whole process group) while the cluster
+    starts or while points run: one line, exit status 130, no Dask log or traceback (the
+    workers never see the signal; the cluster is closed with Dask's loggers silenced)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    f = tmp_path / "long.toml"
+    f.write_text(LONG)
+    p = subprocess.Popen([sys.executable, "-m", "tropism.cli", "sweep", str(f), "-o",
+                          str(tmp_path / "out"), "--workers", "2"], cwd=tmp_path,
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                         start_new_session=True)
+    first = p.stderr.readline()  # "sweep: 4 points, ...": the cluster starts next
+    assert first.startswith("sweep: 4 points"), first
+    if when == "running":
+        deadline = time.time() + 120
+        while not list((tmp_path / "out" / "points").glob("p*/tip.csv")):
+            assert time.time() < deadline and p.poll() is None
+            time.sleep(0.05)
+    os.killpg(p.pid, signal.SIGINT)
+    rest = p.stderr.read()
+    assert p.wait(timeout=120) == 130
+    assert rest.splitlines() == ["tropism: interrupted (finished output times are kept)"], rest

@@ -10,6 +10,9 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import re
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +30,77 @@ from ._vtk import (
     write_vtu,
 )
 
-__all__ = ["RunWriter", "load_run", "write_tissue"]
+__all__ = ["RunWriter", "load_run", "prepare_run_folder", "write_tissue"]
+
+# what a run writes into its folder (removed before a run that overwrites it)
+_RUN_FILES = ("tip.csv", "metrics.csv", "mechanics.csv", "events.json", "rod.pvd",
+              "tissue.pvd", "status.json")
+_RUN_FRAMES = (("rod", "rod_*.vtp"), ("tissue", "tissue_*.vtu"))
+_RUN_FOLDERS = ("plots", "render")  # written from a run by tropism plot / render
+# temporary files of the atomic writes (tropism._vtk): ".NAME.tmpPID" and ".STEM.tmpPID.vtu"
+_TEMPORARY = re.compile(r"^\..+\.tmp(\d+)(\.\w+)?$")
+
+
+def _alive(pid: int) -> bool:
+    """Whether a process ``pid`` exists (its temporary files may be in use)."""
+    if pid == os.getpid():
+        return False  # ours from an earlier run in this process: finished
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError, OSError):
+        return True  # someone else's process, or no way to tell: keep its files
+    return True
+
+
+def remove_stale_temporaries(folder: Path) -> list[Path]:
+    """Remove the temporary files killed runs left in ``folder`` and its ``rod/`` and
+    ``tissue/`` (``.rod.pvd.tmp1234``: written by a process that no longer exists)."""
+    removed = []
+    for d in (folder, folder / "rod", folder / "tissue"):
+        if not d.is_dir():
+            continue
+        for f in d.iterdir():
+            m = _TEMPORARY.match(f.name)
+            if m and f.is_file() and not _alive(int(m.group(1))):
+                f.unlink(missing_ok=True)
+                removed.append(f)
+    return removed
+
+
+def prepare_run_folder(outdir: str | Path, overwrite: bool = False) -> Path:
+    """Make ``outdir`` ready for a run: refuse a folder that holds a previous run
+    (its ``scenario.toml``) unless ``overwrite``, then clear that run's outputs (csv,
+    json, frames, plots, renders) and the temporary files of killed runs.
+
+    Raises
+    ------
+    ScenarioError
+        Naming the folder: not a folder, or a previous run's without ``overwrite``.
+    """
+    outdir = Path(outdir)
+    if outdir.exists() and not outdir.is_dir():
+        raise ScenarioError(str(outdir), "exists and is not a folder")
+    previous = (outdir / "scenario.toml").exists()
+    if previous and not overwrite:
+        raise ScenarioError(str(outdir), "holds a previous run (scenario.toml): rerun with "
+                                         "--overwrite (simulate(..., overwrite=True)) to "
+                                         "replace it, or choose another folder")
+    if not outdir.is_dir():
+        return outdir
+    if previous:
+        for name in _RUN_FILES:
+            (outdir / name).unlink(missing_ok=True)
+        for sub, pattern in _RUN_FRAMES:
+            if (outdir / sub).is_dir():
+                for f in (outdir / sub).glob(pattern):
+                    f.unlink(missing_ok=True)
+        for sub in _RUN_FOLDERS:
+            if (outdir / sub).is_dir():
+                shutil.rmtree(outdir / sub)
+    remove_stale_temporaries(outdir)
+    return outdir
 
 
 class RunWriter:

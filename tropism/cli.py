@@ -2,17 +2,21 @@
 sweep.
 
 User errors print one line ``tropism: error: ...`` and exit with status 2; a run that
-cannot be completed exits with status 1 after keeping what it wrote. Never a traceback
-for either.
+cannot be completed exits with status 1 after keeping what it wrote; an unexpected
+exception (a bug) prints one line ``tropism: internal error: ...`` and exits with status
+3. Never a traceback, unless ``tropism --debug ...`` asks for it.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import traceback
+import warnings
 from pathlib import Path
 
-from coupling import ScenarioError, SimulationError, TropismError
+from coupling import ResolutionWarning, ScenarioError, SimulationError, TropismError, one_line
 
 from ._cmd_section import register as register_section
 
@@ -31,7 +35,7 @@ def _cmd_run(args) -> int:
     sc = load_scenario(args.scenario, args.set)
     out = Path(args.output) if args.output else Path("runs") / sc.name
     progress = False if args.quiet else args.progress
-    res = simulate(sc, out, progress=progress)
+    res = simulate(sc, out, progress=progress, overwrite=args.overwrite)
     if not args.quiet:
         tip = res.tip[-1]
         print(f"{sc.name}: t = {res.t[-1]:.6g}, tip = ({tip[0]:.6g}, {tip[1]:.6g}, "
@@ -103,6 +107,8 @@ def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
     p.add_argument("--version", action="version", version=f"tropism {__version__}")
+    p.add_argument("--debug", action="store_true",
+                   help="print the traceback of an error (for bug reports)")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     r = sub.add_parser("run", help="run a scenario file or a preset")
@@ -111,6 +117,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a key, e.g. --set stimulus.0.C=2.5 (repeatable)")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress, no summary")
+    r.add_argument("--overwrite", action="store_true",
+                   help="replace the previous run in the output folder")
     r.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="a progress bar (steps, rate, time left); default: on a terminal, "
                         "for runs longer than 2 s")
@@ -154,23 +162,80 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+# exit statuses (README, "Errors and exit status")
+EXIT_STOPPED = 1  # a run that stopped (solver, non-finite state, strict resolution)
+EXIT_BAD_INPUT = 2  # bad input: a key, a file, an option (one line naming it)
+EXIT_INTERNAL = 3  # an unexpected exception: a bug
+EXIT_PIPE = 141  # the output pipe was closed (128 + SIGPIPE, as a shell reports it)
+EXIT_INTERRUPTED = 130  # Ctrl-C (128 + SIGINT)
+
+# longest text of an internal error's message on its one line
+_MESSAGE_MAX = 300
+
+
+def _say(kind: str, message) -> None:
+    text = one_line(str(message))
+    if len(text) > _MESSAGE_MAX:
+        text = text[: _MESSAGE_MAX - 3] + "..."
+    print(f"tropism: {kind}{text}", file=sys.stderr)
+
+
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """Python warnings (the run's resolution warnings, a library's) as one line each."""
+    kind = "" if issubclass(category, ResolutionWarning) else f"{category.__name__}: "
+    _say("warning: ", f"{kind}{message}")
+
+
 def main(argv: list[str] | None = None) -> int:
+    """The ``tropism`` command: returns the exit status (0 success, 1 a run that
+    stopped, 2 bad input, 3 an internal error, 130 interrupted)."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    try:
-        return args.func(args)
-    except ScenarioError as err:
-        print(f"tropism: error: {err}", file=sys.stderr)
-        return 2
-    except SimulationError as err:
-        print(f"tropism: run stopped: {err}", file=sys.stderr)
-        return 1
-    except TropismError as err:
-        print(f"tropism: error: {err}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("tropism: interrupted (finished output times are kept)", file=sys.stderr)
-        return 130
+    debug = getattr(args, "debug", False)
+    with warnings.catch_warnings():
+        if not debug:
+            warnings.showwarning = _one_line_warning
+        try:
+            return args.func(args)
+        except BaseException as err:  # every exit path prints at most one line
+            if debug and not isinstance(err, SystemExit):
+                traceback.print_exc()
+            return _report(err)
+
+
+def _report(err: BaseException) -> int:
+    """One line on stderr for an exception that ended a command; its exit status."""
+    if isinstance(err, ScenarioError):
+        _say("error: ", err)
+        return EXIT_BAD_INPUT
+    if isinstance(err, SimulationError):
+        _say("run stopped: ", err)
+        return EXIT_STOPPED
+    if isinstance(err, TropismError):
+        _say("error: ", err)
+        return EXIT_BAD_INPUT
+    if isinstance(err, KeyboardInterrupt):
+        _say("", "interrupted (finished output times are kept)")
+        return EXIT_INTERRUPTED
+    if isinstance(err, BrokenPipeError):
+        # stdout's reader went away (tropism presets | head): nothing more to say to it
+        try:
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except (OSError, ValueError):  # pragma: no cover - stdout already gone
+            pass
+        return EXIT_PIPE
+    if isinstance(err, OSError):
+        where = f": {err.filename}" if err.filename else ""
+        _say("error: ", f"{err.strerror or err}{where}")
+        return EXIT_BAD_INPUT
+    if isinstance(err, MemoryError):
+        _say("run stopped: ", "out of memory (reduce rod.nodes or the output times)")
+        return EXIT_STOPPED
+    if isinstance(err, SystemExit):
+        raise err
+    _say("internal error: ", f"{type(err).__name__}: {err} (rerun with --debug for the "
+                             "traceback)")
+    return EXIT_INTERNAL
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -23,16 +23,20 @@ Sec. 5 metrics; a failed point has one row with its error.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import itertools
 import json
+import logging
 import math
+import signal
 import sys
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from coupling import ScenarioError
+from coupling import ResolutionWarning, ScenarioError, one_line
 
 from ._api import simulate
 from ._scenario_io import load_scenario, read_text_file, tomllib
@@ -142,10 +146,16 @@ def run_point(scenario: str, overrides: dict, folder: str) -> dict:
     folder.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     status = {"overrides": overrides, "status": "done", "error": ""}
+    (folder / "status.json").unlink(missing_ok=True)  # a killed rerun must not look done
     try:
-        simulate(load_scenario(scenario, overrides), folder, progress=False)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", ResolutionWarning)
+            # the sweep reruns its own points (not done, or done with other overrides)
+            simulate(load_scenario(scenario, overrides), folder, progress=False,
+                     overwrite=True)
+        status["warnings"] = [one_line(str(w.message)) for w in caught]
     except Exception as err:  # a failed point is a result, not a crash of the sweep
-        status.update(status="failed", error=f"{type(err).__name__}: {err}")
+        status.update(status="failed", error=f"{type(err).__name__}: {one_line(str(err))}")
     status["seconds"] = time.perf_counter() - t0
     atomic_write_text(folder / "status.json", json.dumps(status, indent=1))
     return status
@@ -169,9 +179,85 @@ def _client(scheduler: str | None, workers: int):
         raise ScenarioError("sweep", "needs dask: pip install 'tropism[sweep]'") from err
     if scheduler:
         return Client(scheduler), None
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=None)
-    return Client(cluster), cluster
+    # The workers must not see Ctrl-C: at the terminal it reaches the whole process
+    # group, and only this process is to act on it (stopping the workers quietly), not
+    # each worker with its own traceback. They are forked from a fork server started
+    # with SIGINT ignored, a disposition it keeps and hands to every worker (a Ctrl-C
+    # meanwhile still interrupts this process). The workers log errors only
+    # (silence_logs), and the scheduler's HTTP server takes any free local port (no
+    # "port 8787 in use" warning).
+    import multiprocessing.forkserver
+
+    import dask
+
+    ctx = multiprocessing.get_context("forkserver")
+    ctx.set_forkserver_preload(["tropism.sweep"])
+    with _sigint_ignored():
+        multiprocessing.forkserver.ensure_running()
+    # a Ctrl-C while the cluster starts is held until it is up, then stops it quietly
+    with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}), \
+            _sigint_held() as held:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
+        client = Client(cluster)
+    if held:
+        _close_quietly(client, cluster, {})
+        raise KeyboardInterrupt
+    return client, cluster
+
+
+@contextlib.contextmanager
+def _sigint_held():
+    """Ctrl-C (SIGINT) recorded, not raised, during the block: the list it yields is
+    non-empty afterwards if one came. A no-op off the main thread."""
+    held: list[int] = []
+    try:
+        old = signal.signal(signal.SIGINT, lambda signum, frame: held.append(signum))
+    except ValueError:  # not the main thread: signals are not ours to handle
+        yield held
+        return
+    try:
+        yield held
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+@contextlib.contextmanager
+def _sigint_ignored():
+    """SIGINT ignored in this process (and the processes it starts) for the block; a
+    no-op off the main thread, where signals cannot be handled."""
+    try:
+        old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:  # not the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+def _close_quietly(client, cluster, futures) -> None:
+    """Stop the sweep's work after a Ctrl-C: cancel what is pending and close the client
+    and the local cluster with Dask's loggers silenced (its shutdown warnings and
+    tracebacks are not the user's), further Ctrl-C ignored until done."""
+    loggers = [logging.getLogger(name) for name in ("distributed", "tornado", "asyncio")]
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(logging.CRITICAL + 1)
+    try:
+        with _sigint_ignored(), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            with contextlib.suppress(Exception):
+                client.cancel(list(futures), force=True)
+            with contextlib.suppress(Exception):
+                client.close(timeout=5)
+            if cluster is not None:
+                with contextlib.suppress(Exception):
+                    cluster.close(timeout=5)
+    finally:
+        for lg, level in zip(loggers, levels, strict=True):
+            lg.setLevel(level)
 
 
 def run_sweep(sweep: Sweep, scheduler: str | None = None, workers: int = 2,
@@ -193,6 +279,8 @@ def run_sweep(sweep: Sweep, scheduler: str | None = None, workers: int = 2,
         from dask.distributed import as_completed
 
         client, cluster = _client(scheduler, workers)
+        futures = {}
+        interrupted = False
         try:
             futures = {client.submit(run_point, sweep.scenario,
                                      {**sweep.common, **sweep.points[i]}, str(folders[i]),
@@ -207,10 +295,15 @@ def run_sweep(sweep: Sweep, scheduler: str | None = None, workers: int = 2,
                     print(f"  [{n_done}/{n_total}] p{i:04d} {st['status']} "
                           f"({st['seconds']:.1f} s) {_label(sweep.points[i])}"
                           + (f": {st['error']}" if st["error"] else ""), file=sys.stderr)
+        except KeyboardInterrupt:
+            interrupted = True
+            _close_quietly(client, cluster, futures)
+            raise
         finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
+            if not interrupted:
+                client.close()
+                if cluster is not None:
+                    cluster.close()
     return write_table(sweep, folders)
 
 
