@@ -9,28 +9,19 @@ message) are shown escaped, so that the command line prints exactly one line per
 
 from __future__ import annotations
 
-import unicodedata
-
 __all__ = ["TropismError", "ScenarioError", "SimulationError", "one_line"]
-
-# shown escaped: C0/C1 controls, the line/paragraph separators, surrogates (not
-# encodable), and the other Unicode "other" categories (format, private use, unassigned)
-_ESCAPED_CATEGORIES = ("Cc", "Cf", "Cs", "Co", "Cn", "Zl", "Zp")
 
 
 def one_line(text: str) -> str:
-    """``text`` with every character that could break a line or a terminal escaped
-    (``\\n``, ``\\x1b``, ``\\u2028``, ...); printable text, emoji included, unchanged."""
+    """``text`` with every character that is not printable escaped (``\\n``, ``\\x1b``,
+    ``\\xa0``, ``\\u2028``, ...): controls, line and paragraph separators, spaces other
+    than the ASCII space, surrogates; printable text, emoji included, unchanged."""
     text = str(text)
     if text.isprintable():  # the common case, fast
         return text
-    out = []
-    for ch in text:
-        if ch == " " or unicodedata.category(ch) not in _ESCAPED_CATEGORIES:
-            out.append(ch)
-        else:
-            out.append(ch.encode("unicode_escape", "backslashreplace").decode("ascii"))
-    return "".join(out)
+    return "".join(ch if ch.isprintable() or ch == " " else
+                   ch.encode("unicode_escape", "backslashreplace").decode("ascii")
+                   for ch in text)
 
 
 class TropismError(Exception):

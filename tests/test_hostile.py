@@ -556,3 +556,21 @@ def test_cli_subprocess_refusals_are_one_line(tmp_path):
                            capture_output=True, text=True, cwd=tmp_path)
         assert p.returncode == 2 and len(p.stderr.splitlines()) == 1, p.stderr
         assert str(f) in p.stderr and "Traceback" not in p.stderr
+
+
+@pytest.mark.parametrize("damage", ["pvd", "vtp", "empty", "metrics"])
+def test_a_damaged_run_folder_is_named(tmp_path, damage):
+    from tropism import load_run, simulate
+
+    out = tmp_path / "run"
+    simulate(_grav(**{"time.end": 0.04}), out)
+    if damage == "pvd":
+        (out / "rod.pvd").write_text("<VTKFile")
+    elif damage == "vtp":
+        (out / "rod" / "rod_00001.vtp").write_bytes(b"\x00garbage")
+    elif damage == "empty":
+        (out / "rod.pvd").write_text('<?xml version="1.0"?><VTKFile><Collection/></VTKFile>')
+    else:
+        (out / "metrics.csv").unlink()
+    err = pytest.raises(ScenarioError, load_run, out).value
+    assert err.key == str(out) and "cannot be read" in err.detail

@@ -13,6 +13,7 @@ import math
 import os
 import re
 import shutil
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -242,11 +243,22 @@ def load_run(outdir: str | Path) -> Result:
     ``metrics.csv`` and the ``rod.pvd`` series; needs ``output.vtk = true``)."""
     outdir = Path(outdir)
     if not (outdir / "scenario.toml").is_file():
-        raise ScenarioError("", f"{str(outdir)!r} is not a run folder (no scenario.toml)")
+        raise ScenarioError(str(outdir), "is not a run folder (no scenario.toml)")
     if not (outdir / "rod.pvd").is_file():
-        raise ScenarioError("", f"{str(outdir)!r} has no rod.pvd (run with output.vtk = true)")
+        raise ScenarioError(str(outdir), "has no rod.pvd (run with output.vtk = true)")
     sc = load_scenario(outdir / "scenario.toml")
+    try:
+        return _read_frames(outdir, sc)
+    except (ET.ParseError, OSError, ValueError, KeyError, IndexError, TypeError) as err:
+        # a file edited, truncated or from elsewhere: the folder is named, not a traceback
+        raise ScenarioError(str(outdir), f"its run files cannot be read ({type(err).__name__}: "
+                                         f"{err})") from None
+
+
+def _read_frames(outdir: Path, sc: Scenario) -> Result:
     entries = read_pvd(outdir / "rod.pvd")
+    if not entries:
+        raise ValueError("rod.pvd lists no output time")
     frames = [read_vtk_arrays(outdir / f) for _, f in entries]
     t = np.array([e[0] for e in entries])
     data = {k: np.array([d[k] for _, d in frames]) for k in frames[0][1]}

@@ -104,8 +104,8 @@ def apply_overrides(table: dict, overrides: list[str] | dict | None) -> dict:
         items = []
         for ov in overrides:
             if not isinstance(ov, str) or "=" not in ov:
-                raise ScenarioError(ov if isinstance(ov, str) else show(ov),
-                                    "an override is KEY=VALUE (e.g. stimulus.0.C=2.5)")
+                shown = ov if isinstance(ov, str) and ov.strip() else show(ov)
+                raise ScenarioError(shown, "an override is KEY=VALUE (e.g. stimulus.0.C=2.5)")
             k, v = ov.split("=", 1)
             items.append((k.strip(), _parse_value(v.strip())))
     else:
