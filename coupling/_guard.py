@@ -120,8 +120,8 @@ class RunGuard:
             causes.append(f"segments turned by up to {self.segment_turn:.3g} rad: increase "
                           "rod.nodes")
         if not causes:
-            return ("likely cause: a rate of the scenario (C, omega, growth) too large for "
-                    "the computation")
+            return ("likely cause: a value of the scenario (a rate, a length, a load) too "
+                    "large for the computation")
         return "likely cause: " + "; ".join(causes)
 
     def state(self, t: float, y: dict[str, np.ndarray], what: str = "state") -> None:

@@ -487,6 +487,15 @@ def check_cross(sc: Scenario) -> None:
                                                         f"(< rod.radius = {a})")
     R0 = sc.rod.base_frame(0.0)
     r0 = np.asarray(sc.rod.base.position, float)
+    for i, ob in enumerate(sc.obstacle):
+        if ob.type == "pole":
+            # poles are solid (contract): the initial straight stem must start outside
+            d = _segment_line_distance(r0, R0[:, 2], L, np.asarray(ob.point, float),
+                                       -sc.mechanics.g)
+            if d < ob.radius + sc.rod.radius:
+                raise ScenarioError(f"obstacle.{i}.point", f"the pole overlaps the stem at "
+                                    f"t = 0 (axis {d:.3g} from the centreline, less than "
+                                    f"radius + rod.radius = {ob.radius + sc.rod.radius:.3g})")
     for i, st in enumerate(sc.stimulus):
         key = f"stimulus.{i}"
         if isinstance(st, Phototropism):
@@ -522,6 +531,17 @@ def _distance_to_segment(points: np.ndarray, a: np.ndarray, d: np.ndarray, L: fl
     (``d`` a unit vector): the initial straight centreline, whatever its nodes."""
     S = np.clip((points - a) @ d, 0.0, L)
     return float(np.min(np.linalg.norm(points - a - S[:, None] * d, axis=-1)))
+
+
+def _segment_line_distance(a: np.ndarray, d: np.ndarray, L: float, q: np.ndarray,
+                           axis: np.ndarray) -> float:
+    """Least distance of the segment ``a + S d`` (``0 <= S <= L``, ``d`` unit) from the
+    line through ``q`` along the unit ``axis``."""
+    w0 = (a - q) - ((a - q) @ axis) * axis  # components across the axis
+    w1 = d - (d @ axis) * axis
+    ww = float(w1 @ w1)
+    S = 0.0 if ww < 1e-300 else min(max(-float(w0 @ w1) / ww, 0.0), L)
+    return float(np.linalg.norm(w0 + S * w1))
 
 
 def inradius(sc: Scenario) -> float:

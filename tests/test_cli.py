@@ -80,7 +80,9 @@ def test_a_killed_run_keeps_its_finished_outputs(tmp_path):
                          stderr=subprocess.DEVNULL)
     deadline = time.time() + 60
     while time.time() < deadline:
-        if (out / "rod.pvd").exists() and len(list((out / "rod").glob("*.vtp"))) >= 5:
+        # the .pvd is written (atomically) after its .vtp: wait for it to list five
+        if (out / "rod.pvd").exists() and len(
+                ET.parse(out / "rod.pvd").getroot().findall(".//DataSet")) >= 5:
             break
         time.sleep(0.05)
     os.kill(p.pid, signal.SIGKILL)

@@ -574,3 +574,14 @@ def test_a_damaged_run_folder_is_named(tmp_path, damage):
         (out / "metrics.csv").unlink()
     err = pytest.raises(ScenarioError, load_run, out).value
     assert err.key == str(out) and "cannot be read" in err.detail
+
+
+def test_a_pole_through_the_stem_is_refused():
+    """Poles are solid: a pole whose axis passes closer than its radius plus the stem's
+    to the initial stem is refused; one just outside is accepted."""
+    t = base_table()
+    t["obstacle"] = [{"type": "pole", "point": [0.05, 0.0, 0.0], "radius": 0.05}]
+    err = refused(t)
+    assert err.key == "obstacle.0.point" and "overlaps the stem" in err.detail
+    t["obstacle"][0]["point"] = [0.0701, 0.0, 0.0]  # 0.05 + 0.02 = 0.07
+    load_scenario(t)

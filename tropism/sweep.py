@@ -190,12 +190,15 @@ def _client(scheduler: str | None, workers: int):
 
     import dask
 
-    ctx = multiprocessing.get_context("forkserver")
-    ctx.set_forkserver_preload(["tropism.sweep"])
-    with _sigint_ignored():
-        multiprocessing.forkserver.ensure_running()
+    method = dask.config.get("distributed.worker.multiprocessing-method")
+    if "forkserver" in multiprocessing.get_all_start_methods():  # POSIX
+        method = "forkserver"
+        ctx = multiprocessing.get_context("forkserver")
+        ctx.set_forkserver_preload(["tropism.sweep"])
+        with _sigint_ignored():
+            multiprocessing.forkserver.ensure_running()
     # a Ctrl-C while the cluster starts is held until it is up, then stops it quietly
-    with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}), \
+    with dask.config.set({"distributed.worker.multiprocessing-method": method}), \
             _sigint_held() as held:
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
