@@ -108,6 +108,8 @@ def build_section(sc: Scenario):
         keys = dict(_SECTION_KEYS)
         if grav:
             keys["ring"] = f"stimulus.{sc.stimulus.index(grav[0])}.r0"
+        if spec.shape != "mesh":
+            keys["mesh"] = "transport.h"  # the mesh was made from the radius and h
         raise ScenarioError(keys.get(err.key, f"rod.section.{err.key}"), err.detail) from None
 
 

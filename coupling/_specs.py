@@ -51,6 +51,11 @@ __all__ = [
 
 Vec3 = tuple[float, ...]
 
+# Smallest gravitropic source ring, relative to the section: the disk mesher aligns nodes
+# on the ring, and below ~1e-7 a its triangles at the centre degenerate (found by
+# fuzzing); 1e-4 a keeps three orders of magnitude from there.
+_MIN_RING = 1e-4
+
 # Two unit vectors count as orthogonal when |a . b| is below this (input typed by hand
 # to ~8 digits, e.g. cos(pi/3), must pass).
 _ORTHO_TOL = 1e-6
@@ -204,6 +209,13 @@ class Growth:
             raise ScenarioError("rate", "is the uniform law's; set model = 'uniform' or drop it")
 
 
+def _diffusivity(v) -> str | None:
+    """``0`` (no diffusion) or a diffusivity the solvers divide by (Peclet numbers)."""
+    if v == 0:
+        return None
+    return nonnegative(v) or positive(v)
+
+
 def _poisson(v) -> str | None:
     return None if -1.0 < v <= 0.5 else f"must lie in (-1, 0.5], got {v!r}"
 
@@ -241,9 +253,9 @@ class Transport:
     """
 
     model: str = spec_field("closed-form", check=one_of("closed-form", "fem"))
-    D: float = spec_field(0.0, check=nonnegative, doc="auxin diffusivity (fem only)")
-    D_section: float | None = spec_field(None, check=nonnegative)
-    D_axial: float | None = spec_field(None, check=nonnegative)
+    D: float = spec_field(0.0, check=_diffusivity, doc="auxin diffusivity (fem only)")
+    D_section: float | None = spec_field(None, check=_diffusivity)
+    D_axial: float | None = spec_field(None, check=_diffusivity)
     h: float | None = spec_field(None, check=positive, doc="section mesh size")
     n_rho: int = spec_field(13, check=in_range(2, 200, "Chebyshev points converge "
                                                "spectrally; each is a FEM solve"))
@@ -252,7 +264,8 @@ class Transport:
     axial_refine: int = spec_field(2, check=in_range(1, 64, "each multiplies the axial "
                                                           "unknowns"),
                                    doc="axial elements per rod segment")
-    mode_tol: float = spec_field(1e-6, check=positive,
+    mode_tol: float = spec_field(1e-6, check=lambda v: positive(v) or (
+                                     None if v < 1 else f"must be < 1 (a fraction), got {v!r}"),
                                  doc="section modes kept: all but this fraction of the "
                                      "moments of 1, x1, x2")
     fem: tuple[str, ...] = spec_field(_STIMULUS_TYPES, check=lambda v: _known_types(v),
@@ -485,6 +498,11 @@ def check_cross(sc: Scenario) -> None:
             if isinstance(st, Gravitropism) and st.r0 is not None and st.r0 >= a:
                 raise ScenarioError(f"stimulus.{i}.r0", f"must lie inside the section "
                                                         f"(< rod.radius = {a})")
+            if isinstance(st, Gravitropism) and st.r0 is not None and st.r0 < _MIN_RING * a:
+                raise ScenarioError(f"stimulus.{i}.r0", f"must be >= {_MIN_RING:g} rod.radius "
+                                    f"= {_MIN_RING * a:.3g}: a source ring closer to the "
+                                    f"centre cannot be meshed (degenerate triangles), got "
+                                    f"{st.r0!r}")
     R0 = sc.rod.base_frame(0.0)
     r0 = np.asarray(sc.rod.base.position, float)
     for i, ob in enumerate(sc.obstacle):
