@@ -14,6 +14,7 @@ from ._errors import ScenarioError as ScenarioError
 from ._errors import SimulationError as SimulationError
 from ._errors import TropismError as TropismError
 from ._errors import one_line as one_line
+from ._events import ONSET_TOL as ONSET_TOL
 from ._events import ContactEvents as ContactEvents
 from ._growth import GrowthField as GrowthField
 from ._growth import SectionMoments as SectionMoments
@@ -33,7 +34,9 @@ from ._limits import unit as unit
 from ._loop import Observer as Observer
 from ._loop import Simulation as Simulation
 from ._loop import output_times as output_times
+from ._mechanics import EQUILIBRIUM_LOG as EQUILIBRIUM_LOG
 from ._mechanics import StemMechanics as StemMechanics
+from ._mechanics import contact_summary as contact_summary
 from ._result import Frame as Frame
 from ._result import Result as Result
 from ._signals import DelayLine as DelayLine
@@ -63,6 +66,9 @@ from ._specs import inradius as inradius
 from ._specs import resolve as resolve
 from ._specs import section_defaults as section_defaults
 from ._stem import stem_grid as stem_grid
+from ._tables import scenario_table as scenario_table
+from ._tables import scenario_toml as scenario_toml
+from ._tables import to_table as to_table
 
 # The FEM sources import scikit-fem (through tissue): loaded on first use only, so that a
 # closed-form run starts fast.
@@ -84,6 +90,8 @@ __all__ = [
     "MAX_TURN",
     "MIN_POSITIVE",
     "ORTHO_TOL",
+    "EQUILIBRIUM_LOG",
+    "ONSET_TOL",
     "STIMULI",
     "AuxinSource",
     "AxialSource",
@@ -124,6 +132,7 @@ __all__ = [
     "build_section",
     "build_sources",
     "check_cross",
+    "contact_summary",
     "gravity_in_sections",
     "inradius",
     "make_law",
@@ -132,8 +141,11 @@ __all__ = [
     "output_times",
     "pole_limited_curvature",
     "resolve",
+    "scenario_table",
+    "scenario_toml",
     "section_defaults",
     "stem_grid",
     "tip_growth_rate",
     "unit",
+    "to_table",
 ]

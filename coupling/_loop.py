@@ -28,6 +28,7 @@ from ._guard import RunGuard
 from ._laws import Context, tip_growth_rate
 from ._mechanics import StemMechanics
 from ._result import Frame, Result, collect
+from ._signals import BREAKPOINT_SNAP
 from ._specs import Scenario, resolve
 
 __all__ = ["Observer", "Simulation", "output_times"]
@@ -101,7 +102,8 @@ class Simulation:
         self.sources = list(sources or [])
         fem_types = {src.stimulus_type for src in self.sources}
         specs = [st for st in sc.stimulus if st.type not in fem_types]
-        self.contact = ContactEvents(sc, self.S, specs)
+        poles = [self.mechanics.obstacles[i] for i in self.mechanics.poles]
+        self.contact = ContactEvents(sc, self.S, specs, poles)
         self.laws = self.contact.initial_laws(specs)
         self.growth_field = growth_field
         self.xi = sc.growth.autotropism
@@ -139,6 +141,10 @@ class Simulation:
             uh, gbar = self.growth_field.curvature(y["B"])
             uhat = uhat + uh
             gamma = gamma + gbar
+        if self.contact.held_gamma is not None:
+            # below a pole contact the stem holds its length (SI Sec. 8G)
+            gamma = gamma.copy()
+            gamma[self.contact.held] = self.contact.held_gamma
         return uhat, gamma
 
     @property
@@ -149,34 +155,43 @@ class Simulation:
     def gamma(self) -> np.ndarray:
         return self.curvature_and_stretch(self.t, self.state)[1]
 
-    def rates(self, t: float, y: dict, accepted: bool = False) -> dict[str, np.ndarray]:
+    def rates(self, t: float, y: dict, accepted: bool = False,
+              left: bool = False) -> dict[str, np.ndarray]:
         """Time derivative of the state at time ``t`` (SI Eqs. 18, 21-22, 42, 50).
 
         ``accepted``: ``y`` is the accepted state at ``t`` (the first stage of a step), so
         delayed signals record it in their history and contact events are looked for.
+        ``left``: a stage at the end of a step, where rates that switch on at ``t`` (a
+        latency ending) take their value just before ``t``.
         """
         uhat, gamma = self.curvature_and_stretch(t, y)
         u, shape = self.mechanics.configuration(t, uhat, gamma)
-        ctx = Context(t=t, shape=shape, u=u, uhat=uhat, gamma=gamma, accepted=accepted)
+        ctx = Context(t=t, shape=shape, u=u, uhat=uhat, gamma=gamma, accepted=accepted,
+                      left=left)
         if accepted:
             self._accepted = (u, gamma, uhat)  # for the guard's resolution check
             if self.mechanics.loaded:
                 self.mechanics.record(t)
-            self.laws = self.contact.check(ctx, self.laws, self.sources)
+            self.laws = self.contact.check(ctx, self.laws, self.sources, self.mechanics.last)
         du = np.zeros_like(uhat)
         for law in self.laws:
             du += law.rate(ctx)
         d = {"uhat": du}
         if "B" in y:
-            sources = [(src.beta, src.coefficients(ctx), src.A_star) for src in self.sources]
-            d["B"] = self.growth_field.rate(y["B"], sources, self.xi)
+            terms = []
+            for src in self.sources:
+                c = src.coefficients(ctx)
+                # before its latency a source drives no growth
+                on = src.responding(t, left)
+                terms.append((src.beta, c, src.A_star) if on else (0.0, c, 0.0))
+            d["B"] = self.growth_field.rate(y["B"], terms, self.xi)
             if self.xi:
                 # SI Eq. 22: the growth fields relax their own curvature (SI Eq. 21); the
                 # closed-form part takes the rest of - xi u
                 du[:, :2] -= self.xi * (u[:, :2] - (uhat[:, :2] - y["uhat"][:, :2]))
         elif self.xi:
             du[:, :2] -= self.xi * u[:, :2]
-        if self.contact.khat is not None:
+        if self.contact.khat is not None or self.contact.events:
             for v in d.values():
                 v[self.contact.frozen] = 0.0
         if self.tip_growth:
@@ -201,19 +216,24 @@ class Simulation:
                 self.state["uhat"][hit, :2] += excess
             frozen |= hit
 
-    def step(self, dt: float) -> None:
-        """Advance the state by ``dt`` (Heun or forward Euler, ``time.scheme``)."""
+    def step(self, dt: float) -> float:
+        """Advance the state by ``dt`` (Heun or forward Euler, ``time.scheme``), or by less
+        when the first stage predicts a pole contact within the step (the step then lands
+        on it); return the step taken."""
         t, y = self.t, self.state
+        k1 = self.rates(t, y, accepted=True)
+        onset = self.contact.onset
+        if onset is not None and t + BREAKPOINT_SNAP * self.sc.time.dt < onset < t + dt:
+            dt = onset - t
         for src in self.sources:
             src.advance(t, dt)
-        k1 = self.rates(t, y, accepted=True)
         u0, gamma0, uhat0 = self._accepted
         if self.sc.time.scheme == "euler":
             new = {key: y[key] + dt * k1[key] for key in y}
         else:
             y1 = {key: y[key] + dt * k1[key] for key in y}
             self.guard.state(t + dt, y1, "predicted state")
-            k2 = self.rates(t + dt, y1)
+            k2 = self.rates(t + dt, y1, left=True)
             new = {key: y[key] + 0.5 * dt * (k1[key] + k2[key]) for key in y}
         self.guard.state(t + dt, new)
         if self.tip_growth and np.any(new["gamma"] <= 0):
@@ -224,6 +244,45 @@ class Simulation:
             src.accept()
         self.t, self.state = t + dt, new
         self._project()
+        return dt
+
+    def breakpoints(self) -> list[float]:
+        """Times after now where a rate switches on (a latency ending, a predicted pole
+        contact), sorted: the loop lands a step on each, so that the time scheme keeps its
+        order across the jump.
+        (The kinks such a jump leaves at later multiples of the latency in a delayed
+        response cost a second-order scheme nothing.)"""
+        starts = [law.lag.start for law in self.laws if getattr(law, "lag", None)]
+        starts += [src.lag.start for src in self.sources if getattr(src, "lag", None)]
+        onset = self.contact.onset  # a pole contact predicted (ContactEvents)
+        if onset is not None and onset > self.t + BREAKPOINT_SNAP * self.sc.time.dt:
+            starts.append(onset)
+        return sorted(t for t in starts if t > self.t and math.isfinite(t))
+
+    def advance_to(self, target: float, observers: Sequence[Observer] = ()) -> None:
+        """Step to ``target`` in equal steps no longer than ``time.dt``; a step holding a
+        breakpoint (:meth:`breakpoints`: a latency ending, a predicted pole contact) is
+        split there, the step grid otherwise kept, so that a run depends continuously on
+        where its breakpoints fall (a latency being fitted, say)."""
+        dt = self.sc.time.dt
+        snap = BREAKPOINT_SNAP * dt
+        n_sub = max(1, math.ceil((target - self.t) / dt - 1e-9))
+        h = (target - self.t) / n_sub
+        for _ in range(n_sub):
+            t_next = self.t + h  # the grid point this step ends on
+            split = False
+            while True:
+                bp = next((b for b in self.breakpoints() if b < t_next - snap), None)
+                size = h if not (split or bp is not None) else (
+                    (t_next if bp is None else bp) - self.t)
+                taken = self.step(size)
+                _notify(observers, "step", self)
+                if bp is None and taken == size:
+                    break
+                split = True  # landed on a breakpoint, or an event cut the step
+                if self.t >= t_next - snap:
+                    break
+        self.t = float(target)
 
     # -- observation --------------------------------------------------------------------
 
@@ -276,13 +335,7 @@ class Simulation:
         frames.append(frame)
         _notify(observers, "output", self, frame)
         for t_next in times[1:]:
-            # equal sub-steps no longer than time.dt that land on the output time
-            n_sub = max(1, math.ceil((t_next - self.t) / sc.time.dt - 1e-9))
-            h = (t_next - self.t) / n_sub
-            for _ in range(n_sub):
-                self.step(h)
-                _notify(observers, "step", self)
-            self.t = float(t_next)
+            self.advance_to(float(t_next), observers)
             frame = self.observe()
             self.guard.frame(frame)  # before any observer writes it
             frames.append(frame)

@@ -258,6 +258,24 @@ def test_directions_are_normalised_whatever_their_norm(overrides):
                                                                         atol=1e-14)
 
 
+@pytest.mark.parametrize("axis", [[0.0, 0.0, 1e-300], [0.0, 0.0, 1e300]])
+def test_a_pole_axis_is_a_direction_whatever_its_norm(axis):
+    """A pole's axis is normalised like every direction (found by fuzzing: 1e-300 was an
+    internal error): the run is that of the unit axis, to an ulp per entry."""
+    from tropism import simulate
+
+    def run(ax):
+        return simulate(load_scenario("pole-dance", {"time.end": 0.1, "rod.nodes": 21,
+                                                     "obstacle.0.axis": ax}), progress=False)
+
+    a, b = run(axis), run([0.0, 0.0, 1.0])
+    assert np.allclose(a.r, b.r, rtol=0, atol=1e-14)
+
+
+def test_a_zero_pole_axis_is_refused_naming_it():
+    assert refused("pole-dance", {"obstacle.0.axis": [0.0, 0.0, 0.0]}).key == "obstacle.0.axis"
+
+
 def test_a_far_light_runs_to_finite_outputs():
     from tropism import simulate
 

@@ -8,18 +8,14 @@ import pytest
 from skfem import Functional
 
 from tissue import TissueError, disk, ellipse, from_mesh, from_triangles
-
-from .analytical_tissue import disk_geometry, ellipse_geometry, inscribed_polygon_area
+from tropism.analytical import fitted_order
+from tropism.analytical.tissue import disk_geometry, ellipse_geometry, inscribed_polygon_area
 
 # Sums of O(n) terms of size O(1): exact in exact arithmetic, so only round-off remains.
 ROUND_OFF = 1e-13
 # Fitted orders on four meshes (h halved each time): |rate - expected| < 0.2 (house rule).
 RATE_TOL = 0.2
 HS = np.array([0.2, 0.1, 0.05, 0.025])
-
-
-def fitted_rate(h, err):
-    return np.polyfit(np.log(h), np.log(err), 1)[0]
 
 
 @pytest.mark.parametrize("make, exact", [
@@ -37,7 +33,7 @@ def test_area_and_second_moments_converge_at_second_order(make, exact):
         for k in exact:
             errs[k].append(abs(getattr(s, k) - exact[k]) / exact[k])
     for k, e in errs.items():
-        rate = fitted_rate(HS, e)
+        rate = fitted_order(HS, e)
         assert abs(rate - 2.0) < RATE_TOL, (k, rate, e)
         assert e[-1] < 1e-3  # and the constant is that of the inscribed polygon, not worse
 
@@ -189,3 +185,16 @@ def test_from_mesh_errors(tmp_path):
                               [("triangle", [[0, 1, 2]])])
     with pytest.raises(TissueError, match="planar"):
         from_mesh(path)
+
+
+def test_vectorised_zipper_makes_the_loops_triangles_in_the_same_order(rng):
+    """``tissue._meshing._zipper`` (a merge by ``searchsorted``) against the reference loop
+    on random closed layers, ties included (shared angles, inner first)."""
+    from tissue._meshing import _zipper, _zipper_loop
+
+    for na, nb in ((8, 8), (8, 12), (40, 44), (13, 7)):
+        ta = np.sort(rng.uniform(0, 2 * np.pi, na))
+        tb = np.sort(np.concatenate([rng.uniform(0, 2 * np.pi, nb - 2), ta[[1, 3]]]))
+        ta[0] = tb[0] = 0.0
+        ia, ib = np.arange(na), na + np.arange(nb)
+        assert np.array_equal(_zipper(ia, ta, ib, tb), _zipper_loop(ia, ta, ib, tb))

@@ -117,4 +117,21 @@ def test_ctrl_c_stops_the_sweep_with_one_line(tmp_path, when):
     os.killpg(p.pid, signal.SIGINT)
     rest = p.stderr.read()
     assert p.wait(timeout=120) == 130
-    assert rest.splitlines() == ["tropism: interrupted (finished output times are kept)"], rest
+    # the sweep's own progress lines (its dashboard, finished points) may come first
+    said = [ln for ln in rest.splitlines() if not ln.startswith(("sweep: ", "  ["))]
+    assert said == ["tropism: interrupted (finished output times are kept)"], rest
+
+
+def test_local_cluster_serves_a_dashboard_on_a_free_port():
+    """With bokeh installed the sweep's LocalCluster has a dashboard, and its address is
+    what the sweep prints when it starts."""
+    pytest.importorskip("bokeh")
+    from tropism.sweep import _client, dashboard_address
+
+    client, cluster = _client(None, 1)
+    try:
+        link = dashboard_address(client)
+        assert link is not None and link.startswith("http://") and ":8787/" not in link
+    finally:
+        client.close()
+        cluster.close()

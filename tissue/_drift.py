@@ -65,25 +65,25 @@ extrapolated field, which grows like ``1/D_res``: use ``wall_flux`` (finite) ins
 from __future__ import annotations
 
 import math
+import numbers
 from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from skfem import BilinearForm, asm
-from skfem.helpers import dot, grad
 
-from ._errors import TissueError
+from ._assembly import assemble_drift
+from ._errors import TissueError, as_number
+from ._meshing import _LAYER_FACTOR, _PECLET_WALL, wall_layer
+from ._quadratic import quadratic_space
 from ._section import Section
 
-__all__ = ["DriftParams", "DriftSolution", "DriftOperator", "solve_drift"]
+__all__ = ["DriftParams", "DriftSolution", "DriftOperator", "solve_drift", "wall_layer"]  # noqa: F822
 
-# Smallest resolved diffusivity: wall layer D/k at least twice the first layer thickness
-# (normal mesh Peclet k t_w/(2D) <= 1/4) and tangential mesh Peclet k h_w/D <= 40: with
-# these, plain Galerkin matched the D -> 0+ characteristic limit to ~1e-4 (relative).
-_LAYER_FACTOR = 2.0
-_PECLET_WALL = 40.0
+# The operator's smallest eigenvalue is ~Q, its largest ~D/h^2 + k/h: below this ratio of Q
+# to the transport rate the factorisation has no correct digit left.
+_MIN_TURNOVER = 1e-13
 
 
 @dataclass(frozen=True)
@@ -114,8 +114,9 @@ class DriftParams:
     def __post_init__(self):
         for key in ("k", "Q", "r0", "C_in", "C_out", "D"):
             v = getattr(self, key)
-            if not isinstance(v, (int, float)) or not math.isfinite(v):
+            if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(v):
                 raise TissueError(key, f"must be a finite number, got {v!r}")
+            object.__setattr__(self, key, float(v))
         if self.k < 0:
             raise TissueError("k", f"must be >= 0, got {self.k}")
         if self.Q <= 0:
@@ -134,7 +135,8 @@ class DriftSolution:
     Attributes
     ----------
     A
-        Nodal auxin, ``(n_dofs,)``.
+        Auxin at the degrees of freedom, ``(n_dofs,)`` (P1: the section's nodes; P2: the
+        vertices, then the edge midpoints, see :attr:`DriftOperator.order`).
     M0, M1, M2
         ``int A``, ``int x1 A``, ``int x2 A`` (SI Eq. 24).
     boundary
@@ -168,9 +170,15 @@ class DriftSolution:
 
 
 def _as_f(f) -> np.ndarray:
-    f = np.asarray(f, dtype=float).reshape(-1)
+    try:
+        f = np.asarray(f, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise TissueError("f", f"must be two finite numbers, got {f!r}") from None
     if f.shape != (2,) or not np.all(np.isfinite(f)):
         raise TissueError("f", f"must be two finite numbers, got {f.tolist()}")
+    if math.hypot(f[0], f[1]) > 1.0 + 1e-12:
+        raise TissueError("f", f"|f| must be <= 1 (f = (g.d1, g.d2) of a unit g), got "
+                               f"{math.hypot(f[0], f[1]):.6g}")
     return f
 
 
@@ -189,42 +197,140 @@ class DriftOperator:
         The drift parameters.
     cache
         How many LU factorizations to keep (least recently used dropped).
+    order
+        1: P1 on the section's polygon (its nodes are the dofs); 2: P2, isoparametric and
+        curved along the layers of disks and ellipses (:mod:`tissue._quadratic`; the dofs
+        are the vertices, then the edge midpoints), straight P2 on other meshes and when
+        the ring ``r0`` is not the section's ring of facets (then the wall is the polygon
+        again: build the section with ``ring=r0``). The moment identities hold to
+        round-off for both orders.
+
+    Attributes
+    ----------
+    w
+        Moment vectors ``(3, n_dofs)``: ``(M0, M1, M2) = w @ A`` (SI Eq. 24).
+    wall
+        Wall vectors ``(2, n_dofs)``: ``oint A n ds = wall @ A``.
+    x
+        Coordinates of the degrees of freedom, ``(2, n_dofs)``.
+    basis
+        The scikit-fem basis of the space (P1, or P2 curved or straight).
+    D_res
+        Smallest diffusivity the mesh resolves (module notes); below it ``A`` is
+        extrapolated in ``D``.
     """
 
-    def __init__(self, section: Section, params: DriftParams, *, cache: int = 8):
+    def __init__(self, section: Section, params: DriftParams, *, cache: int = 8,
+                 order: int = 1):
+        if order not in (1, 2):
+            raise TissueError("order", f"must be 1 (P1) or 2 (P2), got {order!r}")
         self.section = section
         self.params = params
-        b = section.basis
-        self.L = asm(BilinearForm(lambda u, v, w: dot(grad(u), grad(v))), b).tocsc()
-        self.M = asm(BilinearForm(lambda u, v, w: u * v), b).tocsc()
-        self.B1 = asm(BilinearForm(lambda u, v, w: -u * grad(v)[0]), b).tocsc()
-        self.B2 = asm(BilinearForm(lambda u, v, w: -u * grad(v)[1]), b).tocsc()
+        self.order = int(order)
         if params.r0 >= section.inradius and not (
                 section.ring is not None and math.isclose(params.r0, section.ring,
                                                           rel_tol=1e-12)):
             raise TissueError("r0", f"the ring r0 = {params.r0} is not inside the section "
                                     f"(distance from the centroid to the wall "
                                     f"{section.inradius:.6g})")
-        self.ring = section.ring_load(params.r0)
-        self.sink = section.point_load((0.0, 0.0))
-        self.load = params.C_in * self.ring - params.C_out * self.sink
+        if order == 1:
+            space = section
+            x = np.stack([section.x1, section.x2])
+            wall = np.stack([section.wall_n1, section.wall_n2])
+        else:
+            space = section.quadratic
+            aligned = section.ring is not None and math.isclose(params.r0, section.ring,
+                                                                rel_tol=1e-12)
+            if space.curved and not aligned:  # a ring cutting curved elements: straight P2
+                space = quadratic_space(section, curved=False)
+            x = np.stack([space.x1, space.x2])
+        self._pattern, self._data = assemble_drift(space.basis)
+        if order == 1:
+            self.w = np.stack([section.w0, section.w1, section.w2])
+        else:
+            # w_k = M (1, x1, x2): the mass matrix's own quadrature, so int A = w0 @ A;
+            # wall_m = L x_m = int d_m phi_j = oint phi_j n_m ds (grad x_m = e_m exactly in
+            # the isoparametric space; the integrand times the Jacobian has degree 2)
+            M, L = self.M, self.L
+            self.w = np.stack([M @ np.ones(x.shape[1]), M @ x[0], M @ x[1]])
+            wall = np.stack([L @ x[0], L @ x[1]])
+        self.wall = wall
+        self.x = x
+        self.basis = space.basis
+        self.ring = space.ring_load(params.r0)
+        self.sink = space.point_load((0.0, 0.0))
+        with np.errstate(over="ignore", invalid="ignore"):
+            self.load = params.C_in * self.ring - params.C_out * self.sink
+        if not np.all(np.isfinite(self.load)):
+            raise TissueError("C_in", f"the source load overflows (C_in = {params.C_in:g}, "
+                                      f"C_out = {params.C_out:g})")
         t_w, h_w = _wall_scales(section)
         self.D_res = params.k * max(_LAYER_FACTOR * t_w, h_w / _PECLET_WALL)
         self._cache: OrderedDict = OrderedDict()
         self._cache_size = cache
+        a = section.inradius
+        rate = params.D / a**2 + params.k / a
+        if params.Q < _MIN_TURNOVER * rate:
+            raise TissueError("Q", f"Q = {params.Q:g} is below {_MIN_TURNOVER:g} of the "
+                                   f"transport rate D/a^2 + k/a = {rate:g} (a = {a:g}): the "
+                                   "steady state, M0 = (C_in - C_out)/Q, is singular in double "
+                                   "precision")
+
+    @property
+    def n_dofs(self) -> int:
+        """Number of degrees of freedom of the chosen space."""
+        return int(self.w.shape[1])
+
+    # -- matrices on one sparsity pattern ---------------------------------------------
+    def _csc(self, data: np.ndarray) -> sp.csc_matrix:
+        indices, indptr, n = self._pattern
+        return sp.csc_matrix((data, indices, indptr), shape=(n, n))
+
+    @property
+    def L(self) -> sp.csc_matrix:
+        """Stiffness ``(grad phi_j, grad phi_i)``, ``(n_dofs, n_dofs)``."""
+        return self._csc(self._data[0])
+
+    @property
+    def M(self) -> sp.csc_matrix:
+        """Mass ``(phi_j, phi_i)``, ``(n_dofs, n_dofs)``."""
+        return self._csc(self._data[1])
+
+    @property
+    def B1(self) -> sp.csc_matrix:
+        """Drift along ``x1``, ``-(phi_j, d_1 phi_i)``, ``(n_dofs, n_dofs)``."""
+        return self._csc(self._data[2])
+
+    @property
+    def B2(self) -> sp.csc_matrix:
+        """Drift along ``x2``, ``-(phi_j, d_2 phi_i)``, ``(n_dofs, n_dofs)``."""
+        return self._csc(self._data[3])
 
     # -- linear algebra -------------------------------------------------------------
     def matrix(self, f, D: float) -> sp.csc_matrix:
-        """``K(f, D)``, ``(n_dofs, n_dofs)``."""
+        """``K(f, D)``, ``(n_dofs, n_dofs)``: a linear combination of the four data arrays
+        on their shared pattern (no sparse additions)."""
         f = _as_f(f)
         p = self.params
-        return (D * self.L + p.Q * self.M + p.k * (f[0] * self.B1 + f[1] * self.B2)).tocsc()
+        dL, dM, d1, d2 = self._data
+        with np.errstate(over="ignore", invalid="ignore"):
+            data = D * dL + p.Q * dM + p.k * (f[0] * d1 + f[1] * d2)
+        if not np.all(np.isfinite(data)):
+            key = max(("k", p.k), ("Q", p.Q), ("D", D), key=lambda kv: abs(kv[1]))[0]
+            raise TissueError(key, f"the drift operator overflows (k = {p.k:g}, Q = {p.Q:g}, "
+                                   f"D = {D:g})")
+        return self._csc(data)
 
     def _lu(self, f: np.ndarray, D: float):
         key = (float(f[0]), float(f[1]), float(D))
         lu = self._cache.pop(key, None)
         if lu is None:
-            lu = spla.splu(self.matrix(f, D))
+            try:
+                lu = spla.splu(self.matrix(f, D))
+            except RuntimeError as err:  # SuperLU: "Factor is exactly singular"
+                raise TissueError("Q", f"the drift operator is singular ({err}): Q = "
+                                       f"{self.params.Q:g}, D = {D:g}, k = "
+                                       f"{self.params.k:g}") from None
         self._cache[key] = lu
         while len(self._cache) > self._cache_size:
             self._cache.popitem(last=False)
@@ -242,24 +348,46 @@ class DriftOperator:
     def field(self, f, load: np.ndarray | None = None, D: float | None = None) -> np.ndarray:
         """Nodal solution ``(n_dofs,)`` for direction ``f`` (and optional other load)."""
         f = _as_f(f)
-        rhs = self.load if load is None else np.asarray(load, dtype=float)
+        if load is None:
+            rhs = self.load
+        else:
+            try:
+                rhs = np.asarray(load, dtype=float)
+            except (TypeError, ValueError):
+                raise TissueError("load", f"must be a vector of numbers, got {load!r}") from None
+            if rhs.shape != (self.n_dofs,) or not np.all(np.isfinite(rhs)):
+                raise TissueError("load", f"need a finite load vector ({self.n_dofs},), got "
+                                          f"shape {rhs.shape}")
+        if D is not None:
+            D = as_number("D", D, minimum=0.0)
         Ds, ws = self.diffusivities(D)
-        return sum(w * self._lu(f, d).solve(rhs) for d, w in zip(Ds, ws, strict=True))
+        with np.errstate(over="ignore", invalid="ignore"):
+            A = sum(w * self._lu(f, d).solve(rhs) for d, w in zip(Ds, ws, strict=True))
+        _check_finite(A, self.params)
+        return A
 
     def solve(self, f) -> DriftSolution:
         """The steady solution and its moments for direction ``f`` ``(2,)``."""
         f = _as_f(f)
-        s = self.section
         Ds, ws = self.diffusivities()
-        A = np.zeros(s.n_dofs)
+        A = np.zeros(self.n_dofs)
         wf = np.zeros(2)
-        for d, w in zip(Ds, ws, strict=True):
-            Ad = self._lu(f, d).solve(self.load)
-            A += w * Ad
-            wf += w * d * np.array([s.wall_n1 @ Ad, s.wall_n2 @ Ad])
-        return DriftSolution(A=A, M0=float(s.w0 @ A), M1=float(s.w1 @ A), M2=float(s.w2 @ A),
-                             boundary=np.array([s.wall_n1 @ A, s.wall_n2 @ A]),
-                             wall_flux=wf, f=f, D_solved=Ds)
+        with np.errstate(over="ignore", invalid="ignore"):  # refused below, by key
+            for d, w in zip(Ds, ws, strict=True):
+                Ad = self._lu(f, d).solve(self.load)
+                A += w * Ad
+                wf += w * d * (self.wall @ Ad)
+            m = self.w @ A
+            boundary = self.wall @ A
+        _check_finite(np.concatenate([A, wf, m, boundary]), self.params)
+        return DriftSolution(A=A, M0=float(m[0]), M1=float(m[1]), M2=float(m[2]),
+                             boundary=boundary, wall_flux=wf, f=f, D_solved=Ds)
+
+
+def _check_finite(A: np.ndarray, p: DriftParams) -> None:
+    if not np.all(np.isfinite(A)):
+        raise TissueError("Q", f"the drift solution overflows (C_in = {p.C_in:g}, C_out = "
+                               f"{p.C_out:g}, Q = {p.Q:g}: M0 = (C_in - C_out)/Q)")
 
 
 def _wall_scales(section: Section) -> tuple[float, float]:
@@ -278,7 +406,7 @@ def _wall_scales(section: Section) -> tuple[float, float]:
     return float((2 * area / ell).max()), float(ell.max())
 
 
-def solve_drift(section: Section, params: DriftParams, f) -> DriftSolution:
+def solve_drift(section: Section, params: DriftParams, f, *, order: int = 1) -> DriftSolution:
     """Solve SI Eq. 27 with diffusion and no-flux wall on ``section`` for direction ``f``.
 
     Parameters
@@ -289,6 +417,9 @@ def solve_drift(section: Section, params: DriftParams, f) -> DriftSolution:
         ``k, Q, r0, C_in, C_out, D``.
     f
         ``(f1, f2) = (g.d1, g.d2)``, ``(2,)``.
+    order
+        1 (P1) or 2 (P2, curved on disks and ellipses: at equal accuracy of the moments a
+        much coarser mesh, see ``benchmarks/bench_section_ngsolve.py``).
 
     Returns
     -------
@@ -300,4 +431,4 @@ def solve_drift(section: Section, params: DriftParams, f) -> DriftSolution:
     For many directions on one section use :class:`DriftOperator` (assembled once) or
     :class:`tissue.DriftResponse` (interpolated in ``f``).
     """
-    return DriftOperator(section, params).solve(f)
+    return DriftOperator(section, params, order=order).solve(f)

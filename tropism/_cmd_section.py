@@ -30,11 +30,26 @@ _OPTION = {"radius": "--radius", "a": "--a", "b": "--b", "h": "--h", "ring": "--
 
 def register(subparsers) -> None:
     """Add the ``section`` subcommand to the ``tropism`` parser's subparsers."""
+    import argparse
+
     p = subparsers.add_parser(
         "section", help="solve one steady cross-section drift problem (SI Eq. 27) and "
-                        "print its moments")
+                        "print its moments",
+        description="Solve SI Eq. 27 on one cross-section, div(-D grad A + k A f) = -Q A + "
+                    "C_in delta(r - r0) - C_out delta(x), no-flux wall, and print its "
+                    "moments M0 = int A, M1 = int x1 A, M2 = int x2 A (closed form at D = 0: "
+                    "M_i = k f_i (C_in - C_out)/Q^2).",
+        epilog="examples:\n"
+               "  tropism section --shape disk --radius 1 --k 0.1 --f 0 1 --D 0 --Q 1 "
+               "--r0 0.5 --c-in 1 --c-out 0.5 --json\n"
+               "  tropism section --shape ellipse --a 1 --b 0.5 --k 1 --f 1 0 --D 0.01 --Q 40 "
+               "--r0 0.25 --c-in 1 --c-out 0.5\n"
+               "  tropism section --mesh section.msh --k 1 --f 0 1 --Q 40 --r0 0.01 --c-in 1 "
+               "--c-out 0.5 --json",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
     g = p.add_argument_group("section")
-    g.add_argument("--shape", choices=("disk", "ellipse"), default="disk")
+    g.add_argument("--shape", choices=("disk", "ellipse"), default="disk",
+                   help="section shape (default disk)")
     g.add_argument("--radius", type=float, help="disk radius a")
     g.add_argument("--a", type=float, help="ellipse semi-axis along d1")
     g.add_argument("--b", type=float, help="ellipse semi-axis along d2")
@@ -49,6 +64,9 @@ def register(subparsers) -> None:
     t.add_argument("--r0", type=float, required=True, help="radius of the ring source")
     t.add_argument("--c-in", type=float, required=True, help="ring source total per section")
     t.add_argument("--c-out", type=float, required=True, help="central sink total per section")
+    g.add_argument("--order", type=int, choices=(1, 2), default=1,
+                   help="finite elements: 1 (P1) or 2 (P2, curved; at equal accuracy of the "
+                        "moments far fewer dofs)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=_cmd_section)
 
@@ -67,12 +85,16 @@ def _section(args, wall_layer_for):
     if args.shape == "disk":
         if args.radius is None:
             raise ScenarioError("--radius", "required for --shape disk")
-        size = args.radius
+        sizes = (("--radius", args.radius),)
     else:
-        for opt, v in (("--a", args.a), ("--b", args.b)):
+        sizes = (("--a", args.a), ("--b", args.b))
+        for opt, v in sizes:
             if v is None:
                 raise ScenarioError(opt, "required for --shape ellipse")
-        size = min(args.a, args.b)
+    for opt, v in sizes:  # before the default h is derived from them
+        if not v > 0:
+            raise ScenarioError(opt, f"must be > 0, got {v}")
+    size = min(v for _, v in sizes)
     h = args.h if args.h is not None else size / 20.0
     wl = wall_layer_for(h)
     if args.shape == "disk":
@@ -98,12 +120,10 @@ def _cmd_section(args) -> int:
 
         def wall_layer_for(h):
             # first layer thinner than half the wall layer D/k (or than what D_res needs)
-            if params.k == 0.0:
-                return None
-            return min(h, max(params.D, params.k * h / 40.0) / (2.0 * params.k))
+            return tissue.wall_layer(params.D, params.k, h)
 
         section = _section(args, wall_layer_for)
-        sol = tissue.solve_drift(section, params, args.f)
+        sol = tissue.solve_drift(section, params, args.f, order=args.order)
     except tissue.TissueError as err:
         raise ScenarioError(_OPTION.get(err.key, err.key), err.detail) from err
     out = {"M0": sol.M0, "M1": sol.M1, "M2": sol.M2,

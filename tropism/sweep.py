@@ -43,7 +43,38 @@ from ._scenario_io import load_scenario, read_text_file, tomllib
 from ._schema import show, toml_key
 from ._vtk import atomic_write_text
 
-__all__ = ["Sweep", "load_sweep", "run_sweep", "run_point"]
+__all__ = ["EXAMPLE", "Sweep", "load_sweep", "run_sweep", "run_point"]
+
+EXAMPLE = """\
+# A sweep: one scenario run at every point of a grid of overrides (tropism sweep FILE).
+# Keys are the dotted keys of --set (tropism show SCENARIO --resolved lists them all).
+
+# the scenario: a preset name or a path to a .toml file (relative to this file)
+scenario = "fig5-Q1-C2.5"
+# the sweep folder (default: runs/<this file's name without .toml>)
+output = "runs/light-sweep"
+
+# overrides applied to every point
+[set]
+"time.end" = 5.0
+"rod.nodes" = 51
+
+# the points: the Cartesian product of these lists (here 3 x 2 = 6 runs) ...
+[grid]
+"stimulus.0.C" = [0.5, 1.0, 2.5]
+"stimulus.0.Q" = [1.0, 5.0]
+
+# ... or, instead of [grid], an explicit list of points, one table each:
+# [[points]]
+# "stimulus.0.C" = 0.5
+# [[points]]
+# "stimulus.0.C" = 2.5
+# "transport.model" = "fem"
+
+# Outputs: OUT/points/pNNNN/ (a run folder and status.json per point) and OUT/table.csv
+# (one row per point and output time: point, status, the overrides, t, tip, metrics).
+# Running the sweep again skips the points already done.
+"""
 
 # most points a sweep may have: each is a run folder, validated up front
 _MAX_POINTS = 100_000
@@ -188,6 +219,13 @@ def _client(scheduler: str | None, workers: int):
     # "port 8787 in use" warning).
     import multiprocessing.forkserver
 
+    try:  # the dashboard needs bokeh: on a free local port when it is there, else none
+        import bokeh  # noqa: F401
+
+        dashboard = "127.0.0.1:0"
+    except ImportError:
+        dashboard = None
+
     import dask
 
     method = dask.config.get("distributed.worker.multiprocessing-method")
@@ -201,7 +239,7 @@ def _client(scheduler: str | None, workers: int):
     with dask.config.set({"distributed.worker.multiprocessing-method": method}), \
             _sigint_held() as held:
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
+                               dashboard_address=dashboard, silence_logs=logging.ERROR)
         client = Client(cluster)
     if held:
         _close_quietly(client, cluster, {})
@@ -263,6 +301,18 @@ def _close_quietly(client, cluster, futures) -> None:
             lg.setLevel(level)
 
 
+def dashboard_address(client) -> str | None:
+    """The Dask dashboard's address of ``client``'s scheduler, or ``None`` without one."""
+    services = client.scheduler_info().get("services", {})
+    if "dashboard" not in services:
+        return None
+    try:
+        import bokeh  # noqa: F401  (the scheduler serves no dashboard pages without it)
+    except ImportError:
+        return None
+    return client.dashboard_link
+
+
 def run_sweep(sweep: Sweep, scheduler: str | None = None, workers: int = 2,
               progress: bool = True) -> Path:
     """Run every unfinished point on Dask and write ``OUT/table.csv``; return its path."""
@@ -284,6 +334,10 @@ def run_sweep(sweep: Sweep, scheduler: str | None = None, workers: int = 2,
         client, cluster = _client(scheduler, workers)
         futures = {}
         interrupted = False
+        if progress:
+            link = dashboard_address(client)
+            print(f"sweep: Dask dashboard at {link}" if link else
+                  "sweep: no Dask dashboard (pip install bokeh for one)", file=sys.stderr)
         try:
             futures = {client.submit(run_point, sweep.scenario,
                                      {**sweep.common, **sweep.points[i]}, str(folders[i]),
