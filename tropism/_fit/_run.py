@@ -129,7 +129,11 @@ def _client(scheduler: str | None, workers: int):
 
 
 def _bar(enabled: bool | None, unit: str, total: int | None, desc: str):
-    from tqdm.auto import tqdm
+    with warnings.catch_warnings():
+        # in Jupyter without ipywidgets tqdm.auto falls back to the text bar, which
+        # works there, and warns about it (as tropism._progress)
+        warnings.simplefilter("ignore", category=Warning)
+        from tqdm.auto import tqdm
 
     on = sys.stderr.isatty() if enabled is None else bool(enabled)
     return tqdm(total=total, unit=unit, desc=desc, disable=not on, dynamic_ncols=True,
