@@ -1,0 +1,60 @@
+"""The movie encoders of :mod:`tropism.render`: a GIF written frame by frame on one
+palette (only the rectangle that changed), or an MP4 streamed to ffmpeg (imageio-ffmpeg).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from coupling import ScenarioError
+
+
+def _write_gif(path: Path, images, fps: int, sample: np.ndarray) -> None:
+    """Write the frames to a looping GIF as they come.
+
+    Every frame is mapped onto one palette (255 colours of ``sample``, a few frames
+    stacked: an adaptive palette per frame costs ~60 ms a frame, the mapping ~4 ms) and
+    only the rectangle that changed since the previous frame is written (Pillow's
+    ``GifImagePlugin.getheader`` / ``getdata``), so memory stays at two frames.
+    """
+    from PIL import GifImagePlugin, Image
+
+    palette = Image.fromarray(sample).quantize(255, method=Image.Quantize.FASTOCTREE)
+    ms = int(round(1000 / fps))
+    prev = None
+    with open(path, "wb") as fh:
+        for a in images:
+            im = Image.fromarray(a).quantize(palette=palette, dither=Image.Dither.NONE)
+            idx = np.asarray(im)
+            if prev is None:
+                head, _ = GifImagePlugin.getheader(im, None, {"loop": 0, "duration": ms,
+                                                              "optimize": False})
+                fh.write(b"".join(head))
+                box = (0, 0, idx.shape[1], idx.shape[0])
+            else:
+                rows = np.flatnonzero((idx != prev).any(axis=1))
+                cols = np.flatnonzero((idx != prev).any(axis=0))
+                if rows.size == 0:  # unchanged: one pixel, so the frame still counts
+                    rows = cols = np.array([0])
+                box = (int(cols[0]), int(rows[0]), int(cols[-1]) + 1, int(rows[-1]) + 1)
+            part = im.crop(box) if box != (0, 0, idx.shape[1], idx.shape[0]) else im
+            part.putpalette(palette.getpalette())
+            fh.write(b"".join(GifImagePlugin.getdata(part, offset=box[:2], duration=ms)))
+            prev = idx
+        fh.write(b";")
+
+
+def _write_mp4(path: Path, images, fps: int) -> None:
+    try:
+        import imageio.v2 as imageio
+
+        writer = imageio.get_writer(str(path), fps=fps, codec="libx264", macro_block_size=8)
+    except Exception as err:  # imageio-ffmpeg missing
+        raise ScenarioError("movie", "MP4 needs imageio-ffmpeg; write a .gif instead") from err
+    try:
+        for a in images:
+            writer.append_data(a)
+    finally:
+        writer.close()
