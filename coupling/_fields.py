@@ -1,22 +1,27 @@
 """Declaring the fields of the model's spec dataclasses: default, check, length, doc.
 
-Each field of a spec (:mod:`coupling._specs`) declares its type in the annotation and, in
-its metadata, an optional check (``positive``, ``at_least(3)``, ``one_of(...)``), a fixed
-length for vectors and a one-line doc. The application reads these declarations to
+Each field of a spec (:mod:`coupling._specs`, :mod:`coupling._stimulus_specs`) declares its
+type in the annotation and, in its metadata, an optional check (``positive``,
+``at_least(3)``, ``one_of(...)``), a fixed length for vectors (``Vec3``) and a one-line
+doc. The application reads these declarations to
 validate scenario files (``tropism._schema``); the model only declares them.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable
 from typing import Any
 
 from ._limits import MIN_POSITIVE
 
-__all__ = ["spec_field", "positive", "nonnegative", "at_least", "in_range", "one_of", "Check"]
+__all__ = [
+    "spec_field", "positive", "nonnegative", "at_least", "in_range", "one_of", "Check", "Vec3"
+]
 
 Check = Callable[[Any], "str | None"]
+Vec3 = tuple[float, ...]
 
 
 def spec_field(default: Any = dataclasses.MISSING, *, check: Check | None = None,
@@ -53,6 +58,10 @@ def positive(v) -> str | None:
 
 def nonnegative(v) -> str | None:
     return None if v >= 0 else f"must be >= 0, got {v!r}"
+
+
+def _nonzero3(v) -> str | None:
+    return None if math.hypot(*v) > 0 else "must be a nonzero vector"
 
 
 def at_least(lo) -> Check:

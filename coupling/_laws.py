@@ -27,14 +27,8 @@ from ._signals import (
     source_arclength,
     touch_amplitude,
 )
-from ._specs import (
-    Gravitropism,
-    Growth,
-    Nutation,
-    Phototropism,
-    Scenario,
-    Thigmotropism,
-)
+from ._specs import Growth, Scenario
+from ._stimulus_specs import Gravitropism, Nutation, Phototropism, Thigmotropism
 
 __all__ = [
     "Context",

@@ -27,9 +27,10 @@ from ._events import ContactEvents
 from ._guard import RunGuard
 from ._laws import Context, tip_growth_rate
 from ._mechanics import StemMechanics
+from ._resolve import resolve
 from ._result import Frame, Result, collect
 from ._signals import BREAKPOINT_SNAP
-from ._specs import Scenario, resolve
+from ._specs import Scenario
 
 __all__ = ["Observer", "Simulation", "output_times"]
 

@@ -30,7 +30,7 @@ from rod import RodShape
 
 from ._errors import SimulationError
 from ._limits import unit
-from ._specs import Nutation, Phototropism, Thigmotropism
+from ._stimulus_specs import Nutation, Phototropism, Thigmotropism
 
 __all__ = [
     "BREAKPOINT_SNAP",

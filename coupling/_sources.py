@@ -27,6 +27,7 @@ from ._errors import ScenarioError
 from ._growth import GrowthField
 from ._laws import Context
 from ._limits import MAX_MAGNITUDE
+from ._resolve import inradius, section_defaults
 from ._signals import (
     BREAKPOINT_SNAP,
     DelayLine,
@@ -36,15 +37,8 @@ from ._signals import (
     oscillator_phase,
     touch_amplitude,
 )
-from ._specs import (
-    Gravitropism,
-    Nutation,
-    Phototropism,
-    Scenario,
-    Thigmotropism,
-    inradius,
-    section_defaults,
-)
+from ._specs import Scenario
+from ._stimulus_specs import Gravitropism, Nutation, Phototropism, Thigmotropism
 
 __all__ = ["AuxinSource", "AxialSource", "DriftSource", "build_section", "build_sources"]
 

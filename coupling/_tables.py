@@ -14,7 +14,8 @@ import dataclasses
 
 import tomli_w
 
-from ._specs import Scenario, resolve
+from ._resolve import resolve
+from ._specs import Scenario
 
 __all__ = ["to_table", "scenario_table", "scenario_toml"]
 

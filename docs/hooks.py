@@ -23,7 +23,8 @@ ROOT = Path(__file__).resolve().parents[1]
 log = logging.getLogger("mkdocs.hooks.tropism")
 
 # Meaning of the fields whose spec declares no doc, by "Class.field". Keep these short;
-# a doc given in the spec (coupling/_specs.py, spec_field(doc=...)) takes precedence.
+# a doc given in the spec (coupling/_specs.py, _stimulus_specs.py: spec_field(doc=...))
+# takes precedence.
 DOCS = {
     "Scenario.name": "the run's name (default output folder runs/NAME)",
     "Scenario.description": "one line shown by tropism presets",
