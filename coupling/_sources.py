@@ -15,6 +15,7 @@ transport state through the step hooks and tells it of contact events.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 from typing import Protocol
@@ -23,7 +24,7 @@ import numpy as np
 
 import tissue
 
-from ._errors import ScenarioError
+from ._errors import ScenarioError, SimulationError
 from ._growth import GrowthField
 from ._laws import Context
 from ._limits import MAX_MAGNITUDE
@@ -206,6 +207,19 @@ class DriftSource:
         pass
 
 
+@contextlib.contextmanager
+def _transport_at(t: float, where: str):
+    """A refusal of the axial transport during a run (the state it is given left the
+    range it solves, e.g. a growth stretch beyond ``tissue``'s bounds) as the run's
+    stop, naming the time and the quantity."""
+    try:
+        yield
+    except tissue.TissueError as err:
+        raise SimulationError(f"the auxin transport along the stem ({where}) stopped at "
+                              f"t = {t:.6g}: {err.key} {err.detail}; likely cause: a "
+                              "growth rate or a time too large for the computation") from None
+
+
 class AxialSource:
     """Auxin carried along the stem from a source section (SI Eqs. 36-47), solved by
     ``tissue.AxialTransport`` (section modes x SUPG P1 along ``S``, TR-BDF2 or CN).
@@ -333,8 +347,9 @@ class AxialSource:
         if ctx.accepted or self._dt is None:
             self._last_ctx = ctx
             return self.transport.coefficients(self.S)
-        new = self.transport.step(self._dt, self._profile(ctx.t, ctx), **self._gamma(ctx),
-                                  commit=False)
+        with _transport_at(ctx.t, self.where):
+            new = self.transport.step(self._dt, self._profile(ctx.t, ctx),
+                                      **self._gamma(ctx), commit=False)
         self._pending = True
         return self.transport.coefficients(self.S, state=new)
 
@@ -343,7 +358,8 @@ class AxialSource:
             self.transport.commit()
         elif self._dt is not None:  # single-stage scheme: data at the start of the step
             ctx = self._last_ctx
-            self.transport.step(self._dt, self._profile(ctx.t, ctx), **self._gamma(ctx))
+            with _transport_at(ctx.t, self.where):
+                self.transport.step(self._dt, self._profile(ctx.t, ctx), **self._gamma(ctx))
         self._pending = None
 
     def field(self, ctx, nodes=slice(None)) -> np.ndarray:

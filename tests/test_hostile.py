@@ -603,3 +603,18 @@ def test_a_pole_through_the_stem_is_refused():
     assert err.key == "obstacle.0.point" and "overlaps the stem" in err.detail
     t["obstacle"][0]["point"] = [0.0701, 0.0, 0.0]  # 0.05 + 0.02 = 0.07
     load_scenario(t)
+
+
+def test_a_stretch_beyond_the_axial_transport_s_range_stops_the_run_naming_it(tmp_path):
+    """fem mode, growth.rate at its bound: the stretch leaves the range the axial
+    transport solves within the first steps; the run stops with the time and the
+    quantity (found by the long edge profile: it escaped as a TissueError)."""
+    from coupling import SimulationError
+    from tropism import simulate
+
+    sc = load_scenario("fig5-Q1-C2.5", {"transport.model": "fem", "transport.n_rho": 3,
+                                        "rod.nodes": 11, "time.end": 0.05,
+                                        "growth.rate": 1e12})
+    with pytest.raises(SimulationError, match=r"t = [0-9.e-]+: gamma the growth stretch"):
+        simulate(sc, tmp_path / "run", progress=False)
+    assert (tmp_path / "run" / "tip.csv").read_text().count("\n") >= 2  # t = 0 kept
