@@ -22,11 +22,12 @@ import numpy as np
 
 from rod import frenet, metrics
 
+from . import _fast
 from ._errors import SimulationError
 from ._events import ContactEvents
 from ._laws import Context, tip_growth_rate
 from ._mechanics import StemMechanics
-from ._result import Frame, Result, collect
+from ._result import Frame, Result, collect, output_times
 from ._signals import BREAKPOINT_SNAP
 from ._specs import Scenario, resolve
 
@@ -36,7 +37,9 @@ __all__ = ["Observer", "Simulation", "output_times"]
 class Observer(Protocol):
     """What the time loop reports, in order: ``start``, then ``output`` at every output
     time and ``step`` after every accepted step, and ``close`` at the end (also when the
-    run stops with an error, with ``result = None``). Any method may be left out."""
+    run stops with an error, with ``result = None``). Any method may be left out.
+    An observer with ``steps(sim, count)`` is told of ``count`` steps at once where the
+    compiled path takes a stretch of steps in one call (else ``step`` after each)."""
 
     def start(self, sim: Simulation) -> None: ...
 
@@ -72,9 +75,14 @@ class Simulation:
         Auxin sources solved by finite elements (:class:`~coupling.AuxinSource`), with
         ``growth_field`` the :class:`~coupling.GrowthField` over their fields. Built from
         the scenario when ``transport.model = "fem"``.
+    compiled
+        Whether :meth:`run` takes the compiled path (:mod:`coupling._fast`: closed-form
+        runs without loads; this loop is the reference): ``None`` when the run is long
+        enough to pay for numba's start-up, ``True`` whenever eligible, ``False`` never.
     """
 
-    def __init__(self, scenario: Scenario, sources=None, growth_field=None):
+    def __init__(self, scenario: Scenario, sources=None, growth_field=None, *,
+                 compiled: bool | None = None):
         sc = resolve(scenario)
         self.sc = sc
         n = sc.rod.nodes
@@ -97,6 +105,8 @@ class Simulation:
         self.tip_growth = sc.growth.model == "tip"
         self.t = 0.0
         self.state = self.initial_state()
+        self.compiled = compiled
+        self._fast = None  # the compiled stepper running this simulation (run())
 
     @property
     def events(self) -> list[dict]:
@@ -150,6 +160,9 @@ class Simulation:
         ``left``: a stage at the end of a step, where rates that switch on at ``t`` (a
         latency ending) take their value just before ``t``.
         """
+        if self._fast is not None:  # stepping in Python again: take the state back
+            self._fast.release()
+            self._fast = None
         uhat, gamma = self.curvature_and_stretch(t, y)
         u, shape = self.mechanics.configuration(t, uhat, gamma)
         ctx = Context(t=t, shape=shape, u=u, uhat=uhat, gamma=gamma, accepted=accepted,
@@ -256,6 +269,9 @@ class Simulation:
             stop = next((b for b in known if b < target - snap), target)
             n_sub = max(1, math.ceil((stop - self.t) / dt - 1e-9))
             h = (stop - self.t) / n_sub
+            if self._fast is not None:  # compiled: no events, the breakpoints known
+                self._fast.advance(self, n_sub, h, float(stop), observers)
+                continue
             for _ in range(n_sub):
                 taken = self.step(h)
                 _notify(observers, "step", self)
@@ -281,12 +297,22 @@ class Simulation:
 
     def observe(self) -> Frame:
         """The stem now: shape, curvatures, Frenet curvature and torsion, metrics."""
+        if self._fast is not None:
+            return self._fast.frame(self)
         uhat, gamma = self.curvature_and_stretch(self.t, self.state)
         u, shape = self.mechanics.configuration(self.t, uhat, gamma)
         kappa, tau = frenet(self.S, u, gamma)
-        m = metrics(shape, u, gamma, vertical=self.vertical)
+        m = metrics(shape, u, gamma, vertical=self.vertical, kappa_tau=(kappa, tau))
         return Frame(t=self.t, shape=shape, u=u.copy(), uhat=uhat.copy(), gamma=gamma.copy(),
                      kappa=kappa, tau=tau, metrics=m)
+
+    def _own_stepping(self) -> bool:
+        """Whether this class steps and observes as :class:`Simulation` does (a subclass
+        that changes either keeps the Python loop)."""
+        cls = type(self)
+        return all(getattr(cls, name) is getattr(Simulation, name)
+                   for name in ("rates", "step", "curvature_and_stretch", "_project",
+                                "observe", "advance_to"))
 
     def run(self, observers: Sequence[Observer] = (), outdir: str | Path | None = None
             ) -> Result:
@@ -298,6 +324,8 @@ class Simulation:
         result = None
         _notify(observers, "start", self)
         self._project()
+        if self._own_stepping() and _fast.worth_compiling(self, self.compiled):
+            self._fast = _fast.FastStepper([self])
         try:
             frame = self.observe()
             frames.append(frame)
@@ -317,14 +345,3 @@ class Simulation:
         finally:
             _notify(observers, "close", self, result)
         return result
-
-
-def output_times(end: float, every: float) -> np.ndarray:
-    """``0, every, 2 every, ...`` up to ``end``, with ``end`` itself always included."""
-    k = int(math.floor(end / every * (1 + 1e-12)))
-    t = every * np.arange(k + 1)
-    if end - t[-1] > 1e-9 * every:
-        t = np.append(t, end)
-    else:
-        t[-1] = end
-    return t

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import html
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -25,7 +26,7 @@ if TYPE_CHECKING:  # pragma: no cover - for the hints only
     import pandas
     import xarray
 
-__all__ = ["Frame", "Result", "collect", "short_number"]
+__all__ = ["Frame", "Result", "collect", "output_times", "short_number"]
 
 METRICS = ("length", "alignment", "curvature", "torsion")
 
@@ -290,3 +291,14 @@ def collect(sc: Scenario, S: np.ndarray, frames: list[Frame],
         metrics={k: np.array([getattr(f.metrics, k) for f in frames]) for k in METRICS},
         outdir=outdir,
     )
+
+
+def output_times(end: float, every: float) -> np.ndarray:
+    """``0, every, 2 every, ...`` up to ``end``, with ``end`` itself always included."""
+    k = int(math.floor(end / every * (1 + 1e-12)))
+    t = every * np.arange(k + 1)
+    if end - t[-1] > 1e-9 * every:
+        t = np.append(t, end)
+    else:
+        t[-1] = end
+    return t

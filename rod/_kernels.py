@@ -24,15 +24,20 @@ from numba import njit
 
 from ._lie import _SMALL_ANGLE
 
-__all__ = ["shape_into", "shapes_into", "CACHED"]
+__all__ = ["shape_into", "shapes_into", "frenet_metrics_into", "compile_kernel", "CACHED"]
 
 
-def _jit(fn):
-    """``(dispatcher, cached)``: cached on disk where numba finds a writable directory."""
+def compile_kernel(fn):
+    """``(dispatcher, cached)``: ``fn`` compiled by numba (``fastmath=False``, so that
+    results agree with numpy to round-off), cached on disk where numba finds a writable
+    directory. (Also used by :mod:`coupling._fast_kernels`.)"""
     try:
         return njit(cache=True, fastmath=False, nogil=True, error_model="numpy")(fn), True
     except RuntimeError:  # "no locator available": neither __pycache__ nor a user cache
         return njit(cache=False, fastmath=False, nogil=True, error_model="numpy")(fn), False
+
+
+_jit = compile_kernel
 
 
 def _se3_exp(w0, w1, w2, v0, v1, v2):
@@ -171,3 +176,85 @@ def shapes_into(u, gamma, h, order, wts, first, R0, r0, s, r, R):
 
 
 shapes_into, _ = _jit(shapes_into)
+
+
+def frenet_metrics_into(S, u, gamma, R, ez, floor, kappa, tau, out):
+    """:func:`rod.frenet` and :func:`rod.metrics` of one rod in one pass (SI Eqs. 6-7,
+    Sec. 5): the same formulas in the same order of operations (the three-point
+    differences of ``np.gradient(..., edge_order=2)``, the trapezoidal rule summed node
+    by node as numpy reduces an outer axis), so results agree to round-off.
+
+    Parameters
+    ----------
+    S, u, gamma
+        Material grid ``(n,)``, curvature ``(n, 3)``, stretch ``(n,)``.
+    R
+        Frames ``(n, 3, 3)`` (the tangent ``d3 = R[:, :, 2]``).
+    ez, floor
+        Unit upward direction ``(3,)`` of the alignment; curvature below which the
+        torsion is ``u3``.
+    kappa, tau
+        Outputs ``(n,)``: Frenet curvature and torsion.
+    out
+        Output ``(3,)``: alignment, curvature and torsion metrics (the length is
+        ``s[-1]``).
+    """
+    n = S.shape[0]
+    for j in range(n):
+        kappa[j] = math.hypot(u[j, 0], u[j, 1])
+    for j in range(n):
+        if j == 0:
+            a = S[1] - S[0]
+            b = S[2] - S[1]
+            c0 = -(2 * a + b) / (a * (a + b))
+            c1 = (a + b) / (a * b)
+            c2 = a / (b * (a + b))
+            d0 = c0 * u[0, 0] + c1 * u[1, 0] - c2 * u[2, 0]
+            d1 = c0 * u[0, 1] + c1 * u[1, 1] - c2 * u[2, 1]
+        elif j == n - 1:
+            a = S[n - 2] - S[n - 3]
+            b = S[n - 1] - S[n - 2]
+            c0 = b / (a * (a + b))
+            c1 = (a + b) / (a * b)
+            c2 = (2 * b + a) / (b * (a + b))
+            d0 = c0 * u[n - 3, 0] - c1 * u[n - 2, 0] + c2 * u[n - 1, 0]
+            d1 = c0 * u[n - 3, 1] - c1 * u[n - 2, 1] + c2 * u[n - 1, 1]
+        else:
+            a = S[j] - S[j - 1]
+            b = S[j + 1] - S[j]
+            c0 = -b / (a * (a + b))
+            c1 = (b - a) / (a * b)
+            c2 = a / (b * (a + b))
+            d0 = c0 * u[j - 1, 0] + c1 * u[j, 0] + c2 * u[j + 1, 0]
+            d1 = c0 * u[j - 1, 1] + c1 * u[j, 1] + c2 * u[j + 1, 1]
+        d0 = d0 / gamma[j]
+        d1 = d1 / gamma[j]
+        k = kappa[j]
+        twist = 0.0
+        if k > floor:
+            twist = (d1 * u[j, 0] - d0 * u[j, 1]) / (k * k)
+        tau[j] = u[j, 2] + twist
+    L = S[n - 1] - S[0]
+    acc0 = 0.0
+    acc1 = 0.0
+    acc2 = 0.0
+    prev0 = 0.0
+    prev2 = 0.0
+    for j in range(n):
+        x = R[j, 0, 2] * ez[0] + R[j, 1, 2] * ez[1] + R[j, 2, 2] * ez[2]
+        f0 = x * x
+        f2 = tau[j] - u[j, 2]
+        f2 = f2 * f2
+        if j:
+            d = S[j] - S[j - 1]
+            acc0 += d * (f0 + prev0) / 2.0
+            acc1 += d * (kappa[j] + kappa[j - 1]) / 2.0
+            acc2 += d * (f2 + prev2) / 2.0
+        prev0 = f0
+        prev2 = f2
+    out[0] = acc0 / L
+    out[1] = acc1 / L
+    out[2] = acc2 / L
+
+
+frenet_metrics_into, _ = _jit(frenet_metrics_into)

@@ -57,6 +57,11 @@ class ProgressBar:
         if self._bar is not None:
             self._bar.update(1)
 
+    def steps(self, sim: Simulation, count: int) -> None:
+        """``count`` steps at once (the compiled path reports a stretch of steps)."""
+        if self._bar is not None:
+            self._bar.update(count)
+
     def close(self, sim: Simulation, result=None) -> None:
         if self._bar is not None:
             self._bar.close()

@@ -1,0 +1,408 @@
+"""The compiled path of the time loop: which runs take it, and the stepper that does.
+
+A closed-form scenario without loads (no self-weight, no obstacle, no FEM source) is a
+state ``uhat`` ``(n, 3)`` (and ``gamma`` under the tip growth law) advanced by laws that
+read the rod's shape: :mod:`coupling._fast_kernels` does whole stretches of steps of such
+a run in one compiled call, for one rod or a batch of rods that share a grid and a step
+sequence. :class:`Simulation` stays the reference: it decides once per run whether the
+run is eligible (:func:`ineligible`) and worth compiling (:func:`worth_compiling`), and
+then hands its stretches of steps (:meth:`Simulation.advance_to`) and its observations to
+a :class:`FastStepper`; any later call of its own stepping takes the state back
+(:meth:`FastStepper.release`).
+
+When compiling pays: numba costs a fixed start-up (``import numba`` and loading the
+cached kernels, :data:`STARTUP_WARM`; compiling them where the cache is cold,
+:data:`STARTUP_COLD`, measured by ``benchmarks/bench_start.py``) and then saves nearly
+all of the reference's time per stage (:data:`REFERENCE_STAGE`, measured by
+``benchmarks/bench_loop.py``). A run takes the compiled path when its estimated reference
+time exceeds the start-up (the ski-rental rule: at most twice the better choice in
+hindsight). The choice depends on the run alone (and on whether the cache is warm), not
+on what the process ran before, so that a scenario gives the same bits in any process;
+``compiled=True`` forces it (fits, sweeps, ensembles), ``False`` (or
+``TROPISM_NO_JIT=1``) forbids it.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from rod import Metrics, RodShape
+
+from ._errors import SimulationError
+from ._laws import GravitropismLaw, NutationLaw, PhototropismLaw, ThigmotropismLaw
+from ._result import Frame, output_times
+
+__all__ = ["FastStepper", "ineligible", "worth_compiling", "kernels", "batch_key",
+           "STARTUP_WARM", "STARTUP_COLD", "REFERENCE_STAGE"]
+
+# seconds: import numba and load the cached frame and stage kernels (bench_start.py)
+STARTUP_WARM = 0.8
+# seconds: compile them (an empty cache: a fresh install, a new numba)
+STARTUP_COLD = 40.0
+# seconds per stage of the reference loop, a + b n (bench_loop.py, numpy frames)
+REFERENCE_STAGE = (1.5e-4, 1.0e-6)
+# the Frenet floor of Simulation.observe (rod.frenet's default)
+_FLOOR = 1e-10
+
+_LAW_CODES = {GravitropismLaw: 0, PhototropismLaw: 1, NutationLaw: 2, ThigmotropismLaw: 3}
+_kernels = None
+
+
+def kernels():
+    """The compiled stage kernels (:mod:`coupling._fast_kernels`, imports numba), or
+    ``None`` where numba is off or missing (:mod:`rod._jit`)."""
+    global _kernels
+    from rod import _jit
+
+    if not _jit.ENABLED or _jit.kernels() is None:
+        return None
+    if _kernels is None:
+        from . import _fast_kernels
+
+        _kernels = _fast_kernels
+    return _kernels
+
+
+def ineligible(sim) -> str | None:
+    """Why ``sim`` cannot take the compiled path (``None``: it can): FEM sources, loads
+    or obstacles, laws it does not know (a subclass of :class:`Simulation` that changes
+    the stepping keeps the Python loop too: ``Simulation._own_stepping``)."""
+    if sim.sources or sim.growth_field is not None:
+        return "FEM auxin sources"
+    if sim.mechanics.loaded:
+        return "loads or obstacles (the Kirchhoff equilibrium)"
+    if sim.contact.poles or sim.contact.events or sim.contact.held_gamma is not None:
+        return "pole contact events"
+    for law in sim.laws:
+        if type(law) not in _LAW_CODES:
+            return f"law {type(law).__name__}"
+    return None
+
+
+def _steps(sim) -> int:
+    sc = sim.sc
+    times = output_times(sc.time.end, sc.time.output_interval)
+    dt = sc.time.dt
+    return int(sum(max(1, math.ceil((b - a) / dt - 1e-9))
+                   for a, b in zip(times[:-1], times[1:], strict=True)))
+
+
+def _cache_is_warm() -> bool:
+    """Whether the stage kernels look compiled in numba's cache next to this module (a
+    cache index newer than the source), judged without importing numba."""
+    src = Path(__file__).with_name("_fast_kernels.py")
+    try:
+        stamp = src.stat().st_mtime
+        return any(p.stat().st_mtime >= stamp
+                   for p in (src.parent / "__pycache__").glob("_fast_kernels.advance-*.nbi"))
+    except OSError:
+        return False
+
+
+def _estimate(sim) -> float:
+    """Seconds the reference loop would take for ``sim``'s run (:data:`REFERENCE_STAGE`)."""
+    a, b = REFERENCE_STAGE
+    stages = 1 if sim.sc.time.scheme == "euler" else 2
+    return _steps(sim) * stages * (a + b * sim.S.size)
+
+
+def worth_compiling(sim, compiled: bool | None = None) -> bool:
+    """Whether ``sim``'s run should take the compiled path (see the module docstring)."""
+    if compiled is False or ineligible(sim) is not None:
+        return False
+    if compiled is None:
+        price = STARTUP_WARM if _cache_is_warm() else STARTUP_COLD
+        if _estimate(sim) < price:
+            return False
+    return kernels() is not None
+
+
+def batch_key(sim) -> tuple:
+    """What rods must share to be stepped in one batch: grid, Magnus order, time scheme
+    and steps, output times, the growth law's kind, and the kinds and latencies of the
+    laws (which place the breakpoints)."""
+    sc = sim.sc
+    return (sim.S.size, float(sim.S[-1]), sim.mechanics.frames.order, sc.time.scheme,
+            sc.time.dt, sc.time.end, sc.time.output_interval, sim.tip_growth,
+            tuple((_LAW_CODES[type(law)], law.lag.latency) for law in sim.laws))
+
+
+def _law_row(law, p: np.ndarray, k) -> None:
+    """Fill the slots of one law (the layout of :mod:`coupling._fast_kernels`)."""
+    p[k.C_], p[k.LAT], p[k.START], p[k.TOL] = (law.spec.C, law.lag.latency, law.lag.start,
+                                               law.lag.tol)
+    sp = law.spec
+    if isinstance(law, GravitropismLaw):
+        p[k.G0:k.G0 + 3] = law.g
+        return
+    p[k.U_], p[k.Q_] = sp.U, sp.Q
+    if isinstance(law, PhototropismLaw):
+        light = sp.light
+        if light.position is not None:
+            p[k.L_KIND], p[k.L_P0:k.L_P0 + 3] = 0, light.position
+        elif light.direction is not None:
+            d = np.asarray(light.direction, float)
+            p[k.L_KIND], p[k.L_P0:k.L_P0 + 3] = 1, d / np.linalg.norm(d)
+        else:
+            p[k.L_KIND], p[k.L_R], p[k.L_Y] = 2, light.R, light.Y
+        p[k.L_OMEGA] = light.omega if light.omega is not None else 0.0
+        p[k.L_DAYNIGHT] = sp.intensity == "day-night"
+        p[k.L_RADIUS] = law.light.radius
+    elif isinstance(law, NutationLaw):
+        p[k.N_SC], p[k.N_TH0], p[k.N_OM], p[k.N_AL], p[k.N_OMH] = (
+            law.S_c, sp.theta0, sp.omega, sp.alpha, sp.omega_hat)
+    else:
+        p[k.T_OM], p[k.T_SC], p[k.T_PSI], p[k.T_DECAY] = sp.omega, sp.contact, sp.angle, sp.decay
+
+
+class FastStepper:
+    """The state of a batch of eligible simulations, stepped by the compiled kernels.
+
+    Parameters
+    ----------
+    sims
+        Simulations with one :func:`batch_key`, at one time; their state, frozen masks
+        and delay lines are taken over (:meth:`adopt`).
+    """
+
+    def __init__(self, sims):
+        k = kernels()
+        if k is None:
+            raise RuntimeError("the compiled path needs numba")
+        self.k = k
+        self.sims = list(sims)
+        s0 = self.sims[0]
+        if any(batch_key(s) != batch_key(s0) for s in self.sims[1:]):
+            raise ValueError("a batch needs one grid, step sequence and law layout")
+        B, n = len(self.sims), s0.S.size
+        fi = s0.mechanics.frames
+        self.S, self.h, self.order = s0.S, fi.h, fi.order
+        self.wts, self.first = fi._wts, fi._first
+        self.heun = s0.sc.time.scheme != "euler"
+        self.tip = s0.tip_growth
+        self.ltype = np.array([_LAW_CODES[type(law)] for law in s0.laws], dtype=np.int64)
+        self.lpar = np.zeros((B, len(s0.laws), k.N_LAW_SLOTS))
+        self.rpar = np.zeros((B, k.N_ROD_SLOTS))
+        self._photo = [i for i, law in enumerate(s0.laws) if isinstance(law, PhototropismLaw)]
+        self._grav = [i for i, law in enumerate(s0.laws)
+                      if isinstance(law, GravitropismLaw) and law.lag]
+        for b, sim in enumerate(self.sims):
+            for i, law in enumerate(sim.laws):
+                _law_row(law, self.lpar[b, i], k)
+                if isinstance(law, GravitropismLaw):
+                    self.lpar[b, i, k.G_HIST] = -1.0
+            for q, i in enumerate(self._photo):
+                self.lpar[b, i, k.L_DELAY] = q
+            for q, i in enumerate(self._grav):
+                self.lpar[b, i, k.G_HIST] = q
+            sc, rp = sim.sc, self.rpar[b]
+            rp[k.R_BASE:k.R_BASE + 9] = sim.mechanics._base_R0.ravel()
+            rp[k.R_POS:k.R_POS + 3] = sim.mechanics.base_r
+            rp[k.R_SPIN] = sc.rod.base_rotation.rate
+            rp[k.R_GROW] = sc.growth.rate
+            rp[k.R_XI] = sim.xi
+            rp[k.R_KHAT] = math.nan if sim.contact.khat is None else sim.contact.khat
+            g = sc.growth
+            rp[k.R_TIP:k.R_TIP + 5] = g.beta, g.delta_C, g.Q, g.U, g.A_star
+            up = np.asarray(sim.vertical, dtype=float)
+            rp[k.R_UP:k.R_UP + 3] = up / np.linalg.norm(up)
+        self.uhat = np.zeros((B, n, 3))
+        self.gamma = np.ones((B, n))
+        self.frozen = np.zeros((B, n), dtype=bool)
+        self.acc_s = np.zeros((B, n))
+        self.acc_r = np.zeros((B, n, 3))
+        self.acc_R = np.zeros((B, n, 3, 3))
+        self.valid = np.zeros(B, dtype=bool)
+        self.t_rod = np.zeros(B)
+        self.done = np.zeros(B, dtype=np.int64)
+        self.status = np.zeros(B, dtype=np.int64)
+        self.err = np.zeros((B, 2))
+        self.gam_out = np.ones((B, n))
+        self.kappa = np.zeros((B, n))
+        self.tau = np.zeros((B, n))
+        self.met = np.zeros((B, 3))
+        # a batch (simulate_many): errors stay in `status`, the first simulation plans
+        # the steps, and the others get their state back only at the end (`_mark`)
+        self.batch = False
+        self.adopt()
+
+    # -- the Python objects' state ------------------------------------------------------
+
+    def _lines(self, sim):
+        return ([sim.laws[i].delay for i in self._photo],
+                [sim.laws[i].history for i in self._grav])
+
+    def adopt(self) -> None:
+        """Take the simulations' state: time, ``uhat`` (and ``gamma``), the frozen mask
+        and the delay lines' histories."""
+        B, n = len(self.sims), self.S.size
+        lines = [self._lines(sim) for sim in self.sims]
+        cap_p = max([256] + [dl._t.size for ph, _ in lines for dl in ph])
+        cap_g = max([256] + [dl._t.size for _, gr in lines for dl in gr])
+        Kp, Kg = len(self._photo), len(self._grav)
+        self.ph_t = np.zeros((B, Kp, cap_p))
+        self.ph_v = np.zeros((B, Kp, cap_p, 2))
+        self.ph_nc = np.zeros((B, Kp, 2), dtype=np.int64)
+        self.ph_h = np.zeros((B, Kp))
+        self.gr_t = np.zeros((B, Kg, cap_g))
+        self.gr_v = np.zeros((B, Kg, cap_g, 2 * n))
+        self.gr_nc = np.zeros((B, Kg, 2), dtype=np.int64)
+        for b, (sim, (ph, gr)) in enumerate(zip(self.sims, lines, strict=True)):
+            self.uhat[b] = sim.state["uhat"]
+            if self.tip:
+                self.gamma[b] = sim.state["gamma"]
+            self.frozen[b] = sim.contact.frozen
+            for q, dl in enumerate(ph):
+                m = dl._n
+                self.ph_t[b, q, :m], self.ph_v[b, q, :m] = dl._t[:m], dl._v[:m]
+                self.ph_nc[b, q] = m, dl._t.size
+                self.ph_h[b, q] = dl.horizon
+            for q, dl in enumerate(gr):
+                m = dl._n
+                self.gr_t[b, q, :m], self.gr_v[b, q, :m] = dl._t[:m], dl._v[:m]
+                self.gr_nc[b, q] = m, dl._t.size
+        self.t = float(self.sims[0].t)
+        self.valid[:] = False
+        self._mark()
+
+    def _mark(self) -> None:
+        """Hand the state to the simulations (copies; :meth:`current` checks them)."""
+        for b, sim in enumerate(self.sims):
+            y = {"uhat": self.uhat[b].copy()}
+            if self.tip:
+                y["gamma"] = self.gamma[b].copy()
+            sim.state = y
+            if sim.contact.khat is not None:
+                sim.contact.frozen[:] = self.frozen[b]
+        self._given = [(sim.state, sim.t) for sim in self.sims]
+
+    def current(self) -> bool:
+        """Whether the simulations still hold the state this stepper gave them (else
+        something stepped or changed them: :meth:`adopt` again)."""
+        return all(sim.state is y and sim.t == t
+                   for sim, (y, t) in zip(self.sims, self._given, strict=True))
+
+    def release(self) -> None:
+        """Give the delay lines' histories back to the laws' :class:`DelayLine` objects,
+        so that the Python loop can go on from here."""
+        for b, sim in enumerate(self.sims):
+            ph, gr = self._lines(sim)
+            for q, dl in enumerate(ph):
+                m, cap = self.ph_nc[b, q]
+                dl._t, dl._v = np.empty(cap), np.empty((cap, 2))
+                dl._t[:m], dl._v[:m], dl._n = self.ph_t[b, q, :m], self.ph_v[b, q, :m], int(m)
+                dl.horizon = float(self.ph_h[b, q])
+            for q, dl in enumerate(gr):
+                m, cap = self.gr_nc[b, q]
+                dl._t, dl._v = np.empty(cap), np.empty((cap, dl.dim))
+                dl._t[:m], dl._v[:m], dl._n = self.gr_t[b, q, :m], self.gr_v[b, q, :m], int(m)
+
+    # -- stepping -----------------------------------------------------------------------
+
+    def _grow(self) -> None:
+        """Double the room of the delay lines (a kernel call returned ``ROOM``)."""
+        for name in ("ph_t", "ph_v", "gr_t", "gr_v"):
+            a = getattr(self, name)
+            b = np.zeros(a.shape[:2] + (2 * a.shape[2],) + a.shape[3:])
+            b[:, :, : a.shape[2]] = a
+            setattr(self, name, b)
+
+    def run(self, n_steps: int, h: float, t_end: float) -> None:
+        """``n_steps`` steps of size ``h`` of every rod from :attr:`t`, then time
+        ``t_end`` (the loop's snapped time) and the shape there; failed rods keep their
+        status (:meth:`error`)."""
+        k = self.k
+        ok = self.status == k.OK
+        self.t_rod[ok] = self.t
+        self.done[:] = 0
+        while True:
+            k.advance(n_steps, h, t_end, self.heun, self.tip, self.S, self.h, self.order,
+                      self.wts, self.first, self.ltype, self.lpar, self.rpar, self.uhat,
+                      self.gamma, self.frozen, self.acc_s, self.acc_r, self.acc_R,
+                      self.valid, self.t_rod, self.done, self.status, self.err, self.ph_t,
+                      self.ph_v, self.ph_nc, self.ph_h, self.gr_t, self.gr_v, self.gr_nc)
+            if not (self.status == k.ROOM).any():
+                break
+            self._grow()
+        self.t = float(t_end)
+
+    def error(self, b: int) -> SimulationError | None:
+        """The error that stopped rod ``b``, worded as the reference loop words it."""
+        k, st = self.k, int(self.status[b])
+        t, v = self.err[b]
+        if st == k.OK:
+            return None
+        if st in (k.UHAT_NONFINITE, k.GAMMA_NONFINITE):
+            key = "uhat" if st == k.UHAT_NONFINITE else "gamma"
+            return SimulationError(f"the state ({key}) became non-finite at t = {t:.6g}; "
+                                   "reduce time.dt")
+        if st == k.GAMMA_ZERO:
+            return SimulationError(f"the growth stretch reached zero at t = {t:.6g} "
+                                   "(SI Eq. 42 gives negative growth here)")
+        return SimulationError(f"the tip reached the light at t = {t:.6g} "
+                               f"(distance {v:.3g} <= stem radius)")
+
+    def observe(self) -> None:
+        """Output quantities at :attr:`t` into ``gam_out, kappa, tau, met``."""
+        if not self.valid.all():  # the shape of the state now (the first output)
+            self.run(0, 0.0, self.t)
+        self.k.observe(self.S, self.rpar, self.uhat, self.gamma, self.tip, self.t,
+                       self.acc_R, _FLOOR, self.gam_out, self.kappa, self.tau, self.met)
+
+    # -- one simulation: Simulation.advance_to and Simulation.observe -------------------
+
+    def advance(self, sim, n_sub: int, h: float, stop: float, observers=()) -> None:
+        """``n_sub`` steps of size ``h`` landing on ``stop`` (:meth:`Simulation.advance_to`
+        of ``sim``, the stepper's first simulation); reports to ``observers``
+        (``steps(sim, k)`` after the stretch, or ``step(sim)`` after each step, then
+        taken one compiled call each)."""
+        if not self.batch and not self.current():
+            self.adopt()
+        each = [ob for ob in observers
+                if getattr(ob, "step", None) is not None and getattr(ob, "steps", None) is None]
+        if each:
+            t = sim.t
+            for i in range(n_sub):
+                t = stop if i == n_sub - 1 else t + h
+                self._go(sim, 1, h, t)
+                for ob in each:
+                    ob.step(sim)
+            return
+        self._go(sim, n_sub, h, stop)
+        for ob in observers:
+            f = getattr(ob, "steps", None)
+            if f is not None:
+                f(sim, n_sub)
+
+    def _go(self, sim, n: int, h: float, t_end: float) -> None:
+        self.run(n, h, t_end)
+        if not self.batch:
+            err = self.error(0)
+            if err is not None:
+                raise err
+        sim.t = float(t_end)
+        if not self.batch:
+            self._mark()
+
+    def frame(self, sim) -> Frame:
+        """:meth:`Simulation.observe` of the one simulation of this stepper."""
+        if not self.current():
+            self.adopt()
+        self.observe()
+        shape = RodShape(S=sim.S, s=self.acc_s[0].copy(), r=self.acc_r[0].copy(),
+                         R=self.acc_R[0].copy())
+        m = self.met[0]
+        return Frame(t=sim.t, shape=shape, u=self.uhat[0].copy(), uhat=self.uhat[0].copy(),
+                     gamma=self.gam_out[0].copy(), kappa=self.kappa[0].copy(),
+                     tau=self.tau[0].copy(),
+                     metrics=Metrics(length=float(shape.s[-1]), alignment=float(m[0]),
+                                     curvature=float(m[1]), torsion=float(m[2])))
+
+
+def loaded() -> bool:
+    """Whether the stage kernels are loaded in this process (numba imported)."""
+    return _kernels is not None and "numba" in sys.modules

@@ -1,0 +1,171 @@
+"""The compiled path of the time loop agrees with the reference loop to round-off.
+
+:mod:`coupling._fast_kernels` evaluates the same closed-form laws, frames (Magnus order
+4 or 2) and time scheme as :class:`coupling.Simulation` with ``compiled=False``, in the
+same order of operations except for the frames: the numpy path composes the segment
+motions by a Hillis-Steele scan, the kernel one after the other (tests/test_kernels.py:
+at most ``8 n eps`` relative per shape, ~1e-14 at n = 101). Each step feeds that shape
+error into the rates, and the laws are Lipschitz in the shape with constants of order
+``C`` (up to 50 here) times the step, so over the few hundred steps of these runs the
+differences stay a few hundred times ``n eps``: measured <= 3e-14 on every preset.
+``ROUND_OFF = 1e-10`` (relative to the size of each quantity) leaves four orders of
+margin and is still six orders below the scheme's discretisation error (Heun, dt ~ 1e-2:
+~1e-4), so any law or breakpoint handled differently fails it.
+"""
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import tropism
+from coupling import Simulation, _fast
+from rod import _jit
+
+ROUND_OFF = 1e-10
+
+needs_numba = pytest.mark.skipif(not _jit.available(),
+                                 reason=f"compiled kernels unavailable: {_jit.reason}")
+
+
+def _short(name, extra=None, end=0.4):
+    """A preset cut to ``end`` (a few dozen steps), VTK off."""
+    sc = tropism.load_scenario(name, {"time.end": end, "output.vtk": False, **(extra or {})})
+    return sc
+
+
+ELIGIBLE = [n for n in tropism.preset_names()
+            if _fast.ineligible(Simulation(_short(n))) is None]
+
+# the laws' options the presets leave out, on short runs
+VARIANTS = {
+    "tip-growth": ("fig5-Q1-C2.5", {"growth.model": "tip", "growth.beta": 1.0}, 0.4),
+    "photo-latency": ("fig5-Q1-C2.5", {"stimulus.0.latency": 0.13}, 0.4),
+    "grav-latency": ("fig4-s2-C1", {"stimulus.0.latency": 0.05}, 0.2),
+    "nutation-latency": ("fig8a-nutation", {"stimulus.0.latency": 0.07}, 0.3),
+    "touch-latency": ("fig9a-cucumber-touch", {"stimulus.1.latency": 0.3}, 2.0),
+    "thigmo-freeze": ("fig8d-s7-thigmotropism", None, 3.0),  # nodes reach khat
+    "euler": ("fig4-s3-C10", {"time.scheme": "euler"}, 0.2),
+    "magnus-2": ("fig5-Q5-C2.5", {"rod.magnus_order": 2}, 0.4),
+    "light-direction": ("fig5-Q1-C2.5", {"stimulus.0.light": {"direction": [1.0, 0.0, 0.3]}},
+                        0.4),
+    "autotropism-growth": ("fig6-s6-day-night-autotropism", {"growth.rate": 0.5}, 1.0),
+}
+
+
+def _assert_agree(ref, fast):
+    assert np.array_equal(ref.t, fast.t)
+    for name in ("r", "R", "uhat", "u", "gamma", "kappa"):
+        a, b = getattr(ref, name), getattr(fast, name)
+        scale = max(1.0, float(np.abs(a).max()))
+        err = float(np.abs(a - b).max()) / scale
+        assert err <= ROUND_OFF, f"{name}: {err:.3g}"
+    for key in ("length", "alignment", "curvature"):
+        a, b = ref.metrics[key], fast.metrics[key]
+        assert np.abs(a - b).max() <= ROUND_OFF * max(1.0, float(np.abs(a).max())), key
+
+
+def _both(sc):
+    ref = Simulation(sc, compiled=False)
+    fast = Simulation(sc, compiled=True)
+    a = ref.run()
+    b = fast.run()
+    assert ref._fast is None and fast._fast is not None  # each took its path
+    return a, b
+
+
+@needs_numba
+@pytest.mark.parametrize("name", ELIGIBLE)
+def test_presets_agree(name):
+    _assert_agree(*_both(_short(name)))
+
+
+@needs_numba
+@pytest.mark.parametrize("variant", sorted(VARIANTS))
+def test_law_options_agree(variant):
+    name, extra, end = VARIANTS[variant]
+    sc = _short(name, extra, end)
+    a, b = _both(sc)
+    _assert_agree(a, b)
+    if variant == "thigmo-freeze":
+        k = np.hypot(b.uhat[-1, :, 0], b.uhat[-1, :, 1])
+        assert np.isclose(k.max(), Simulation(sc).contact.khat, rtol=1e-12)
+
+
+def test_eligible_presets_cover_every_law():
+    types = {st.type for n in ELIGIBLE for st in _short(n).stimulus}
+    assert types == {"gravitropism", "phototropism", "nutation", "thigmotropism"}
+
+
+@pytest.mark.parametrize("name, why", [("fig7-G0.25-Cgrav1", "loads"),
+                                       ("pole-dance", "loads")])
+def test_ineligible_runs_take_the_reference(name, why):
+    sim = Simulation(_short(name, end=0.02), compiled=True)
+    assert why in _fast.ineligible(sim)
+    assert not _fast.worth_compiling(sim, True)
+
+
+def test_fem_is_ineligible():
+    sc = _short("fig5-Q1-C2.5", {"transport.model": "fem", "transport.h": 0.01}, 0.02)
+    assert "FEM" in _fast.ineligible(Simulation(sc))
+
+
+@needs_numba
+def test_observers_hear_every_step():
+    """An observer with ``step`` is told of each step as in the reference loop; one with
+    ``steps`` of the stretches, adding up to the same count."""
+
+    class Each:
+        def __init__(self):
+            self.n = 0
+
+        def step(self, sim):
+            self.n += 1
+
+    class Stretch(Each):
+        def steps(self, sim, count):
+            self.n += count
+
+    sc = _short("fig5-Q1-C2.5", {"stimulus.0.latency": 0.13})
+    ref, each, stretch = Each(), Each(), Stretch()
+    a = Simulation(sc, compiled=False).run([ref])
+    b = Simulation(sc, compiled=True).run([each])
+    c = Simulation(sc, compiled=True).run([stretch])
+    assert ref.n == each.n == stretch.n > 0
+    _assert_agree(a, b)
+    _assert_agree(a, c)
+
+
+@needs_numba
+def test_python_stepping_takes_the_state_back():
+    """Stepping a compiled simulation by hand hands the state back to the Python loop."""
+    sc = _short("fig5-Q1-C2.5", {"stimulus.0.latency": 0.05})
+    ref = Simulation(sc, compiled=False)
+    sim = Simulation(sc, compiled=True)
+    sim._fast = _fast.FastStepper([sim])
+    for s in (ref, sim):
+        s.advance_to(0.1)
+    assert sim._fast is not None
+    for s in (ref, sim):
+        s.step(0.02)
+    assert sim._fast is None
+    assert np.abs(ref.state["uhat"] - sim.state["uhat"]).max() <= ROUND_OFF
+
+
+def test_short_runs_stay_on_the_reference_by_default():
+    """The ski-rental rule: a run much cheaper than numba's start-up is not compiled."""
+    sim = Simulation(_short("fig5-Q1-C2.5", end=0.02))
+    assert _fast._estimate(sim) < _fast.STARTUP_WARM
+    if not _fast.loaded():
+        assert not _fast.worth_compiling(sim, None)
+
+
+def test_frame_kernels_fingerprint():
+    """numba's cache of the stage kernels does not see edits of the frame kernels they
+    inline: ``FRAMES_SOURCE`` must be updated (which invalidates the cache) with them."""
+    pytest.importorskip("numba")
+    from coupling import _fast_kernels
+
+    src = Path(_jit.__file__).with_name("_kernels.py").read_bytes()
+    assert hashlib.sha256(src).hexdigest() == _fast_kernels.FRAMES_SOURCE
