@@ -35,6 +35,7 @@ from rod import Metrics, RodShape
 from ._errors import SimulationError
 from ._laws import GravitropismLaw, NutationLaw, PhototropismLaw, ThigmotropismLaw
 from ._result import Frame, output_times
+from ._signals import BREAKPOINT_SNAP
 
 __all__ = ["FastStepper", "ineligible", "worth_compiling", "kernels", "batch_key",
            "STARTUP_WARM", "STARTUP_COLD", "REFERENCE_STAGE"]
@@ -355,28 +356,68 @@ class FastStepper:
 
     # -- one simulation: Simulation.advance_to and Simulation.observe -------------------
 
-    def advance(self, sim, n_sub: int, h: float, stop: float, observers=()) -> None:
-        """``n_sub`` steps of size ``h`` landing on ``stop`` (:meth:`Simulation.advance_to`
-        of ``sim``, the stepper's first simulation); reports to ``observers``
-        (``steps(sim, k)`` after the stretch, or ``step(sim)`` after each step, then
-        taken one compiled call each)."""
+    def plan(self, sim, target: float) -> list[tuple[int, float, float]]:
+        """The steps of :meth:`Simulation.advance_to` from ``sim.t`` to ``target`` as
+        stretches ``(count, size, end)`` of equal steps: the grid of equal steps no longer
+        than ``time.dt``, a step holding a breakpoint split there, with the reference's
+        arithmetic on the times (so that both paths step at the same times, bit for bit).
+        The breakpoints (latencies ending) are fixed: the compiled path has no events."""
+        dt = sim.sc.time.dt
+        snap = BREAKPOINT_SNAP * dt
+        bps = sim.breakpoints()
+        t = sim.t
+        n_sub = max(1, math.ceil((target - t) / dt - 1e-9))
+        h = (target - t) / n_sub
+        out: list[list] = []
+
+        def take(size, end):
+            if out and out[-1][1] == size:
+                out[-1][0] += 1
+                out[-1][2] = end
+            else:
+                out.append([1, size, end])
+
+        for _ in range(n_sub):
+            t_next = t + h
+            split = False
+            while True:
+                bp = next((b for b in bps if t < b < t_next - snap), None)
+                size = h if not (split or bp is not None) else (
+                    (t_next if bp is None else bp) - t)
+                t = t + size
+                take(size, t)
+                if bp is None:
+                    break
+                split = True
+                if t >= t_next - snap:
+                    break
+        out[-1][2] = float(target)
+        return [(int(c), float(s), float(e)) for c, s, e in out]
+
+    def advance_to(self, sim, target: float, observers=()) -> None:
+        """:meth:`Simulation.advance_to` of ``sim``, the stepper's first simulation (in a
+        batch, of every simulation: they share the step sequence); reports to
+        ``observers`` (``steps(sim, k)`` after each stretch, or ``step(sim)`` after each
+        step, then taken one compiled call each)."""
         if not self.batch and not self.current():
             self.adopt()
         each = [ob for ob in observers
                 if getattr(ob, "step", None) is not None and getattr(ob, "steps", None) is None]
-        if each:
-            t = sim.t
-            for i in range(n_sub):
-                t = stop if i == n_sub - 1 else t + h
-                self._go(sim, 1, h, t)
-                for ob in each:
-                    ob.step(sim)
-            return
-        self._go(sim, n_sub, h, stop)
-        for ob in observers:
-            f = getattr(ob, "steps", None)
-            if f is not None:
-                f(sim, n_sub)
+        for count, size, end in self.plan(sim, target):
+            if each:
+                t = self.t
+                for i in range(count):
+                    t = end if i == count - 1 else t + size
+                    self._go(sim, 1, size, t)
+                    for ob in each:
+                        ob.step(sim)
+                continue
+            self._go(sim, count, size, end)
+            for ob in observers:
+                f = getattr(ob, "steps", None)
+                if f is not None:
+                    f(sim, count)
+        sim.t = float(target)
 
     def _go(self, sim, n: int, h: float, t_end: float) -> None:
         self.run(n, h, t_end)
@@ -384,7 +425,8 @@ class FastStepper:
             err = self.error(0)
             if err is not None:
                 raise err
-        sim.t = float(t_end)
+        for s in self.sims if self.batch else (sim,):
+            s.t = float(t_end)
         if not self.batch:
             self._mark()
 
