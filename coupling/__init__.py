@@ -15,6 +15,9 @@ from ._errors import SimulationError as SimulationError
 from ._errors import TropismError as TropismError
 from ._events import ONSET_TOL as ONSET_TOL
 from ._events import ContactEvents as ContactEvents
+from ._fast import batch_key as batch_key
+from ._fast import batchable as batchable
+from ._fast import run_batch as run_batch
 from ._growth import GrowthField as GrowthField
 from ._growth import SectionMoments as SectionMoments
 from ._laws import Context as Context
@@ -74,6 +77,9 @@ def __getattr__(name: str):
 
 
 __all__ = [
+    "batch_key",
+    "batchable",
+    "run_batch",
     "EQUILIBRIUM_LOG",
     "ONSET_TOL",
     "STIMULI",

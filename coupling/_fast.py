@@ -38,7 +38,7 @@ from ._result import Frame, output_times
 from ._signals import BREAKPOINT_SNAP
 
 __all__ = ["FastStepper", "ineligible", "worth_compiling", "kernels", "batch_key",
-           "STARTUP_WARM", "STARTUP_COLD", "REFERENCE_STAGE"]
+           "batchable", "run_batch", "STARTUP_WARM", "STARTUP_COLD", "REFERENCE_STAGE"]
 
 # seconds: import numba and load the cached frame and stage kernels (bench_start.py)
 STARTUP_WARM = 0.8
@@ -120,6 +120,12 @@ def worth_compiling(sim, compiled: bool | None = None) -> bool:
         if _estimate(sim) < price:
             return False
     return kernels() is not None
+
+
+def batchable(sim) -> bool:
+    """Whether ``sim`` can be stepped in a batch (:func:`run_batch`): eligible, and numba
+    available."""
+    return ineligible(sim) is None and kernels() is not None
 
 
 def batch_key(sim) -> tuple:
@@ -430,19 +436,118 @@ class FastStepper:
         if not self.batch:
             self._mark()
 
-    def frame(self, sim) -> Frame:
-        """:meth:`Simulation.observe` of the one simulation of this stepper."""
-        if not self.current():
-            self.adopt()
-        self.observe()
-        shape = RodShape(S=sim.S, s=self.acc_s[0].copy(), r=self.acc_r[0].copy(),
-                         R=self.acc_R[0].copy())
-        m = self.met[0]
-        return Frame(t=sim.t, shape=shape, u=self.uhat[0].copy(), uhat=self.uhat[0].copy(),
-                     gamma=self.gam_out[0].copy(), kappa=self.kappa[0].copy(),
-                     tau=self.tau[0].copy(),
+    def frame(self, sim, b: int = 0) -> Frame:
+        """:meth:`Simulation.observe` of simulation ``b`` of this stepper (``sim``), its
+        output quantities computed by :meth:`observe` (done here for one simulation)."""
+        if not self.batch:
+            if not self.current():
+                self.adopt()
+            self.observe()
+        shape = RodShape(S=sim.S, s=self.acc_s[b].copy(), r=self.acc_r[b].copy(),
+                         R=self.acc_R[b].copy())
+        m = self.met[b]
+        return Frame(t=sim.t, shape=shape, u=self.uhat[b].copy(), uhat=self.uhat[b].copy(),
+                     gamma=self.gam_out[b].copy(), kappa=self.kappa[b].copy(),
+                     tau=self.tau[b].copy(),
                      metrics=Metrics(length=float(shape.s[-1]), alignment=float(m[0]),
                                      curvature=float(m[1]), torsion=float(m[2])))
+
+
+def _notify(observers, name: str, *args) -> None:
+    for ob in observers:
+        f = getattr(ob, name, None)
+        if f is not None:
+            f(*args)
+
+
+class _Stretches:
+    """Tells one simulation's observers of the batch's stretches of steps (``steps``, or
+    ``step`` once per step for an observer without it)."""
+
+    def __init__(self, sim, observers):
+        self.sim, self.observers = sim, observers
+        self.live = True
+
+    def steps(self, _sim, count: int) -> None:
+        if not self.live:
+            return
+        for ob in self.observers:
+            f = getattr(ob, "steps", None)
+            if f is not None:
+                f(self.sim, count)
+            elif getattr(ob, "step", None) is not None:
+                for _ in range(count):
+                    ob.step(self.sim)
+
+
+def run_batch(sims, observers=None, outdirs=None) -> list:
+    """Run eligible simulations with one :func:`batch_key` together to ``time.end``, the
+    batch stepped by the compiled kernels in one call per stretch of steps: what
+    :meth:`Simulation.run` does for each (``start``, ``output`` at every output time,
+    ``steps``, ``close``), with the same results to round-off.
+
+    Parameters
+    ----------
+    sims
+        The simulations, fresh (at ``t = 0``).
+    observers
+        One sequence of observers per simulation (default none).
+    outdirs
+        One run folder (or ``None``) per simulation, recorded in its :class:`Result`.
+
+    Returns
+    -------
+    list
+        Per simulation its :class:`Result`, or the :class:`SimulationError` that stopped
+        it (the others go on).
+    """
+    from ._result import collect
+
+    sims = list(sims)
+    B = len(sims)
+    observers = [list(o) for o in (observers or [()] * B)]
+    outdirs = list(outdirs or [None] * B)
+    for sim, obs in zip(sims, observers, strict=True):
+        _notify(obs, "start", sim)
+        sim._project()
+    fs = FastStepper(sims)
+    fs.batch = True
+    sc = sims[0].sc
+    times = output_times(sc.time.end, sc.time.output_interval)
+    frames: list[list[Frame]] = [[] for _ in sims]
+    relays = [_Stretches(sim, obs) for sim, obs in zip(sims, observers, strict=True)]
+    out: list = [None] * B
+    try:
+        for i, t_next in enumerate(times):
+            if i:
+                fs.advance_to(sims[0], float(t_next), relays)
+            fs.observe()
+            for b, sim in enumerate(sims):
+                if out[b] is not None:
+                    continue
+                err = fs.error(b)
+                if err is not None:
+                    out[b] = err
+                    relays[b].live = False
+                    _notify(observers[b], "close", sim, None)
+                    continue
+                frame = fs.frame(sim, b)
+                frames[b].append(frame)
+                _notify(observers[b], "output", sim, frame)
+        fs._mark()
+        for b, sim in enumerate(sims):
+            if out[b] is None:
+                res = collect(sim.sc, sim.S, frames[b],
+                              Path(outdirs[b]) if outdirs[b] is not None else None)
+                res.events = list(sim.events)
+                out[b] = res
+                _notify(observers[b], "close", sim, res)
+    except BaseException:
+        for b, sim in enumerate(sims):
+            if out[b] is None:
+                _notify(observers[b], "close", sim, None)
+        raise
+    return out
 
 
 def loaded() -> bool:

@@ -169,3 +169,55 @@ def test_frame_kernels_fingerprint():
 
     src = Path(_jit.__file__).with_name("_kernels.py").read_bytes()
     assert hashlib.sha256(src).hexdigest() == _fast_kernels.FRAMES_SOURCE
+
+
+def _mixed():
+    """Scenarios of three batchable structures (two of them repeated with other
+    parameters), one with loads and one FEM-free nutation alone."""
+    scs = [_short("fig5-Q1-C2.5", {"stimulus.0.C": c}) for c in (0.5, 1.5, 2.5)]
+    scs += [_short("fig4-s2-C1", {"stimulus.0.C": c, "stimulus.0.latency": 0.05}, 0.2)
+            for c in (1.0, 3.0)]
+    scs += [_short("fig7-G0.25-Cgrav1", end=0.05), _short("fig8a-nutation", end=0.2)]
+    scs.insert(2, _short("fig5-Q5-C0.5", {"growth.rate": 0.3}))
+    return scs
+
+
+def test_simulate_many_equals_simulate(tmp_path):
+    """One Result per scenario, in order, each equal to simulate()'s (the reference loop
+    for the loaded one) to round-off; run folders written where asked."""
+    scs = _mixed()
+    outdirs = [tmp_path / f"p{i}" if i % 2 else None for i in range(len(scs))]
+    many = tropism.simulate_many(scs, outdirs)
+    assert len(many) == len(scs)
+    for sc, res, out in zip(scs, many, outdirs, strict=True):
+        assert res.scenario.name == sc.name
+        _assert_agree(Simulation(sc, compiled=False).run(), res)
+        if out is not None:
+            tip = np.loadtxt(out / "tip.csv", delimiter=",", skiprows=1)
+            assert np.allclose(tip[:, 1:4], res.r[:, -1], rtol=0, atol=1e-9)
+
+
+@needs_numba
+def test_a_batch_equals_its_rods_run_alone():
+    """Batched rods take the same operations as alone: equal bit for bit."""
+    scs = _mixed()
+    batched = tropism.simulate_many(scs)
+    alone = tropism.simulate_many(scs, batch=False)
+    for a, b in zip(batched, alone, strict=True):
+        assert np.array_equal(a.r, b.r) and np.array_equal(a.uhat, b.uhat)
+
+
+@needs_numba
+def test_simulate_many_keeps_going_past_a_failure():
+    """A scenario whose stem reaches its light fails alone; ``errors="return"`` puts its
+    error in its place, as the reference loop words it."""
+    reach = {"stimulus.0.light": {"position": [0.15, 0.95, 0.0]}, "stimulus.0.C": 5.0}
+    scs = [_short("fig5-Q1-C2.5", end=2.0), _short("fig5-Q1-C2.5", reach, 2.0)]
+    with pytest.raises(tropism.SimulationError) as ref:
+        Simulation(scs[1], compiled=False).run()
+    ok, failed = tropism.simulate_many(scs, errors="return")
+    assert isinstance(failed, tropism.SimulationError)
+    assert str(failed) == str(ref.value)
+    _assert_agree(Simulation(scs[0], compiled=False).run(), ok)
+    with pytest.raises(tropism.SimulationError):
+        tropism.simulate_many(scs)

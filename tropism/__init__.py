@@ -26,6 +26,7 @@ from coupling import TropismError as TropismError
 
 from ._api import run as run
 from ._api import simulate as simulate
+from ._api import simulate_many as simulate_many
 from ._export import export_result as export_result
 from ._run_folder import load_run as load_run
 from ._scenario_io import apply_overrides as apply_overrides
@@ -68,4 +69,5 @@ __all__ = [
     "scenario_table",
     "scenario_to_toml",
     "simulate",
+    "simulate_many",
 ]

@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
-from coupling import Result, Scenario, Simulation
+from coupling import Result, Scenario, Simulation, SimulationError, batch_key, batchable, run_batch
 
 from ._progress import ProgressBar
 from ._run_folder import RunWriter
 from ._scenario_io import load_scenario
 
-__all__ = ["simulate", "run"]
+__all__ = ["simulate", "simulate_many", "run"]
 
 
 def simulate(scenario: Scenario, outdir: str | Path | None = None,
@@ -39,6 +40,73 @@ def simulate(scenario: Scenario, outdir: str | Path | None = None,
     if outdir is not None:
         obs.insert(0, RunWriter(outdir, sim.sc))
     return sim.run(obs, outdir=outdir)
+
+
+def simulate_many(scenarios: Sequence[Scenario], outdirs: Sequence | None = None, *,
+                  errors: str = "raise", batch: bool = True) -> list:
+    """Run many scenarios; those that share structure are stepped together.
+
+    Closed-form scenarios without loads that share the grid (nodes, length, Magnus
+    order), the time steps and output times and the kinds and latencies of their
+    stimuli (:func:`coupling.batch_key`) run as one batch through the compiled
+    kernels (numba, the ``jit`` extra), one kernel call per stretch of steps for the
+    whole batch; every other scenario (FEM, loads, obstacles, or numba missing) runs on
+    its own, as :func:`simulate` runs it with ``compiled=True``. Each result equals
+    :func:`simulate`'s to round-off.
+
+    Parameters
+    ----------
+    scenarios
+        Validated scenarios (:func:`load_scenario`).
+    outdirs
+        One run folder (or ``None``: none written) per scenario.
+    errors
+        ``"raise"``: the first :class:`~coupling.SimulationError` (in the order of
+        ``scenarios``) is raised after every scenario has run; ``"return"``: it takes
+        the scenario's place in the list.
+    batch
+        ``False``: one by one (the same results; for comparison).
+
+    Returns
+    -------
+    list of Result
+        One per scenario, in order.
+    """
+    if errors not in ("raise", "return"):
+        raise ValueError(f"errors must be 'raise' or 'return', not {errors!r}")
+    scenarios = list(scenarios)
+    outdirs = list(outdirs) if outdirs is not None else [None] * len(scenarios)
+    if len(outdirs) != len(scenarios):
+        raise ValueError(f"{len(outdirs)} outdirs for {len(scenarios)} scenarios")
+    sims = [Simulation(sc, compiled=True) for sc in scenarios]
+    groups: dict[tuple, list[int]] = {}
+    alone = []
+    for i, sim in enumerate(sims):
+        if batch and batchable(sim):
+            groups.setdefault(batch_key(sim), []).append(i)
+        else:
+            alone.append(i)
+    out: list = [None] * len(sims)
+    for idx in groups.values():
+        if len(idx) == 1:
+            alone.extend(idx)
+            continue
+        obs = [[RunWriter(outdirs[i], sims[i].sc)] if outdirs[i] is not None else []
+               for i in idx]
+        for i, res in zip(idx, run_batch([sims[i] for i in idx], obs,
+                                               [outdirs[i] for i in idx]), strict=True):
+            out[i] = res
+    for i in sorted(alone):
+        obs = [RunWriter(outdirs[i], sims[i].sc)] if outdirs[i] is not None else []
+        try:
+            out[i] = sims[i].run(obs, outdir=outdirs[i])
+        except SimulationError as err:
+            out[i] = err
+    if errors == "raise":
+        first = next((r for r in out if isinstance(r, SimulationError)), None)
+        if first is not None:
+            raise first
+    return out
 
 
 def run(source, overrides=None, outdir: str | Path | None = None,

@@ -33,11 +33,11 @@ from pathlib import Path
 
 from coupling import ScenarioError
 
-from ._api import simulate
+from ._api import simulate, simulate_many
 from ._scenario_io import load_scenario, tomllib
 from ._vtk import atomic_write_text
 
-__all__ = ["EXAMPLE", "Sweep", "load_sweep", "run_sweep", "run_point"]
+__all__ = ["EXAMPLE", "Sweep", "load_sweep", "run_sweep", "run_point", "run_points"]
 
 EXAMPLE = """\
 # A sweep: one scenario run at every point of a grid of overrides (tropism sweep FILE).
@@ -155,6 +155,45 @@ def run_point(scenario: str, overrides: dict, folder: str) -> dict:
     return status
 
 
+def run_points(scenario: str, points: list[tuple[dict, str]]) -> list[dict]:
+    """Run several points, ``(overrides, folder)`` each, as one batch where they share
+    structure (:func:`tropism.simulate_many`: one compiled call per stretch of steps for
+    all of them), each into its folder; never raises. Should the batch fail as a whole
+    (not a point's :class:`~coupling.SimulationError`), the points run one by one
+    (:func:`run_point`). A point's ``seconds`` is its share of the batch's time."""
+    t0 = time.perf_counter()
+    todo, out = [], [None] * len(points)
+    for i, (overrides, folder) in enumerate(points):
+        Path(folder).mkdir(parents=True, exist_ok=True)
+        try:
+            todo.append((i, load_scenario(scenario, overrides)))
+        except Exception as err:  # noqa: BLE001 - recorded in the point's status
+            out[i] = {"overrides": overrides, "status": "failed",
+                      "error": f"{type(err).__name__}: {err}"}
+    try:
+        results = simulate_many([sc for _, sc in todo], [points[i][1] for i, _ in todo],
+                                errors="return")
+    except Exception:  # noqa: BLE001 - the batch as a whole failed: point by point
+        return [run_point(scenario, overrides, folder) for overrides, folder in points]
+    for (i, _), res in zip(todo, results, strict=True):
+        err = res if isinstance(res, Exception) else None
+        out[i] = {"overrides": points[i][0], "status": "failed" if err else "done",
+                  "error": f"{type(err).__name__}: {err}" if err else ""}
+    share = (time.perf_counter() - t0) / max(1, len(points))
+    for st, (_, folder) in zip(out, points, strict=True):
+        st["seconds"] = share
+        atomic_write_text(Path(folder) / "status.json", json.dumps(st, indent=1))
+    return out
+
+
+def _chunks(todo: list[int], workers: int, size: int = 16) -> list[list[int]]:
+    """Consecutive points (a grid's neighbours share structure) in chunks of at most
+    ``size``, at least two per worker when there are enough (so that the workers stay
+    busy to the end)."""
+    n = max(1, min(size, -(-len(todo) // (2 * max(1, workers)))))
+    return [todo[i:i + n] for i in range(0, len(todo), n)]
+
+
 def _is_done(folder: Path, overrides: dict) -> bool:
     f = folder / "status.json"
     if not f.is_file():
@@ -220,19 +259,18 @@ def run_sweep(sweep: Sweep, scheduler: str | None = None, workers: int = 2,
             print(f"sweep: Dask dashboard at {link}" if link else
                   "sweep: no Dask dashboard (pip install bokeh for one)", file=sys.stderr)
         try:
-            futures = {client.submit(run_point, sweep.scenario,
-                                     {**sweep.common, **sweep.points[i]}, str(folders[i]),
-                                     pure=False): i for i in todo}
-            failed = 0
+            futures = {client.submit(run_points, sweep.scenario,
+                                     [({**sweep.common, **sweep.points[i]}, str(folders[i]))
+                                      for i in chunk], pure=False): chunk
+                       for chunk in _chunks(todo, workers)}
             for fut in as_completed(futures):
-                st = fut.result()
-                n_done += 1
-                failed += st["status"] != "done"
-                if progress:
-                    i = futures[fut]
-                    print(f"  [{n_done}/{n_total}] p{i:04d} {st['status']} "
-                          f"({st['seconds']:.1f} s) {_label(sweep.points[i])}"
-                          + (f": {st['error']}" if st["error"] else ""), file=sys.stderr)
+                for i, st in zip(futures[fut], fut.result(), strict=True):
+                    n_done += 1
+                    if progress:
+                        print(f"  [{n_done}/{n_total}] p{i:04d} {st['status']} "
+                              f"({st['seconds']:.1f} s) {_label(sweep.points[i])}"
+                              + (f": {st['error']}" if st["error"] else ""),
+                              file=sys.stderr)
         finally:
             client.close()
             if cluster is not None:
