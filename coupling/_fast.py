@@ -374,6 +374,8 @@ class FastStepper:
         t = sim.t
         n_sub = max(1, math.ceil((target - t) / dt - 1e-9))
         h = (target - t) / n_sub
+        if not any(t < b < target for b in bps):
+            return [(n_sub, h, float(target))]  # no step to split
         out: list[list] = []
 
         def take(size, end):

@@ -5,8 +5,8 @@ sizes) by many steps of Heun's scheme or forward Euler. Each stage evaluates, pe
 the closed-form laws of :mod:`coupling._laws` (SI Eqs. 33-34, 39, 43-44, 57-58; the
 latency of :class:`~coupling.Latency`; autotropism ``- xi u``, SI Eq. 22; the frozen mask
 of the pole-limited curvature, SI Sec. 8F; the tip growth law, SI Eq. 42) on the shape
-given by the compiled frame kernel (:func:`rod._kernels.shape_into`, SI Eqs. 3-4, Magnus
-order 4 or 2). The delay line of a light signal is the :class:`~coupling.DelayLine`
+given by the compiled frame kernel (:func:`rod._kernels.shape_into_series`, SI Eqs. 3-4,
+Magnus order 4 or 2). The delay line of a light signal is the :class:`~coupling.DelayLine`
 algorithm on preallocated arrays: the same pushes, compaction and interpolation (that of
 ``np.interp``), its query times read in order along the stem.
 
@@ -28,12 +28,13 @@ import math
 import numpy as np
 from numba import njit
 
-from rod._kernels import compile_kernel, frenet_metrics_into, shape_into
+from rod._kernels import compile_kernel, frenet_metrics_into
+from rod._kernels import shape_into_series as shape_into
 
 __all__ = ["advance", "observe", "CACHED", "FRAMES_SOURCE"]
 
 # sha256 of rod/_kernels.py, whose kernels are compiled into these (see the docstring)
-FRAMES_SOURCE = "550dc8b9a181709e88786c33171e0911d9cc66910b760d2ec5d32ecf8ea3949c"
+FRAMES_SOURCE = "d25c6777a10728abb9cddf3f383639767535723416439c4af2f7e6a09b274336"
 
 # law types (coupling._fast packs the laws in this order of codes)
 GRAVITROPISM, PHOTOTROPISM, NUTATION, THIGMOTROPISM = 0, 1, 2, 3

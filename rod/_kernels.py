@@ -24,7 +24,8 @@ from numba import njit
 
 from ._lie import _SMALL_ANGLE
 
-__all__ = ["shape_into", "shapes_into", "frenet_metrics_into", "compile_kernel", "CACHED"]
+__all__ = ["shape_into", "shape_into_series", "shapes_into", "frenet_metrics_into",
+           "compile_kernel", "CACHED"]
 
 
 def compile_kernel(fn):
@@ -71,7 +72,54 @@ def _se3_exp(w0, w1, w2, v0, v1, v2):
 _se3_exp = njit(inline="always", fastmath=False, error_model="numpy")(_se3_exp)
 
 
-def shape_into(u, gamma, h, order, wts, first, R0, r0, s, r, R):
+# t^2 below which the SE(3) coefficients come from their series (|t| < 0.5: the first
+# omitted terms, t^16/17!, t^16/18!, t^16/19!, are below 1e-19 relative)
+_SERIES_T2 = 0.25
+_A = tuple((-1.0) ** k / math.factorial(2 * k + 1) for k in range(8))  # sin t / t
+_B = tuple((-1.0) ** k / math.factorial(2 * k + 2) for k in range(8))  # (1 - cos t)/t^2
+_C = tuple((-1.0) ** k / math.factorial(2 * k + 3) for k in range(8))  # (t - sin t)/t^3
+
+
+def _se3_exp_series(w0, w1, w2, v0, v1, v2):
+    """:func:`_se3_exp` with the coefficients ``a, b, c`` from their Taylor series in
+    ``t^2`` below ``t^2 = 1/4`` (truncated where the next term is below 1e-19 relative:
+    as accurate as the trigonometric forms, more so for ``c`` whose ``t - sin t``
+    cancels, and several times cheaper; segment angles ``h |u|`` are small on any fine
+    grid), the trigonometric forms above. Used by the compiled time loop
+    (:mod:`coupling._fast_kernels`); the frame integrator keeps :func:`_se3_exp`, so
+    that its results stay as they were bit for bit."""
+    t2 = w0 * w0 + w1 * w1 + w2 * w2
+    if t2 < _SERIES_T2:
+        x = t2
+        x2 = x * x
+        x4 = x2 * x2
+        a = ((_A[0] + _A[1] * x) + x2 * (_A[2] + _A[3] * x)
+             + x4 * ((_A[4] + _A[5] * x) + x2 * (_A[6] + _A[7] * x)))
+        b = ((_B[0] + _B[1] * x) + x2 * (_B[2] + _B[3] * x)
+             + x4 * ((_B[4] + _B[5] * x) + x2 * (_B[6] + _B[7] * x)))
+        c = ((_C[0] + _C[1] * x) + x2 * (_C[2] + _C[3] * x)
+             + x4 * ((_C[4] + _C[5] * x) + x2 * (_C[6] + _C[7] * x)))
+    else:
+        t = math.sqrt(t2)
+        st = math.sin(t)
+        a = st / t
+        b = (1.0 - math.cos(t)) / (t * t)
+        c = (t - st) / (t * t * t)
+    d = 1.0 - b * t2
+    f = 1.0 - c * t2
+    cwv = c * (w0 * v0 + w1 * v1 + w2 * v2)
+    return (b * w0 * w0 + d, b * w0 * w1 - a * w2, b * w0 * w2 + a * w1,
+            b * w1 * w0 + a * w2, b * w1 * w1 + d, b * w1 * w2 - a * w0,
+            b * w2 * w0 - a * w1, b * w2 * w1 + a * w0, b * w2 * w2 + d,
+            f * v0 + b * (w1 * v2 - w2 * v1) + cwv * w0,
+            f * v1 + b * (w2 * v0 - w0 * v2) + cwv * w1,
+            f * v2 + b * (w0 * v1 - w1 * v0) + cwv * w2)
+
+
+_se3_exp_series = njit(inline="always", fastmath=False, error_model="numpy")(_se3_exp_series)
+
+
+def _shape(u, gamma, h, order, wts, first, R0, r0, s, r, R, series):
     """Fill ``s`` ``(n,)``, ``r`` ``(n, 3)``, ``R`` ``(n, 3, 3)`` for one rod.
 
     Parameters
@@ -88,6 +136,8 @@ def shape_into(u, gamma, h, order, wts, first, R0, r0, s, r, R):
         Base frame ``(3, 3)`` and position ``(3,)``.
     s, r, R
         Outputs: current arc length, positions and frames.
+    series
+        The exponential's coefficients by :func:`_se3_exp_series` (else :func:`_se3_exp`).
     """
     n = u.shape[0]
     # the frame of the current node is carried in registers, T[j+1] = T[j] exp(xi_j)
@@ -145,8 +195,12 @@ def shape_into(u, gamma, h, order, wts, first, R0, r0, s, r, R):
             v0 = cm * (a1 * b3 - b1 * a3)
             v1 = -cm * (a0 * b3 - b0 * a3)
             v2 = half * (a3 + b3)
-        e00, e01, e02, e10, e11, e12, e20, e21, e22, p0, p1, p2 = _se3_exp(
-            w0, w1, w2, v0, v1, v2)
+        if series:
+            e00, e01, e02, e10, e11, e12, e20, e21, e22, p0, p1, p2 = _se3_exp_series(
+                w0, w1, w2, v0, v1, v2)
+        else:
+            e00, e01, e02, e10, e11, e12, e20, e21, e22, p0, p1, p2 = _se3_exp(
+                w0, w1, w2, v0, v1, v2)
         y0 += x00 * p0 + x01 * p1 + x02 * p2
         y1 += x10 * p0 + x11 * p1 + x12 * p2
         y2 += x20 * p0 + x21 * p1 + x22 * p2
@@ -164,7 +218,25 @@ def shape_into(u, gamma, h, order, wts, first, R0, r0, s, r, R):
         s[j + 1] = acc
 
 
+_shape = njit(inline="always", fastmath=False, error_model="numpy")(_shape)
+
+
+def shape_into(u, gamma, h, order, wts, first, R0, r0, s, r, R):
+    """Fill ``s, r, R`` for one rod (:func:`_shape`, the exponential of
+    :func:`rod.se3_exp`)."""
+    _shape(u, gamma, h, order, wts, first, R0, r0, s, r, R, False)
+
+
 shape_into, CACHED = _jit(shape_into)
+
+
+def shape_into_series(u, gamma, h, order, wts, first, R0, r0, s, r, R):
+    """:func:`shape_into` with the exponential's series (:func:`_se3_exp_series`): the
+    same frames to round-off, cheaper; the compiled time loop's."""
+    _shape(u, gamma, h, order, wts, first, R0, r0, s, r, R, True)
+
+
+shape_into_series, _ = _jit(shape_into_series)
 
 
 def shapes_into(u, gamma, h, order, wts, first, R0, r0, s, r, R):
