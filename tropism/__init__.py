@@ -16,8 +16,6 @@ Plots (:mod:`tropism.plot`), renders (:mod:`tropism.render`) and sweeps
 >>> fr.stats.params["stimulus.0.C"].ci95             # doctest: +SKIP
 """
 
-from importlib.metadata import PackageNotFoundError, version
-
 from coupling import Result as Result
 from coupling import Scenario as Scenario
 from coupling import ScenarioError as ScenarioError
@@ -35,11 +33,6 @@ from ._scenario_io import preset_names as preset_names
 from ._scenario_io import scenario_table as scenario_table
 from ._scenario_io import scenario_to_toml as scenario_to_toml
 
-try:
-    __version__ = version("tropism")
-except PackageNotFoundError:  # pragma: no cover - running from a source tree
-    __version__ = "0+unknown"
-
 # Loaded on first use, so that 'import tropism' and a run stay fast.
 _LAZY = {"fit": "fit", "FitResult": "FitResult"}
 
@@ -49,6 +42,15 @@ def __getattr__(name: str):
         from . import _fit
 
         return getattr(_fit, _LAZY[name])
+    if name == "__version__":  # importlib.metadata costs ~50 ms of every command's start
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            v = version("tropism")
+        except PackageNotFoundError:  # pragma: no cover - running from a source tree
+            v = "0+unknown"
+        globals()["__version__"] = v
+        return v
     raise AttributeError(f"module 'tropism' has no attribute {name!r}")
 
 

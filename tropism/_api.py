@@ -15,7 +15,8 @@ __all__ = ["simulate", "simulate_many", "run"]
 
 
 def simulate(scenario: Scenario, outdir: str | Path | None = None,
-             progress: bool | None = None, observers=()) -> Result:
+             progress: bool | None = None, observers=(), *,
+             compiled: bool | None = None) -> Result:
     """Run a scenario to ``time.end``; write the run folder to ``outdir`` if given.
 
     Parameters
@@ -29,13 +30,18 @@ def simulate(scenario: Scenario, outdir: str | Path | None = None,
         Show a progress bar (default: only on a terminal, for runs longer than 2 s).
     observers
         More observers of the time loop (:class:`coupling.Observer`).
+    compiled
+        The compiled path of the time loop for a closed-form run without loads
+        (:class:`coupling.Simulation`): ``None`` when the run is long enough to pay for
+        numba's start-up, ``True`` whenever eligible (many runs: fits, sweeps),
+        ``False`` never. The results agree to round-off.
 
     Returns
     -------
     Result
         The stem at every output time.
     """
-    sim = Simulation(scenario)
+    sim = Simulation(scenario, compiled=compiled)
     obs = [ProgressBar(progress, label=sim.sc.name), *observers]
     if outdir is not None:
         obs.insert(0, RunWriter(outdir, sim.sc))

@@ -210,9 +210,22 @@ def _add_set(parser) -> None:
                              "dotted keys, list entries by index)")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    from . import __version__
+class _Version(argparse.Action):
+    """``--version``: the version looked up only when asked (importlib.metadata is slow
+    to import)."""
 
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS,
+                 help=None):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from . import __version__
+
+        print(f"tropism {__version__}")
+        parser.exit()
+
+
+def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="tropism",
                 description="Plant tropism: a growing Kirchhoff rod driven by auxin transport "
                             "(Moulton, Oliveri & Goriely, PNAS 2020). All quantities are "
@@ -222,8 +235,7 @@ def build_parser() -> argparse.ArgumentParser:
                                    "tropism run fig5-Q1-C2.5 -o runs/fig5",
                                    "tropism plot runs/fig5 && tropism render runs/fig5"),
                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--version", action="version", version=f"tropism {__version__}",
-                   help="print the version and exit")
+    p.add_argument("--version", action=_Version, help="print the version and exit")
     p.set_defaults(func=lambda args: _usage(p))
     sub = p.add_subparsers(dest="command", title="commands", metavar="COMMAND",
                            parser_class=_Parser)

@@ -74,7 +74,8 @@ class ScenarioModel:
         return load_scenario(self.table, ov)
 
     def run(self, values) -> Result:
-        return simulate(self.scenario(values), progress=False)
+        # many runs of one scenario: numba's start-up is paid once per process
+        return simulate(self.scenario(values), progress=False, compiled=True)
 
     def curve(self, res: Result) -> np.ndarray:
         """The observable at every output time: ``(m,)`` tip angle (degrees), ``(m, 3)``
