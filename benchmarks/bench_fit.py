@@ -4,7 +4,8 @@
     python benchmarks/bench_fit.py [--lines 162] [--workers 2] [--repeat 5] [--skip-lines]
 
 Measured in-process with ``time.perf_counter``: a model run is ``ScenarioModel(values)``
-(set the keys, load, simulate 240 Heun steps of the 21-node root, read the tip angle);
+(set the keys, load, simulate 240 Heun steps of the 21-node root through the compiled
+path, read the tip angle);
 the mean fit is ``validation/data/moore2013/fit-mean.toml`` (4 parameters, 4 starts,
 profile-likelihood intervals), its phases timed through the ``map`` the engine calls
 (first the starts, then the profile sides); the lines are ``fit-lines.toml`` (one start
@@ -67,7 +68,7 @@ def main(argv=None) -> int:
     sc = model.scenario(x0)
     t0 = time.perf_counter()
     for _ in range(args.repeat):
-        tropism.simulate(sc, progress=False)
+        tropism.simulate(sc, progress=False, compiled=True)
     sim = (time.perf_counter() - t0) / args.repeat
     print(f"one model run: {per_run:.3f} s median of {args.repeat} (simulate {sim:.3f} s, "
           f"the rest {per_run - sim:+.3f} s: overrides, load, observable)")

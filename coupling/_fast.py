@@ -34,7 +34,7 @@ from rod import Metrics, RodShape
 
 from ._errors import SimulationError
 from ._laws import GravitropismLaw, NutationLaw, PhototropismLaw, ThigmotropismLaw
-from ._result import Frame, output_times
+from ._result import Frame, Result, output_times
 from ._signals import BREAKPOINT_SNAP
 
 __all__ = ["FastStepper", "ineligible", "worth_compiling", "kernels", "batch_key",
@@ -46,6 +46,9 @@ STARTUP_WARM = 0.8
 STARTUP_COLD = 40.0
 # seconds per stage of the reference loop, a + b n (bench_loop.py, numpy frames)
 REFERENCE_STAGE = (1.5e-4, 1.0e-6)
+# node-steps of the batch per compiled call of a whole run (~0.05-0.2 s): the observers
+# hear of the outputs after each such chunk
+CHUNK = 2_000_000
 # the Frenet floor of Simulation.observe (rod.frenet's default)
 _FLOOR = 1e-10
 
@@ -120,6 +123,14 @@ def worth_compiling(sim, compiled: bool | None = None) -> bool:
         if _estimate(sim) < price:
             return False
     return kernels() is not None
+
+
+def drives(observers) -> bool:
+    """Whether a run with these observers can go many output times per compiled call
+    (:meth:`FastStepper.drive`): none of them wants to hear of each step as it is taken
+    (``step`` without ``steps``)."""
+    return not any(getattr(ob, "step", None) is not None and getattr(ob, "steps", None) is None
+                   for ob in observers)
 
 
 def batchable(sim) -> bool:
@@ -235,6 +246,8 @@ class FastStepper:
         # a batch (simulate_many): errors stay in `status`, the first simulation plans
         # the steps, and the others get their state back only at the end (`_mark`)
         self.batch = False
+        # the times where a rate switches on (latencies ending): fixed without events
+        self._breakpoints = s0.breakpoints()
         self.adopt()
 
     # -- the Python objects' state ------------------------------------------------------
@@ -362,16 +375,18 @@ class FastStepper:
 
     # -- one simulation: Simulation.advance_to and Simulation.observe -------------------
 
-    def plan(self, sim, target: float) -> list[tuple[int, float, float]]:
+    def plan(self, sim, target: float, t: float | None = None
+             ) -> list[tuple[int, float, float]]:
         """The steps of :meth:`Simulation.advance_to` from ``sim.t`` to ``target`` as
         stretches ``(count, size, end)`` of equal steps: the grid of equal steps no longer
         than ``time.dt``, a step holding a breakpoint split there, with the reference's
         arithmetic on the times (so that both paths step at the same times, bit for bit).
-        The breakpoints (latencies ending) are fixed: the compiled path has no events."""
+        The breakpoints (latencies ending) are fixed: the compiled path has no events.
+        ``t``: the start (default ``sim.t``)."""
         dt = sim.sc.time.dt
         snap = BREAKPOINT_SNAP * dt
-        bps = sim.breakpoints()
-        t = sim.t
+        t = sim.t if t is None else t
+        bps = [b for b in self._breakpoints if b > t]
         n_sub = max(1, math.ceil((target - t) / dt - 1e-9))
         h = (target - t) / n_sub
         if not any(t < b < target for b in bps):
@@ -438,6 +453,108 @@ class FastStepper:
         if not self.batch:
             self._mark()
 
+    def plan_run(self, times) -> tuple[np.ndarray, ...]:
+        """The stretches of a whole run from :attr:`t` through the output times
+        ``times[1:]`` (:meth:`plan` for each), as the arrays ``counts, sizes, ends, marks``
+        of :func:`coupling._fast_kernels.advance_outputs`; the first stretch (no steps)
+        gives the output at ``times[0]``."""
+        sim = self.sims[0]
+        rows = [(0, 0.0, float(times[0]), 0)]
+        t = float(times[0])
+        for i, target in enumerate(times[1:], 1):
+            stretches = self.plan(sim, float(target), t)
+            rows += [(c, s, e, -1) for c, s, e in stretches[:-1]]
+            c, s, e = stretches[-1]
+            rows.append((c, s, e, i))
+            t = float(target)
+        counts, sizes, ends, marks = zip(*rows, strict=True)
+        return (np.array(counts, dtype=np.int64), np.array(sizes), np.array(ends),
+                np.array(marks, dtype=np.int64))
+
+    def drive(self, times, observers, stop_on_error: bool = False) -> list:
+        """Run every simulation through the output times ``times`` (``times[0]`` =
+        :attr:`t`), many output times per compiled call
+        (:func:`coupling._fast_kernels.advance_outputs`), in chunks of about
+        :data:`CHUNK` node-steps after each of which the observers hear of the steps
+        (``steps``) and the outputs (``output``) of the chunk: run folders are written as
+        the run goes.
+
+        Returns, per simulation, ``(outputs, error)``: the arrays of its output rows
+        (:meth:`result`) and the :class:`SimulationError` that stopped it, or ``None``.
+        With ``stop_on_error`` the first error stops the drive at the end of its chunk.
+        """
+        k = self.k
+        B, n, m = len(self.sims), self.S.size, len(times)
+        counts, sizes, ends, marks = self.plan_run(times)
+        o = (np.empty((B, m, n)), np.empty((B, m, n, 3)), np.empty((B, m, n, 3, 3)),
+             np.empty((B, m, n, 3)), np.empty((B, m, n)), np.empty((B, m, n)),
+             np.empty((B, m, n)), np.empty((B, m, 3)))
+        n_out = np.zeros(B, dtype=np.int64)
+        told = [0] * B
+        errors: list = [None] * B
+        ok = self.status == k.OK
+        self.t_rod[ok] = self.t
+        self.done[:] = 0
+        Q = counts.size
+        work = np.cumsum((counts + 1) * n * B)
+        q = 0
+        while q < Q:
+            e = int(np.searchsorted(work, work[q] + CHUNK, side="right"))
+            e = min(max(e, q + 1), Q)
+            r = q
+            while r < e:
+                r = q + k.advance_outputs(
+                    counts[q:e], sizes[q:e], ends[q:e], marks[q:e], r - q, self.heun,
+                    self.tip, self.S, self.h, self.order, self.wts, self.first, self.ltype,
+                    self.lpar, self.rpar, self.uhat, self.gamma, self.frozen, self.acc_s,
+                    self.acc_r, self.acc_R, self.valid, self.t_rod, self.done, self.status,
+                    self.err, self.ph_t, self.ph_v, self.ph_nc, self.ph_h, self.gr_t,
+                    self.gr_v, self.gr_nc, _FLOOR, self.gam_out, self.kappa, self.tau,
+                    self.met, n_out, *o)
+                if r < e:
+                    self._grow()
+            self.t = float(ends[e - 1])
+            steps = int(counts[q:e].sum())
+            for b, sim in enumerate(self.sims):
+                if errors[b] is not None:
+                    continue
+                sim.t = self.t
+                errors[b] = self.error(b)
+                for ob in observers[b]:
+                    fn = getattr(ob, "steps", None)
+                    if fn is not None and steps:
+                        fn(sim, steps)
+                for i in range(told[b], int(n_out[b])):
+                    frame = self._frame_at(sim, o, b, i, float(times[i]))
+                    for ob in observers[b]:
+                        fn = getattr(ob, "output", None)
+                        if fn is not None:
+                            fn(sim, frame)
+                told[b] = int(n_out[b])
+            q = e
+            if stop_on_error and any(err is not None for err in errors):
+                break
+        self._mark()
+        return [(tuple(a[b] for a in o), errors[b]) for b in range(B)]
+
+    @staticmethod
+    def _frame_at(sim, o, b: int, i: int, t: float) -> Frame:
+        s, r, R, uh, g, ka, ta, met = (a[b, i] for a in o)
+        shape = RodShape(S=sim.S, s=s, r=r, R=R)
+        return Frame(t=t, shape=shape, u=uh, uhat=uh, gamma=g, kappa=ka, tau=ta,
+                     metrics=Metrics(length=float(s[-1]), alignment=float(met[0]),
+                                     curvature=float(met[1]), torsion=float(met[2])))
+
+    @staticmethod
+    def result(sim, times, outputs, outdir=None) -> Result:
+        """The :class:`Result` of a simulation from its output arrays (:meth:`drive`)."""
+        s, r, R, uh, g, ka, ta, met = outputs
+        return Result(scenario=sim.sc, t=np.array([float(t) for t in times]), S=sim.S, s=s,
+                      r=r, R=R, u=uh.copy(), uhat=uh, gamma=g, kappa=ka, tau=ta,
+                      metrics={"length": s[:, -1].copy(), "alignment": met[:, 0].copy(),
+                               "curvature": met[:, 1].copy(), "torsion": met[:, 2].copy()},
+                      outdir=Path(outdir) if outdir is not None else None)
+
     def frame(self, sim, b: int = 0) -> Frame:
         """:meth:`Simulation.observe` of simulation ``b`` of this stepper (``sim``), its
         output quantities computed by :meth:`observe` (done here for one simulation)."""
@@ -462,31 +579,12 @@ def _notify(observers, name: str, *args) -> None:
             f(*args)
 
 
-class _Stretches:
-    """Tells one simulation's observers of the batch's stretches of steps (``steps``, or
-    ``step`` once per step for an observer without it)."""
-
-    def __init__(self, sim, observers):
-        self.sim, self.observers = sim, observers
-        self.live = True
-
-    def steps(self, _sim, count: int) -> None:
-        if not self.live:
-            return
-        for ob in self.observers:
-            f = getattr(ob, "steps", None)
-            if f is not None:
-                f(self.sim, count)
-            elif getattr(ob, "step", None) is not None:
-                for _ in range(count):
-                    ob.step(self.sim)
-
-
 def run_batch(sims, observers=None, outdirs=None) -> list:
     """Run eligible simulations with one :func:`batch_key` together to ``time.end``, the
-    batch stepped by the compiled kernels in one call per stretch of steps: what
-    :meth:`Simulation.run` does for each (``start``, ``output`` at every output time,
-    ``steps``, ``close``), with the same results to round-off.
+    batch stepped by the compiled kernels, many steps and output times per call
+    (:meth:`FastStepper.drive`): what :meth:`Simulation.run` does for each (``start``,
+    ``steps``, ``output`` at every output time, ``close``), with the same results to
+    round-off.
 
     Parameters
     ----------
@@ -503,50 +601,31 @@ def run_batch(sims, observers=None, outdirs=None) -> list:
         Per simulation its :class:`Result`, or the :class:`SimulationError` that stopped
         it (the others go on).
     """
-    from ._result import collect
-
     sims = list(sims)
     B = len(sims)
     observers = [list(o) for o in (observers or [()] * B)]
     outdirs = list(outdirs or [None] * B)
-    for sim, obs in zip(sims, observers, strict=True):
-        _notify(obs, "start", sim)
-        sim._project()
-    fs = FastStepper(sims)
-    fs.batch = True
-    sc = sims[0].sc
-    times = output_times(sc.time.end, sc.time.output_interval)
-    frames: list[list[Frame]] = [[] for _ in sims]
-    relays = [_Stretches(sim, obs) for sim, obs in zip(sims, observers, strict=True)]
     out: list = [None] * B
+    closed = [False] * B
     try:
-        for i, t_next in enumerate(times):
-            if i:
-                fs.advance_to(sims[0], float(t_next), relays)
-            fs.observe()
-            for b, sim in enumerate(sims):
-                if out[b] is not None:
-                    continue
-                err = fs.error(b)
-                if err is not None:
-                    out[b] = err
-                    relays[b].live = False
-                    _notify(observers[b], "close", sim, None)
-                    continue
-                frame = fs.frame(sim, b)
-                frames[b].append(frame)
-                _notify(observers[b], "output", sim, frame)
-        fs._mark()
-        for b, sim in enumerate(sims):
-            if out[b] is None:
-                res = collect(sim.sc, sim.S, frames[b],
-                              Path(outdirs[b]) if outdirs[b] is not None else None)
+        for sim, obs in zip(sims, observers, strict=True):
+            _notify(obs, "start", sim)
+            sim._project()
+        fs = FastStepper(sims)
+        fs.batch = True
+        sc = sims[0].sc
+        times = output_times(sc.time.end, sc.time.output_interval)
+        for b, (outputs, err) in enumerate(fs.drive(times, observers)):
+            sim = sims[b]
+            if err is None:
+                res = fs.result(sim, times, outputs, outdirs[b])
                 res.events = list(sim.events)
-                out[b] = res
-                _notify(observers[b], "close", sim, res)
+            out[b] = err if err is not None else res
+            closed[b] = True
+            _notify(observers[b], "close", sim, res if err is None else None)
     except BaseException:
         for b, sim in enumerate(sims):
-            if out[b] is None:
+            if not closed[b]:
                 _notify(observers[b], "close", sim, None)
         raise
     return out

@@ -533,3 +533,72 @@ def observe(S, rpar, uhat, gamma, tip, t, acc_R, floor, gam_out, kappa, tau, met
 
 
 observe, _ = compile_kernel(observe)
+
+
+def advance_outputs(counts, sizes, ends, marks, q0, heun, tip, S, hS, order, wts, first,
+                    ltype, lpar, rpar, uhat, gamma, frozen, acc_s, acc_r, acc_R, valid,
+                    t_rod, done, status, err, ph_t, ph_v, ph_nc, ph_h, gr_t, gr_v, gr_nc,
+                    floor, gam_out, kappa, tau, met, n_out, o_s, o_r, o_R, o_u, o_g, o_k,
+                    o_tau, o_met):
+    """Run the stretches ``q0, q0 + 1, ...`` of a plan of the run (:func:`advance` for
+    each), and after each stretch that ends on an output time record every rod's output
+    quantities there: many output times in one call.
+
+    Parameters
+    ----------
+    counts, sizes, ends, marks
+        Per stretch ``(Q,)``: its steps, their size, its end, and the row of the outputs
+        it ends on (``-1``: none). A stretch of no steps computes the shape of the state
+        (the first output).
+    q0
+        The first stretch to run (``done`` holds the steps of it already taken).
+    floor, gam_out, kappa, tau, met
+        As :func:`observe`.
+    n_out
+        Per rod ``(B,)``: the output rows recorded so far (a failed rod stops there).
+    o_s, o_r, o_R, o_u, o_g, o_k, o_tau, o_met
+        Outputs ``(B, m, n)``, ``(B, m, n, 3)``, ``(B, m, n, 3, 3)``, ``(B, m, n, 3)``,
+        ``(B, m, n)`` x 3 and ``(B, m, 3)``: arc length, centreline, frames, ``uhat``,
+        ``gamma``, Frenet curvature and torsion, metrics.
+
+    Returns
+    -------
+    int
+        The stretch to resume from (``Q`` when the plan is done; less when a delay line
+        needs room: grow it and call again from there).
+    """
+    B = uhat.shape[0]
+    n = S.shape[0]
+    for q in range(q0, counts.shape[0]):
+        advance(counts[q], sizes[q], ends[q], heun, tip, S, hS, order, wts, first, ltype,
+                lpar, rpar, uhat, gamma, frozen, acc_s, acc_r, acc_R, valid, t_rod, done,
+                status, err, ph_t, ph_v, ph_nc, ph_h, gr_t, gr_v, gr_nc)
+        for b in range(B):
+            if status[b] == ROOM:
+                return q
+        for b in range(B):
+            done[b] = 0
+        i = marks[q]
+        if i < 0:
+            continue
+        observe(S, rpar, uhat, gamma, tip, ends[q], acc_R, floor, gam_out, kappa, tau, met)
+        for b in range(B):
+            if status[b] != OK:
+                continue
+            for j in range(n):
+                o_s[b, i, j] = acc_s[b, j]
+                o_g[b, i, j] = gam_out[b, j]
+                o_k[b, i, j] = kappa[b, j]
+                o_tau[b, i, j] = tau[b, j]
+                for c in range(3):
+                    o_r[b, i, j, c] = acc_r[b, j, c]
+                    o_u[b, i, j, c] = uhat[b, j, c]
+                    for e in range(3):
+                        o_R[b, i, j, c, e] = acc_R[b, j, c, e]
+            for c in range(3):
+                o_met[b, i, c] = met[b, c]
+            n_out[b] = i + 1
+    return counts.shape[0]
+
+
+advance_outputs, _ = compile_kernel(advance_outputs)

@@ -330,6 +330,14 @@ class Simulation:
         if self._own_stepping() and _fast.worth_compiling(self, self.compiled):
             self._fast = _fast.FastStepper([self])
         try:
+            if self._fast is not None and _fast.drives(observers):
+                # compiled, many output times per call
+                (outputs, err), = self._fast.drive(times, [observers], stop_on_error=True)
+                if err is not None:
+                    raise err
+                result = self._fast.result(self, times, outputs, outdir)
+                result.events = list(self.events)
+                return result
             frame = self.observe()
             frames.append(frame)
             _notify(observers, "output", self, frame)

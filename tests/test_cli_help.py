@@ -112,3 +112,13 @@ def test_run_summary_is_rounded(tmp_path, capsys):
     assert tip[2] == "0"
     assert all(len(v.replace("-", "").replace(".", "")) <= 5 for v in tip), line
     assert "e-" not in line
+
+
+def test_version_is_the_installed_one(capsys):
+    """``--version`` prints the package's version (looked up only when asked)."""
+    from importlib.metadata import version
+
+    with pytest.raises(SystemExit) as ex:
+        main(["--version"])
+    assert ex.value.code == 0
+    assert capsys.readouterr().out.strip() == f"tropism {version('tropism')}"

@@ -51,6 +51,9 @@ VARIANTS = {
     "light-direction": ("fig5-Q1-C2.5", {"stimulus.0.light": {"direction": [1.0, 0.0, 0.3]}},
                         0.4),
     "autotropism-growth": ("fig6-s6-day-night-autotropism", {"growth.rate": 0.5}, 1.0),
+    # delay lines longer than their first allocation (256 entries): grown mid-run
+    "slow-signal": ("fig5-Q1-C2.5", {"stimulus.0.U": 0.02}, 8.0),
+    "long-latency": ("fig4-s2-C1", {"stimulus.0.latency": 2.5}, 3.0),
 }
 
 
@@ -179,6 +182,7 @@ def _mixed():
             for c in (1.0, 3.0)]
     scs += [_short("fig7-G0.25-Cgrav1", end=0.05), _short("fig8a-nutation", end=0.2)]
     scs.insert(2, _short("fig5-Q5-C0.5", {"growth.rate": 0.3}))
+    scs += [_short("fig5-Q1-C2.5", {"stimulus.0.U": u}, 6.0) for u in (0.02, 0.03)]
     return scs
 
 
