@@ -40,12 +40,15 @@ from ._signals import BREAKPOINT_SNAP
 __all__ = ["FastStepper", "ineligible", "worth_compiling", "kernels", "batch_key",
            "batchable", "run_batch", "STARTUP_WARM", "STARTUP_COLD", "REFERENCE_STAGE"]
 
-# seconds: import numba and load the cached frame and stage kernels (bench_start.py)
-STARTUP_WARM = 0.8
-# seconds: compile them (an empty cache: a fresh install, a new numba)
-STARTUP_COLD = 40.0
-# seconds per stage of the reference loop, a + b n (bench_loop.py, numpy frames)
-REFERENCE_STAGE = (1.5e-4, 1.0e-6)
+# seconds: import numba and load the cached frame and stage kernels (bench_start.py:
+# 0.35 s on the 2-core machine, shared)
+STARTUP_WARM = 0.35
+# seconds: compile them (an empty cache: a fresh install, a new numba; bench_start.py:
+# 20 s)
+STARTUP_COLD = 20.0
+# seconds per stage of the reference loop, a + b n (bench_loop.py: 115-185 us per stage
+# at n = 101, the load deciding)
+REFERENCE_STAGE = (1.0e-4, 0.3e-6)
 # node-steps of the batch per compiled call of a whole run (~0.05-0.2 s): the observers
 # hear of the outputs after each such chunk
 CHUNK = 2_000_000
