@@ -34,6 +34,7 @@ from rod import Metrics, RodShape
 
 from ._errors import SimulationError
 from ._laws import GravitropismLaw, NutationLaw, PhototropismLaw, ThigmotropismLaw
+from ._limits import MAX_TURN, ORTHO_TOL, unit
 from ._result import Frame, Result, output_times
 from ._signals import BREAKPOINT_SNAP
 
@@ -80,6 +81,8 @@ def ineligible(sim) -> str | None:
     the stepping keeps the Python loop too: ``Simulation._own_stepping``)."""
     if sim.sources or sim.growth_field is not None:
         return "FEM auxin sources"
+    if sim.sc.time.strict:
+        return "time.strict (a resolution problem stops the run at its step)"
     if sim.mechanics.loaded:
         return "loads or obstacles (the Kirchhoff equilibrium)"
     if sim.contact.poles or sim.contact.events or sim.contact.held_gamma is not None:
@@ -166,8 +169,7 @@ def _law_row(law, p: np.ndarray, k) -> None:
         if light.position is not None:
             p[k.L_KIND], p[k.L_P0:k.L_P0 + 3] = 0, light.position
         elif light.direction is not None:
-            d = np.asarray(light.direction, float)
-            p[k.L_KIND], p[k.L_P0:k.L_P0 + 3] = 1, d / np.linalg.norm(d)
+            p[k.L_KIND], p[k.L_P0:k.L_P0 + 3] = 1, unit(light.direction)
         else:
             p[k.L_KIND], p[k.L_R], p[k.L_Y] = 2, light.R, light.Y
         p[k.L_OMEGA] = light.omega if light.omega is not None else 0.0
@@ -246,6 +248,9 @@ class FastStepper:
         self.kappa = np.zeros((B, n))
         self.tau = np.zeros((B, n))
         self.met = np.zeros((B, 3))
+        self.guard = np.full((B, k.N_GUARD_SLOTS), math.nan)
+        self.guard[:, [k.G_SEG, k.G_TURN]] = 0.0
+        self._reported: list[set[str]] = [set() for _ in range(B)]
         # a batch (simulate_many): errors stay in `status`, the first simulation plans
         # the steps, and the others get their state back only at the end (`_mark`)
         self.batch = False
@@ -347,22 +352,64 @@ class FastStepper:
                       self.wts, self.first, self.ltype, self.lpar, self.rpar, self.uhat,
                       self.gamma, self.frozen, self.acc_s, self.acc_r, self.acc_R,
                       self.valid, self.t_rod, self.done, self.status, self.err, self.ph_t,
-                      self.ph_v, self.ph_nc, self.ph_h, self.gr_t, self.gr_v, self.gr_nc)
+                      self.ph_v, self.ph_nc, self.ph_h, self.gr_t, self.gr_v, self.gr_nc,
+                      self.guard, MAX_TURN)
             if not (self.status == k.ROOM).any():
                 break
             self._grow()
         self.t = float(t_end)
+        for b in range(len(self.sims)):
+            self.report(b)
+
+    def report(self, b: int) -> None:
+        """Tell simulation ``b``'s :class:`~coupling.RunGuard` what the kernels watched in
+        its steps: the resolution warnings of the first steps beyond ``MAX_TURN`` (one
+        per kind, in time order, both in one when in the same step), the largest turns."""
+        k, gd, guard = self.k, self.guard[b], self.sims[b].guard
+        events = []
+        for kind, (ti, di, vi) in (("space", (k.G_SPACE_T, k.G_SPACE_DT, k.G_SPACE_V)),
+                                   ("time", (k.G_TIME_T, k.G_TIME_DT, k.G_TIME_V))):
+            if not math.isnan(gd[ti]) and kind not in self._reported[b]:
+                self._reported[b].add(kind)
+                events.append((float(gd[ti]), float(gd[di]), kind, float(gd[vi])))
+        events.sort()
+        i = 0
+        while i < len(events):
+            t, dt, kind, v = events[i]
+            seg, turn = (v, 0.0) if kind == "space" else (0.0, v)
+            if i + 1 < len(events) and events[i + 1][0] == t:  # the same step
+                seg = turn = 0.0
+                for _, _, kd, vv in events[i:i + 2]:
+                    seg, turn = (vv, turn) if kd == "space" else (seg, vv)
+                i += 1
+            guard.note(t, dt, seg, turn)
+            i += 1
+        guard.segment_turn = max(guard.segment_turn, float(gd[k.G_SEG]))
+        guard.step_turn = max(guard.step_turn, float(gd[k.G_TURN]))
 
     def error(self, b: int) -> SimulationError | None:
-        """The error that stopped rod ``b``, worded as the reference loop words it."""
+        """The error that stopped rod ``b``, worded as the reference loop (its guard)
+        words it."""
         k, st = self.k, int(self.status[b])
         t, v = self.err[b]
         if st == k.OK:
             return None
-        if st in (k.UHAT_NONFINITE, k.GAMMA_NONFINITE):
-            key = "uhat" if st == k.UHAT_NONFINITE else "gamma"
-            return SimulationError(f"the state ({key}) became non-finite at t = {t:.6g}; "
-                                   "reduce time.dt")
+        self.report(b)
+        cause = self.sims[b].guard.cause()
+        states = {k.UHAT_NONFINITE: ("state", "intrinsic curvature uhat"),
+                  k.GAMMA_NONFINITE: ("state", "stretch gamma"),
+                  k.PRED_UHAT_NONFINITE: ("predicted state", "intrinsic curvature uhat"),
+                  k.PRED_GAMMA_NONFINITE: ("predicted state", "stretch gamma")}
+        if st in states:
+            what, name = states[st]
+            return SimulationError(f"the {what} ({name}) became non-finite at "
+                                   f"t = {t:.6g}; {cause}")
+        if st == k.FRAME_NONFINITE:
+            return SimulationError(f"the {k.FRAME_QUANTITIES[int(v)]} became non-finite "
+                                   f"at t = {t:.6g}; {cause}")
+        if st == k.FRAME_ORTHO:
+            return SimulationError(f"the frames lost orthonormality at t = {t:.6g} "
+                                   f"(|R^T R - I| = {v:.3g} > {ORTHO_TOL:g}); {cause}")
         if st == k.GAMMA_ZERO:
             return SimulationError(f"the growth stretch reached zero at t = {t:.6g} "
                                    "(SI Eq. 42 gives negative growth here)")
@@ -512,8 +559,8 @@ class FastStepper:
                     self.lpar, self.rpar, self.uhat, self.gamma, self.frozen, self.acc_s,
                     self.acc_r, self.acc_R, self.valid, self.t_rod, self.done, self.status,
                     self.err, self.ph_t, self.ph_v, self.ph_nc, self.ph_h, self.gr_t,
-                    self.gr_v, self.gr_nc, _FLOOR, self.gam_out, self.kappa, self.tau,
-                    self.met, n_out, *o)
+                    self.gr_v, self.gr_nc, self.guard, MAX_TURN, ORTHO_TOL, _FLOOR,
+                    self.gam_out, self.kappa, self.tau, self.met, n_out, *o)
                 if r < e:
                     self._grow()
             self.t = float(ends[e - 1])
@@ -522,6 +569,7 @@ class FastStepper:
                 if errors[b] is not None:
                     continue
                 sim.t = self.t
+                self.report(b)
                 errors[b] = self.error(b)
                 for ob in observers[b]:
                     fn = getattr(ob, "steps", None)

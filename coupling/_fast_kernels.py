@@ -57,6 +57,19 @@ R_BASE, R_POS, R_SPIN, R_GROW, R_XI, R_KHAT, R_TIP, R_UP = 0, 9, 12, 13, 14, 15,
 N_ROD_SLOTS = 24
 # status of a rod after a call
 OK, UHAT_NONFINITE, GAMMA_NONFINITE, GAMMA_ZERO, LIGHT_REACHED, ROOM = 0, 1, 2, 3, 4, 5
+# ... the predicted state of Heun's scheme non-finite; an output frame non-finite (err[b, 1]
+# the index of the quantity in FRAME_QUANTITIES) or not orthonormal (err[b, 1] the error)
+PRED_UHAT_NONFINITE, PRED_GAMMA_NONFINITE, FRAME_NONFINITE, FRAME_ORTHO = 6, 7, 8, 9
+# the order in which coupling.RunGuard.frame checks an output frame
+FRAME_QUANTITIES = ("centreline r", "arc length s", "frames d1, d2, d3", "curvature u",
+                    "intrinsic curvature uhat", "stretch gamma", "Frenet curvature kappa",
+                    "Frenet torsion tau", "metric length", "metric alignment",
+                    "metric curvature", "metric torsion")
+# slots of a rod's guard record, guard[b, :] (coupling.RunGuard.step): the largest segment
+# turn and step turn so far, and the first step where each exceeded max_turn: its start,
+# its size and the turn (nan: not yet)
+G_SEG, G_TURN, G_SPACE_T, G_SPACE_DT, G_SPACE_V, G_TIME_T, G_TIME_DT, G_TIME_V = range(8)
+N_GUARD_SLOTS = 8
 
 
 def _window_start(ts, n, t_now, horizon):
@@ -343,7 +356,7 @@ _stage, _ = compile_kernel(_stage)
 
 def advance(n_steps, h, t_end, heun, tip, S, hS, order, wts, first, ltype, lpar, rpar,
             uhat, gamma, frozen, acc_s, acc_r, acc_R, valid, t_rod, done, status, err,
-            ph_t, ph_v, ph_nc, ph_h, gr_t, gr_v, gr_nc):
+            ph_t, ph_v, ph_nc, ph_h, gr_t, gr_v, gr_nc, guard, max_turn):
     """Advance every rod of a batch by ``n_steps - done[b]`` steps of size ``h``, then
     set its time to ``t_end`` and compute the shape there (the next first stage's).
 
@@ -375,6 +388,9 @@ def advance(n_steps, h, t_end, heun, tip, S, hS, order, wts, first, ltype, lpar,
     gr_t, gr_v, gr_nc
         Histories of ``f`` of the gravitropism laws with a latency: ``(B, Kg, cap)``,
         ``(B, Kg, cap, 2 n)``, ``(B, Kg, 2)``.
+    guard, max_turn
+        Per rod ``(B, N_GUARD_SLOTS)``: what :class:`coupling.RunGuard` watches in each
+        step (``G_*``), updated; the turn beyond which a step or segment is unresolved.
     """
     B = uhat.shape[0]
     n = S.shape[0]
@@ -430,6 +446,21 @@ def advance(n_steps, h, t_end, heun, tip, S, hS, order, wts, first, ltype, lpar,
                     y1[j, 2] = uh[j, 2] + h * k1[j, 2]
                     if tip:
                         g1[j] = gm[j] + h * dg1[j]
+                bad = OK
+                for j in range(n):  # RunGuard.state of the predicted state
+                    if not (math.isfinite(y1[j, 0]) and math.isfinite(y1[j, 1])
+                            and math.isfinite(y1[j, 2])):
+                        bad = PRED_UHAT_NONFINITE
+                        break
+                if bad == OK and tip:
+                    for j in range(n):
+                        if not math.isfinite(g1[j]):
+                            bad = PRED_GAMMA_NONFINITE
+                            break
+                if bad != OK:
+                    status[b] = bad
+                    err[b, 0] = t + h
+                    break
                 gy = g1 if tip else gs
                 st, val = _stage(t + h, y1, gy, False, True, False, ltype,
                                  lp, rp, tip, S, hS, order, wts, first, s2, r2, R2, k2, dg2,
@@ -474,6 +505,32 @@ def advance(n_steps, h, t_end, heun, tip, S, hS, order, wts, first, ltype, lpar,
                 status[b] = bad
                 err[b, 0] = t + h
                 break
+            # RunGuard.step: the largest segment turn |u| gamma h and the step's turn
+            # sum |d uhat| gamma h (trapezoid weights) at the step's start (u = uhat)
+            g0 = 1.0 + rp[R_GROW] * t
+            seg = 0.0
+            turn = 0.0
+            for j in range(n):
+                gj = abs(gm[j]) if tip else abs(g0)
+                a = math.sqrt(uh[j, 0] * uh[j, 0] + uh[j, 1] * uh[j, 1] + uh[j, 2] * uh[j, 2])
+                seg = max(seg, a * gj)
+                d0 = y1[j, 0] - uh[j, 0]
+                d1 = y1[j, 1] - uh[j, 1]
+                d2 = y1[j, 2] - uh[j, 2]
+                w = 0.5 * hS if j == 0 or j == n - 1 else hS
+                turn += w * gj * math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            seg *= hS
+            gd = guard[b]
+            if seg > max_turn and math.isnan(gd[G_SPACE_T]):
+                gd[G_SPACE_T] = t
+                gd[G_SPACE_DT] = h
+                gd[G_SPACE_V] = seg
+            if turn > max_turn and math.isnan(gd[G_TIME_T]):
+                gd[G_TIME_T] = t
+                gd[G_TIME_DT] = h
+                gd[G_TIME_V] = turn
+            gd[G_SEG] = max(gd[G_SEG], seg)
+            gd[G_TURN] = max(gd[G_TURN], turn)
             for j in range(n):
                 uh[j, 0] = y1[j, 0]
                 uh[j, 1] = y1[j, 1]
@@ -535,11 +592,65 @@ def observe(S, rpar, uhat, gamma, tip, t, acc_R, floor, gam_out, kappa, tau, met
 observe, _ = compile_kernel(observe)
 
 
+def _all_finite(a):
+    for x in a.ravel():
+        if not math.isfinite(x):
+            return False
+    return True
+
+
+def _all_finite(a):
+    for x in a.ravel():
+        if not math.isfinite(x):
+            return False
+    return True
+
+
+_all_finite = njit(inline="always", fastmath=False, error_model="numpy")(_all_finite)
+
+
+def _frame_check(s, r, R, uh, g, kappa, tau, met, ortho_tol):
+    """:meth:`coupling.RunGuard.frame` of one rod's output: ``-(k + 1)`` when quantity
+    ``k`` of :data:`FRAME_QUANTITIES` (the first in that order) is not finite, the
+    orthonormality error when it exceeds ``ortho_tol``, else ``0``."""
+    if not _all_finite(r):
+        return -1.0
+    if not _all_finite(s):
+        return -2.0
+    if not _all_finite(R):
+        return -3.0
+    if not _all_finite(uh):  # u = uhat without loads
+        return -4.0
+    if not _all_finite(g):
+        return -6.0
+    if not _all_finite(kappa):
+        return -7.0
+    if not _all_finite(tau):
+        return -8.0
+    if not math.isfinite(s[s.shape[0] - 1]):
+        return -9.0
+    for c in range(3):
+        if not math.isfinite(met[c]):
+            return -(10.0 + c)
+    e = 0.0
+    for j in range(R.shape[0]):
+        for a in range(3):
+            for c in range(3):
+                x = R[j, 0, a] * R[j, 0, c] + R[j, 1, a] * R[j, 1, c] + R[j, 2, a] * R[j, 2, c]
+                if a == c:
+                    x -= 1.0
+                e = max(e, abs(x))
+    return e if e > ortho_tol else 0.0
+
+
+_frame_check, _ = compile_kernel(_frame_check)
+
+
 def advance_outputs(counts, sizes, ends, marks, q0, heun, tip, S, hS, order, wts, first,
                     ltype, lpar, rpar, uhat, gamma, frozen, acc_s, acc_r, acc_R, valid,
                     t_rod, done, status, err, ph_t, ph_v, ph_nc, ph_h, gr_t, gr_v, gr_nc,
-                    floor, gam_out, kappa, tau, met, n_out, o_s, o_r, o_R, o_u, o_g, o_k,
-                    o_tau, o_met):
+                    guard, max_turn, ortho_tol, floor, gam_out, kappa, tau, met, n_out, o_s,
+                    o_r, o_R, o_u, o_g, o_k, o_tau, o_met):
     """Run the stretches ``q0, q0 + 1, ...`` of a plan of the run (:func:`advance` for
     each), and after each stretch that ends on an output time record every rod's output
     quantities there: many output times in one call.
@@ -552,6 +663,12 @@ def advance_outputs(counts, sizes, ends, marks, q0, heun, tip, S, hS, order, wts
         (the first output).
     q0
         The first stretch to run (``done`` holds the steps of it already taken).
+    guard, max_turn
+        As :func:`advance`.
+    ortho_tol
+        An output frame whose rotations are farther from orthonormal (``max |R^T R -
+        I|``) stops its rod (``FRAME_ORTHO``), as one with a non-finite quantity
+        (``FRAME_NONFINITE``): :meth:`coupling.RunGuard.frame`, before it is recorded.
     floor, gam_out, kappa, tau, met
         As :func:`observe`.
     n_out
@@ -572,7 +689,7 @@ def advance_outputs(counts, sizes, ends, marks, q0, heun, tip, S, hS, order, wts
     for q in range(q0, counts.shape[0]):
         advance(counts[q], sizes[q], ends[q], heun, tip, S, hS, order, wts, first, ltype,
                 lpar, rpar, uhat, gamma, frozen, acc_s, acc_r, acc_R, valid, t_rod, done,
-                status, err, ph_t, ph_v, ph_nc, ph_h, gr_t, gr_v, gr_nc)
+                status, err, ph_t, ph_v, ph_nc, ph_h, gr_t, gr_v, gr_nc, guard, max_turn)
         for b in range(B):
             if status[b] == ROOM:
                 return q
@@ -584,6 +701,13 @@ def advance_outputs(counts, sizes, ends, marks, q0, heun, tip, S, hS, order, wts
         observe(S, rpar, uhat, gamma, tip, ends[q], acc_R, floor, gam_out, kappa, tau, met)
         for b in range(B):
             if status[b] != OK:
+                continue
+            bad = _frame_check(acc_s[b], acc_r[b], acc_R[b], uhat[b], gam_out[b], kappa[b],
+                               tau[b], met[b], ortho_tol)
+            if bad != 0.0:
+                status[b] = FRAME_NONFINITE if bad < 0.0 else FRAME_ORTHO
+                err[b, 0] = ends[q]
+                err[b, 1] = -bad - 1.0 if bad < 0.0 else bad
                 continue
             for j in range(n):
                 o_s[b, i, j] = acc_s[b, j]

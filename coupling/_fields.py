@@ -12,22 +12,43 @@ import dataclasses
 from collections.abc import Callable
 from typing import Any
 
-__all__ = ["spec_field", "positive", "nonnegative", "at_least", "one_of", "Check"]
+from ._limits import MIN_POSITIVE
+
+__all__ = ["spec_field", "positive", "nonnegative", "at_least", "in_range", "one_of", "Check"]
 
 Check = Callable[[Any], "str | None"]
 
 
 def spec_field(default: Any = dataclasses.MISSING, *, check: Check | None = None,
-               length: int | None = None, doc: str = "", key: str | None = None):
-    """A dataclass field with its check, fixed length (for vectors) and TOML key."""
-    meta = {"check": check, "length": length, "doc": doc, "key": key}
+               length: int | None = None, doc: str = "", key: str | None = None,
+               direction: bool = False):
+    """A dataclass field with its check, fixed length (for vectors) and TOML key.
+
+    ``direction``: a vector used only as a direction (normalised by
+    :func:`coupling._limits.unit`), exempt from the magnitude bound on numbers.
+    """
+    meta = {"check": check, "length": length, "doc": doc, "key": key, "direction": direction}
     if isinstance(default, (list, dict)):
         raise TypeError("use tuples for defaults")
     return dataclasses.field(default=default, metadata=meta)
 
 
+# longest text of a value quoted in a message
+_SHOW_MAX = 60
+
+
+def _show(v) -> str:
+    text = repr(v)
+    return text if len(text) <= _SHOW_MAX else text[: _SHOW_MAX - 3] + "..."
+
+
 def positive(v) -> str | None:
-    return None if v > 0 else f"must be > 0, got {v!r}"
+    if not v > 0:
+        return f"must be > 0, got {v!r}"
+    if v < MIN_POSITIVE:
+        return (f"must be >= {MIN_POSITIVE:g} (smaller is beyond what the computation "
+                f"resolves), got {v!r}")
+    return None
 
 
 def nonnegative(v) -> str | None:
@@ -41,10 +62,25 @@ def at_least(lo) -> Check:
     return check
 
 
+def in_range(lo, hi, why: str = "") -> Check:
+    """``lo <= v <= hi``; ``why`` says what the upper bound protects."""
+    def check(v):
+        if v < lo:
+            return f"must be >= {lo}, got {v!r}"
+        if v > hi:
+            return f"must be <= {hi}{f' ({why})' if why else ''}, got {v!r}"
+        return None
+
+    return check
+
+
 def one_of(*choices) -> Check:
     def check(v):
-        if v in choices:
-            return None
-        return f"must be one of {', '.join(repr(c) for c in choices)}; got {v!r}"
+        try:
+            if v in choices:
+                return None
+        except TypeError:  # an unhashable or incomparable value is none of them
+            pass
+        return f"must be one of {', '.join(repr(c) for c in choices)}; got {_show(v)}"
 
     return check

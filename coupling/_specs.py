@@ -21,7 +21,8 @@ import numpy as np
 from rod import rotation_about
 
 from ._errors import ScenarioError
-from ._fields import at_least, nonnegative, one_of, positive, spec_field
+from ._fields import at_least, in_range, nonnegative, one_of, positive, spec_field
+from ._limits import STABILITY_XI_DT, check_run_size, unit
 
 __all__ = [
     "Base",
@@ -50,6 +51,11 @@ __all__ = [
 
 Vec3 = tuple[float, ...]
 
+# Smallest gravitropic source ring, relative to the section: the disk mesher aligns nodes
+# on the ring, and below ~1e-7 a its triangles at the centre degenerate (found by
+# fuzzing); 1e-4 a keeps three orders of magnitude from there.
+_MIN_RING = 1e-4
+
 # Two unit vectors count as orthogonal when |a . b| is below this (input typed by hand
 # to ~8 digits, e.g. cos(pi/3), must pass).
 _ORTHO_TOL = 1e-6
@@ -72,22 +78,20 @@ class Base:
     """Clamped base (SI Eq. 12): position and frame at ``S = 0``; ``d2 = d3 x d1``."""
 
     position: Vec3 = spec_field((0.0, 0.0, 0.0), length=3)
-    d3: Vec3 = spec_field((0.0, 0.0, 1.0), length=3, check=_nonzero3)
-    d1: Vec3 = spec_field((1.0, 0.0, 0.0), length=3, check=_nonzero3)
+    d3: Vec3 = spec_field((0.0, 0.0, 1.0), length=3, check=_nonzero3, direction=True)
+    d1: Vec3 = spec_field((1.0, 0.0, 0.0), length=3, check=_nonzero3, direction=True)
 
     def __post_init__(self):
-        a = np.asarray(self.d3) / np.linalg.norm(self.d3)
-        b = np.asarray(self.d1) / np.linalg.norm(self.d1)
-        if abs(a @ b) > _ORTHO_TOL:
-            raise ScenarioError("d1", f"must be orthogonal to d3 (d1.d3 = {a @ b:.3g})")
+        if math.hypot(*self.d3) > 0 and math.hypot(*self.d1) > 0:
+            c = float(unit(self.d3) @ unit(self.d1))
+            if abs(c) > _ORTHO_TOL:
+                raise ScenarioError("d1", f"must be orthogonal to d3 (d1.d3 = {c:.3g})")
 
     def frame(self) -> np.ndarray:
         """``(3, 3)`` rotation with columns ``d1, d2, d3`` (d1 re-orthogonalised to d3)."""
-        d3 = np.asarray(self.d3, float)
-        d3 = d3 / np.linalg.norm(d3)
-        d1 = np.asarray(self.d1, float)
-        d1 = d1 - (d1 @ d3) * d3
-        d1 = d1 / np.linalg.norm(d1)
+        d3 = unit(self.d3)
+        d1 = unit(self.d1)
+        d1 = unit(d1 - (d1 @ d3) * d3)
         return np.column_stack([d1, np.cross(d3, d1), d3])
 
 
@@ -171,6 +175,8 @@ class Time:
                                             doc="output interval (default end/100)")
     scheme: str = spec_field("heun", check=one_of("heun", "euler"),
                              doc="'heun' (2nd order) or 'euler' (forward Euler, as the SI)")
+    strict: bool = spec_field(False, doc="stop, instead of warning, at a step or a segment "
+                                         "beyond what the schemes resolve")
 
     def __post_init__(self):
         if self.dt > self.end:
@@ -203,6 +209,13 @@ class Growth:
             raise ScenarioError("rate", "is the uniform law's; set model = 'uniform' or drop it")
 
 
+def _diffusivity(v) -> str | None:
+    """``0`` (no diffusion) or a diffusivity the solvers divide by (Peclet numbers)."""
+    if v == 0:
+        return None
+    return nonnegative(v) or positive(v)
+
+
 def _poisson(v) -> str | None:
     return None if -1.0 < v <= 0.5 else f"must lie in (-1, 0.5], got {v!r}"
 
@@ -216,15 +229,14 @@ class Mechanics:
     ``K1 = K2 = 1``, ``K3 = mu J / (E I) = 1/(1 + poisson)``.
     """
 
-    gravity: Vec3 = spec_field((0.0, 0.0, -1.0), length=3, check=_nonzero3,
-                               doc="unit direction of gravity")
+    gravity: Vec3 = spec_field((0.0, 0.0, -1.0), length=3, check=_nonzero3, direction=True,
+                               doc="direction of gravity (normalised)")
     self_weight: float = spec_field(0.0, check=nonnegative, doc="G of SI Eq. 56")
     poisson: float = spec_field(0.5, check=_poisson, doc="Poisson ratio (K3 = 1/(1+nu))")
 
     @property
     def g(self) -> np.ndarray:
-        g = np.asarray(self.gravity, float)
-        return g / np.linalg.norm(g)
+        return unit(self.gravity)
 
 
 @dataclass(frozen=True)
@@ -241,16 +253,19 @@ class Transport:
     """
 
     model: str = spec_field("closed-form", check=one_of("closed-form", "fem"))
-    D: float = spec_field(0.0, check=nonnegative, doc="auxin diffusivity (fem only)")
-    D_section: float | None = spec_field(None, check=nonnegative)
-    D_axial: float | None = spec_field(None, check=nonnegative)
+    D: float = spec_field(0.0, check=_diffusivity, doc="auxin diffusivity (fem only)")
+    D_section: float | None = spec_field(None, check=_diffusivity)
+    D_axial: float | None = spec_field(None, check=_diffusivity)
     h: float | None = spec_field(None, check=positive, doc="section mesh size")
-    n_rho: int = spec_field(13, check=at_least(2))
+    n_rho: int = spec_field(13, check=in_range(2, 200, "Chebyshev points converge "
+                                               "spectrally; each is a FEM solve"))
     scheme: str = spec_field("trbdf2", check=one_of("trbdf2", "cn"),
                              doc="time scheme of the axial transport")
-    axial_refine: int = spec_field(2, check=at_least(1),
+    axial_refine: int = spec_field(2, check=in_range(1, 64, "each multiplies the axial "
+                                                          "unknowns"),
                                    doc="axial elements per rod segment")
-    mode_tol: float = spec_field(1e-6, check=positive,
+    mode_tol: float = spec_field(1e-6, check=lambda v: positive(v) or (
+                                     None if v < 1 else f"must be < 1 (a fraction), got {v!r}"),
                                  doc="section modes kept: all but this fraction of the "
                                      "moments of 1, x1, x2")
     fem: tuple[str, ...] = spec_field(_STIMULUS_TYPES, check=lambda v: _known_types(v),
@@ -279,7 +294,7 @@ class Light:
     the light), or ``path = "arc"``: ``p(t) = (R cos wt, Y, R sin wt)`` (SI Sec. 8C)."""
 
     position: Vec3 | None = spec_field(None, length=3)
-    direction: Vec3 | None = spec_field(None, length=3, check=_nonzero3)
+    direction: Vec3 | None = spec_field(None, length=3, check=_nonzero3, direction=True)
     path: str | None = spec_field(None, check=one_of("arc"))
     R: float | None = spec_field(None, check=positive)
     Y: float | None = spec_field(None)
@@ -288,7 +303,7 @@ class Light:
     def __post_init__(self):
         given = [k for k in ("position", "direction", "path") if getattr(self, k) is not None]
         if len(given) != 1:
-            raise ScenarioError("", "light: give exactly one of 'position', 'direction', 'path'"
+            raise ScenarioError("", "give exactly one of 'position', 'direction', 'path'"
                                 f" (got {given or 'none'})")
         if self.path == "arc":
             for k in ("R", "Y", "omega"):
@@ -440,7 +455,7 @@ class Obstacle:
     type: str = spec_field(check=one_of("corner", "pole"))
     point: Vec3 = spec_field(length=3)
     radius: float | None = spec_field(None, check=positive)
-    axis: Vec3 | None = spec_field(None, length=3, check=_nonzero3,
+    axis: Vec3 | None = spec_field(None, length=3, check=_nonzero3, direction=True,
                                    doc="pole: axis direction (default vertical)")
     length: float | None = spec_field(None, check=positive,
                                       doc="pole: length of a finite pole (default infinite)")
@@ -488,7 +503,20 @@ class Scenario:
 
 
 def check_cross(sc: Scenario) -> None:
-    """Checks that involve several tables (:class:`ScenarioError` naming the key)."""
+    """Checks that involve several tables (:class:`ScenarioError` naming the key): among
+    them what a run can hold (output times, steps, memory: :mod:`coupling._limits`) and
+    the stability limit of the explicit schemes for autotropism."""
+    loaded = sc.mechanics.self_weight > 0 or any(ob.type == "corner" for ob in sc.obstacle)
+    size = check_run_size(sc.time.end, sc.time.dt, sc.time.output_interval, sc.rod.nodes,
+                          loaded)
+    if size is not None:
+        raise ScenarioError(*size)
+    xi = sc.growth.autotropism
+    if xi * sc.time.dt >= STABILITY_XI_DT:
+        raise ScenarioError("time.dt", f"xi dt = {xi * sc.time.dt:.3g} with "
+                            f"growth.autotropism = {xi:g}: the explicit schemes (heun, euler) "
+                            f"are stable for xi dt < {STABILITY_XI_DT:g}; use time.dt < "
+                            f"{STABILITY_XI_DT / xi:.3g}")
     L = sc.rod.length
     g_end = 1.0 + sc.growth.rate * sc.time.end
     if sc.growth.model == "uniform" and g_end <= 0:
@@ -514,10 +542,22 @@ def check_cross(sc: Scenario) -> None:
             if isinstance(st, Gravitropism) and st.r0 is not None and st.r0 >= a:
                 raise ScenarioError(f"stimulus.{i}.r0", f"must lie inside the section "
                                                         f"(< rod.radius = {a})")
-    S = np.linspace(0.0, L, sc.rod.nodes)
+            if isinstance(st, Gravitropism) and st.r0 is not None and st.r0 < _MIN_RING * a:
+                raise ScenarioError(f"stimulus.{i}.r0", f"must be >= {_MIN_RING:g} rod.radius "
+                                    f"= {_MIN_RING * a:.3g}: a source ring closer to the "
+                                    f"centre cannot be meshed (degenerate triangles), got "
+                                    f"{st.r0!r}")
     R0 = sc.rod.base_frame(0.0)
     r0 = np.asarray(sc.rod.base.position, float)
-    centre = r0[None, :] + S[:, None] * R0[:, 2][None, :]  # initial centreline (straight part)
+    for i, ob in enumerate(sc.obstacle):
+        if ob.type == "pole":
+            # poles are solid (contract): the initial straight stem must start outside
+            axis = -np.asarray(sc.mechanics.g) if ob.axis is None else unit(ob.axis)
+            d = _segment_line_distance(r0, R0[:, 2], L, np.asarray(ob.point, float), axis)
+            if d < ob.radius + sc.rod.radius:
+                raise ScenarioError(f"obstacle.{i}.point", f"the pole overlaps the stem at "
+                                    f"t = 0 (axis {d:.3g} from the centreline, less than "
+                                    f"radius + rod.radius = {ob.radius + sc.rod.radius:.3g})")
     for i, st in enumerate(sc.stimulus):
         key = f"stimulus.{i}"
         if isinstance(st, Phototropism):
@@ -530,7 +570,7 @@ def check_cross(sc: Scenario) -> None:
             else:
                 pts = None
             if pts is not None:
-                dist = np.min(np.linalg.norm(pts[:, None, :] - centre[None, :, :], axis=-1))
+                dist = _distance_to_segment(pts, r0, R0[:, 2], L)
                 if dist <= sc.rod.radius:
                     raise ScenarioError(f"{key}.light", f"is inside the stem (distance {dist:.3g} "
                                                         f"<= radius {sc.rod.radius})")
@@ -547,6 +587,24 @@ def check_cross(sc: Scenario) -> None:
                                         "the wound helix, SI Sec. 8F)")
 
 
+
+
+def _distance_to_segment(points: np.ndarray, a: np.ndarray, d: np.ndarray, L: float) -> float:
+    """Least distance of ``points`` ``(m, 3)`` from the segment ``a + S d``, ``0 <= S <= L``
+    (``d`` a unit vector): the initial straight centreline, whatever its nodes."""
+    S = np.clip((points - a) @ d, 0.0, L)
+    return float(np.min(np.linalg.norm(points - a - S[:, None] * d, axis=-1)))
+
+
+def _segment_line_distance(a: np.ndarray, d: np.ndarray, L: float, q: np.ndarray,
+                           axis: np.ndarray) -> float:
+    """Least distance of the segment ``a + S d`` (``0 <= S <= L``, ``d`` unit) from the
+    line through ``q`` along the unit ``axis``."""
+    w0 = (a - q) - ((a - q) @ axis) * axis  # components across the axis
+    w1 = d - (d @ axis) * axis
+    ww = float(w1 @ w1)
+    S = 0.0 if ww < 1e-300 else min(max(-float(w0 @ w1) / ww, 0.0), L)
+    return float(np.linalg.norm(w0 + S * w1))
 
 
 def inradius(sc: Scenario) -> float:

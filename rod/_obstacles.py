@@ -213,8 +213,9 @@ class Pole:
     wraps = True
 
     def __post_init__(self):
-        if not np.linalg.norm(np.asarray(self.axis, float)) > 0:
-            raise ValueError(f"pole axis must be a nonzero vector, got {self.axis!r}")
+        a = np.asarray(self.axis, float)
+        if a.shape != (3,) or not np.all(np.isfinite(a)) or not np.max(np.abs(a)) > 0:
+            raise ValueError(f"pole axis must be a finite nonzero 3-vector, got {self.axis!r}")
         if not self.radius > 0:
             raise ValueError(f"pole radius must be > 0, got {self.radius!r}")
         if self.length is not None and not self.length > 0:
@@ -223,6 +224,7 @@ class Pole:
     @property
     def unit_axis(self) -> np.ndarray:
         a = np.asarray(self.axis, float)
+        a = a / np.max(np.abs(a))  # first: 1e-300 entries would underflow in the norm
         return a / np.linalg.norm(a)
 
     def _projector(self) -> np.ndarray:

@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 import tropism
-from coupling import Simulation, _fast
+from coupling import ResolutionWarning, Simulation, _fast
 from rod import _jit
 
 ROUND_OFF = 1e-10
@@ -225,3 +225,22 @@ def test_simulate_many_keeps_going_past_a_failure():
     _assert_agree(Simulation(scs[0], compiled=False).run(), ok)
     with pytest.raises(tropism.SimulationError):
         tropism.simulate_many(scs)
+
+
+@needs_numba
+def test_resolution_warnings_as_the_reference_gives_them():
+    """The run guard's warnings (a step or a segment turning more than MAX_TURN) are the
+    reference's, word for word: the kernels watch the same turns in every step."""
+    sc = _short("fig4-s4-C50", {"rod.nodes": 11, "time.dt": 0.05}, 1.0)
+    got = []
+    for compiled in (False, True):
+        with pytest.warns(ResolutionWarning) as rec:
+            res = Simulation(sc, compiled=compiled).run()
+        got.append((res.warnings, [str(w.message) for w in rec]))
+    assert got[0] == got[1]
+    assert len(got[0][0]) == 2  # one per kind: the time step and the segments
+
+
+def test_strict_runs_take_the_reference():
+    sim = Simulation(_short("fig5-Q1-C2.5", {"time.strict": True}))
+    assert "strict" in _fast.ineligible(sim)

@@ -8,14 +8,14 @@ from pathlib import Path
 from coupling import Result, Scenario, Simulation, SimulationError, batch_key, batchable, run_batch
 
 from ._progress import ProgressBar
-from ._run_folder import RunWriter
+from ._run_folder import RunWriter, prepare_run_folder
 from ._scenario_io import load_scenario
 
 __all__ = ["simulate", "simulate_many", "run"]
 
 
 def simulate(scenario: Scenario, outdir: str | Path | None = None,
-             progress: bool | None = None, observers=(), *,
+             progress: bool | None = None, observers=(), *, overwrite: bool = False,
              compiled: bool | None = None) -> Result:
     """Run a scenario to ``time.end``; write the run folder to ``outdir`` if given.
 
@@ -30,6 +30,10 @@ def simulate(scenario: Scenario, outdir: str | Path | None = None,
         Show a progress bar (default: only on a terminal, for runs longer than 2 s).
     observers
         More observers of the time loop (:class:`coupling.Observer`).
+    overwrite
+        Replace the previous run in ``outdir`` (its outputs are removed first); without
+        it a folder holding a ``scenario.toml`` is refused (:class:`ScenarioError`).
+        Temporary files that killed runs left there are removed either way.
     compiled
         The compiled path of the time loop for a closed-form run without loads
         (:class:`coupling.Simulation`): ``None`` when the run is long enough to pay for
@@ -41,6 +45,8 @@ def simulate(scenario: Scenario, outdir: str | Path | None = None,
     Result
         The stem at every output time.
     """
+    if outdir is not None:
+        prepare_run_folder(outdir, overwrite)
     sim = Simulation(scenario, compiled=compiled)
     obs = [ProgressBar(progress, label=sim.sc.name), *observers]
     if outdir is not None:
@@ -49,7 +55,8 @@ def simulate(scenario: Scenario, outdir: str | Path | None = None,
 
 
 def simulate_many(scenarios: Sequence[Scenario], outdirs: Sequence | None = None, *,
-                  errors: str = "raise", batch: bool = True) -> list:
+                  errors: str = "raise", batch: bool = True, overwrite: bool = False
+                  ) -> list:
     """Run many scenarios; those that share structure are stepped together.
 
     Closed-form scenarios without loads that share the grid (nodes, length, Magnus
@@ -72,6 +79,8 @@ def simulate_many(scenarios: Sequence[Scenario], outdirs: Sequence | None = None
         the scenario's place in the list.
     batch
         ``False``: one by one (the same results; for comparison).
+    overwrite
+        As :func:`simulate`, for every run folder.
 
     Returns
     -------
@@ -84,6 +93,9 @@ def simulate_many(scenarios: Sequence[Scenario], outdirs: Sequence | None = None
     outdirs = list(outdirs) if outdirs is not None else [None] * len(scenarios)
     if len(outdirs) != len(scenarios):
         raise ValueError(f"{len(outdirs)} outdirs for {len(scenarios)} scenarios")
+    for d in outdirs:
+        if d is not None:
+            prepare_run_folder(d, overwrite)
     sims = [Simulation(sc, compiled=True) for sc in scenarios]
     groups: dict[tuple, list[int]] = {}
     alone = []
@@ -116,6 +128,6 @@ def simulate_many(scenarios: Sequence[Scenario], outdirs: Sequence | None = None
 
 
 def run(source, overrides=None, outdir: str | Path | None = None,
-        progress: bool | None = None) -> Result:
+        progress: bool | None = None, *, overwrite: bool = False) -> Result:
     """Load (file, preset name or table, with overrides) and run: ``run("fig5-Q1-C2.5")``."""
-    return simulate(load_scenario(source, overrides), outdir, progress)
+    return simulate(load_scenario(source, overrides), outdir, progress, overwrite=overwrite)

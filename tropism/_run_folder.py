@@ -10,6 +10,10 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import re
+import shutil
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -36,7 +40,77 @@ from ._vtk import (
     write_vtu,
 )
 
-__all__ = ["RunWriter", "load_run", "write_tissue"]
+__all__ = ["RunWriter", "load_run", "prepare_run_folder", "write_tissue"]
+
+# what a run writes into its folder (removed before a run that overwrites it)
+_RUN_FILES = ("tip.csv", "metrics.csv", "mechanics.csv", "events.json", "rod.pvd",
+              "tissue.pvd", "status.json")
+_RUN_FRAMES = (("rod", "rod_*.vtp"), ("tissue", "tissue_*.vtu"))
+_RUN_FOLDERS = ("plots", "render")  # written from a run by tropism plot / render
+# temporary files of the atomic writes (tropism._vtk): ".NAME.tmpPID" and ".STEM.tmpPID.vtu"
+_TEMPORARY = re.compile(r"^\..+\.tmp(\d+)(\.\w+)?$")
+
+
+def _alive(pid: int) -> bool:
+    """Whether a process ``pid`` exists (its temporary files may be in use)."""
+    if pid == os.getpid():
+        return False  # ours from an earlier run in this process: finished
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError, OSError):
+        return True  # someone else's process, or no way to tell: keep its files
+    return True
+
+
+def remove_stale_temporaries(folder: Path) -> list[Path]:
+    """Remove the temporary files killed runs left in ``folder`` and its ``rod/`` and
+    ``tissue/`` (``.rod.pvd.tmp1234``: written by a process that no longer exists)."""
+    removed = []
+    for d in (folder, folder / "rod", folder / "tissue"):
+        if not d.is_dir():
+            continue
+        for f in d.iterdir():
+            m = _TEMPORARY.match(f.name)
+            if m and f.is_file() and not _alive(int(m.group(1))):
+                f.unlink(missing_ok=True)
+                removed.append(f)
+    return removed
+
+
+def prepare_run_folder(outdir: str | Path, overwrite: bool = False) -> Path:
+    """Make ``outdir`` ready for a run: refuse a folder that holds a previous run
+    (its ``scenario.toml``) unless ``overwrite``, then clear that run's outputs (csv,
+    json, frames, plots, renders) and the temporary files of killed runs.
+
+    Raises
+    ------
+    ScenarioError
+        Naming the folder: not a folder, or a previous run's without ``overwrite``.
+    """
+    outdir = Path(outdir)
+    if outdir.exists() and not outdir.is_dir():
+        raise ScenarioError(str(outdir), "exists and is not a folder")
+    previous = (outdir / "scenario.toml").exists()
+    if previous and not overwrite:
+        raise ScenarioError(str(outdir), "holds a previous run (scenario.toml): rerun with "
+                                         "--overwrite (simulate(..., overwrite=True)) to "
+                                         "replace it, or choose another folder")
+    if not outdir.is_dir():
+        return outdir
+    if previous:
+        for name in _RUN_FILES:
+            (outdir / name).unlink(missing_ok=True)
+        for sub, pattern in _RUN_FRAMES:
+            if (outdir / sub).is_dir():
+                for f in (outdir / sub).glob(pattern):
+                    f.unlink(missing_ok=True)
+        for sub in _RUN_FOLDERS:
+            if (outdir / sub).is_dir():
+                shutil.rmtree(outdir / sub)
+    remove_stale_temporaries(outdir)
+    return outdir
 
 
 class RunWriter:
@@ -205,11 +279,22 @@ def load_run(outdir: str | Path) -> Result:
     ``metrics.csv`` and the ``rod.pvd`` series; needs ``output.vtk = true``)."""
     outdir = Path(outdir)
     if not (outdir / "scenario.toml").is_file():
-        raise ScenarioError("", f"{str(outdir)!r} is not a run folder (no scenario.toml)")
+        raise ScenarioError(str(outdir), "is not a run folder (no scenario.toml)")
     if not (outdir / "rod.pvd").is_file():
-        raise ScenarioError("", f"{str(outdir)!r} has no rod.pvd (run with output.vtk = true)")
+        raise ScenarioError(str(outdir), "has no rod.pvd (run with output.vtk = true)")
     sc = load_scenario(outdir / "scenario.toml")
+    try:
+        return _read_frames(outdir, sc)
+    except (ET.ParseError, OSError, ValueError, KeyError, IndexError, TypeError) as err:
+        # a file edited, truncated or from elsewhere: the folder is named, not a traceback
+        raise ScenarioError(str(outdir), f"its run files cannot be read ({type(err).__name__}: "
+                                         f"{err})") from None
+
+
+def _read_frames(outdir: Path, sc: Scenario) -> Result:
     entries = read_pvd(outdir / "rod.pvd")
+    if not entries:
+        raise ValueError("rod.pvd lists no output time")
     frames = [read_vtk_arrays(outdir / f) for _, f in entries]
     t = np.array([e[0] for e in entries])
     data = {k: np.array([d[k] for _, d in frames]) for k in frames[0][1]}
