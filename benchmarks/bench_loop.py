@@ -1,6 +1,7 @@
 """Closed-form time loop: per-step cost of the reference loop and of the compiled path.
 
     python benchmarks/bench_loop.py [--repeat 5] [--name fig5-Q1-C2.5] [--batch 8]
+                                    [--clock wall|cpu]
 
 Measured: fig5 (101 nodes, Heun, dt = 0.02, phototropism with its transport delay) run
 in-process with ``time.end = 100`` and with ``time.end = 1``, VTK off, no observers
@@ -11,7 +12,9 @@ steps/s = nodes x steps / s. The compiled kernels are loaded before timing (thei
 up is ``bench_start.py``'s). ``--batch B``: ``tropism.simulate_many`` on B copies of the
 scenario with different ``C``, per rod. Rounds interleave the variants; medians of
 ``--repeat`` rounds. Everything under ``threadpool_limits(1)`` (one BLAS thread: the
-per-core number). Issue 12's target: >= 5 M node-steps/s (~20 us per step at 101 nodes).
+per-core number). ``--clock cpu`` times by this thread's CPU time
+(``time.thread_time``): blind to being descheduled on a loaded machine, not to sharing
+its caches and cores. Issue 12's target: >= 5 M node-steps/s (~20 us per step at 101 nodes).
 """
 
 from __future__ import annotations
@@ -39,10 +42,10 @@ class _Count:
         self.n += count
 
 
-def _timed(fn) -> float:
-    t0 = time.perf_counter()
+def _timed(fn, clock=time.perf_counter) -> float:
+    t0 = clock()
     fn()
-    return time.perf_counter() - t0
+    return clock() - t0
 
 
 def main(argv=None) -> int:
@@ -50,7 +53,9 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--name", default="fig5-Q1-C2.5")
     ap.add_argument("--batch", type=int, default=8)
+    ap.add_argument("--clock", choices=("wall", "cpu"), default="wall")
     args = ap.parse_args(argv)
+    clock = time.perf_counter if args.clock == "wall" else time.thread_time
 
     long_, short = 100.0, 1.0
     scs = {end: tropism.load_scenario(args.name, {"time.end": end, "output.vtk": False})
@@ -80,12 +85,12 @@ def main(argv=None) -> int:
     with threadpool_limits(1):
         for _ in range(args.repeat):
             for name, fn in variants.items():
-                t_long = _timed(lambda fn=fn: fn(long_))
-                t_short = _timed(lambda fn=fn: fn(short))
+                t_long = _timed(lambda fn=fn: fn(long_), clock)
+                t_short = _timed(lambda fn=fn: fn(short), clock)
                 times[name].append((t_long - t_short) / steps / per[name])
     print(f"{args.name}: {n} nodes, {counts[long_]} vs {counts[short]} steps "
           f"(time.end {long_:g} vs {short:g}), VTK off, 1 BLAS thread, "
-          f"median of {args.repeat}")
+          f"{args.clock} clock, median of {args.repeat}")
     print(f"{'path':34s} {'us/step':>10s} {'M node-steps/s':>15s}")
     ref = statistics.median(times["reference"])
     for name, ts in times.items():

@@ -4,7 +4,7 @@ price of the compiled time loop's kernels.
     python benchmarks/bench_start.py [--runs 15] [--skip-numba]
 
 Measured as whole processes (``subprocess``, wall time, interleaved, medians of
-``--runs``): ``tropism run fig5-Q1-C2.5 --set time.end=0.02 -o TMP`` (two output times,
+``--runs``): ``tropism run fig5-Q1-C2.5 --set time.end=0.02 -o TMP --overwrite`` (two output times,
 a run folder with VTK) against ``python -c "import numpy, scipy.sparse"``, the floor any
 scientific Python command pays (issue 12's target: <= 1.3x). The project's bytecode is
 compiled first (``compileall``, as a wheel install does, and as any first import does
@@ -70,7 +70,8 @@ def main(argv=None) -> int:
     cmds = {
         "python -c 'import numpy, scipy.sparse'": [PY, "-c", "import numpy, scipy.sparse"],
         "tropism run fig5-Q1-C2.5 --set time.end=0.02": [
-            TROPISM, "run", "fig5-Q1-C2.5", "--set", "time.end=0.02", "-o", str(tmp / "r")],
+            TROPISM, "run", "fig5-Q1-C2.5", "--set", "time.end=0.02", "-o", str(tmp / "r"),
+            "--overwrite"],
     }
     for cmd in cmds.values():  # warm the file cache and numba's/Python's caches
         _wall(cmd, env)
