@@ -135,3 +135,28 @@ def test_local_cluster_serves_a_dashboard_on_a_free_port():
     finally:
         client.close()
         cluster.close()
+
+
+def test_points_run_as_a_batch_as_they_run_alone(tmp_path):
+    """``run_points`` (a worker's chunk, batched through simulate_many) writes each
+    point's folder and status as ``run_point`` does: the same tips to round-off, the
+    same failure for the point whose stretch reaches zero."""
+    import numpy as np
+
+    from tropism.sweep import run_point, run_points
+
+    f = tmp_path / "sweep.toml"
+    f.write_text(SWEEP)
+    sw = load_sweep(f)
+    pts = [{**sw.common, **p} for p in sw.points]
+    batch = run_points(sw.scenario, [(p, str(tmp_path / f"b{i}")) for i, p in enumerate(pts)])
+    alone = [run_point(sw.scenario, p, str(tmp_path / f"a{i}")) for i, p in enumerate(pts)]
+    assert [s["status"] for s in batch] == [s["status"] for s in alone]
+    assert [s["error"] for s in batch] == [s["error"] for s in alone]
+    for i, st in enumerate(alone):
+        assert json.loads((tmp_path / f"b{i}" / "status.json").read_text())["status"] == \
+            st["status"]
+        if st["status"] == "done":
+            a, b = (np.loadtxt(tmp_path / f"{k}{i}" / "tip.csv", delimiter=",", skiprows=1)
+                    for k in "ab")
+            assert np.allclose(a, b, rtol=0, atol=1e-12)

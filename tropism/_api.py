@@ -62,8 +62,8 @@ def simulate_many(scenarios: Sequence[Scenario], outdirs: Sequence | None = None
     Closed-form scenarios without loads that share the grid (nodes, length, Magnus
     order), the time steps and output times and the kinds and latencies of their
     stimuli (:func:`coupling.batch_key`) run as one batch through the compiled
-    kernels (numba, the ``jit`` extra), one kernel call per stretch of steps for the
-    whole batch; every other scenario (FEM, loads, obstacles, or numba missing) runs on
+    kernels (numba, the ``jit`` extra), each call taking the whole batch through many
+    steps and output times; every other scenario (FEM, loads, obstacles, or numba missing) runs on
     its own, as :func:`simulate` runs it with ``compiled=True``. Each result equals
     :func:`simulate`'s to round-off.
 
