@@ -671,6 +671,7 @@ def run_batch(sims, observers=None, outdirs=None) -> list:
             if err is None:
                 res = fs.result(sim, times, outputs, outdirs[b])
                 res.events = list(sim.events)
+                res.warnings = list(sim.guard.warnings)
             out[b] = err if err is not None else res
             closed[b] = True
             _notify(observers[b], "close", sim, res if err is None else None)

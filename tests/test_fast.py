@@ -239,6 +239,11 @@ def test_resolution_warnings_as_the_reference_gives_them():
         got.append((res.warnings, [str(w.message) for w in rec]))
     assert got[0] == got[1]
     assert len(got[0][0]) == 2  # one per kind: the time step and the segments
+    with pytest.warns(ResolutionWarning):
+        many = tropism.simulate_many([sc, _short("fig4-s4-C50", {"rod.nodes": 11,
+                                                                 "time.dt": 0.05,
+                                                                 "stimulus.0.C": 40.0}, 1.0)])
+    assert many[0].warnings == got[0][0]  # batched: each run its own guard
 
 
 def test_strict_runs_take_the_reference():
