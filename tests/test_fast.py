@@ -249,3 +249,27 @@ def test_resolution_warnings_as_the_reference_gives_them():
 def test_strict_runs_take_the_reference():
     sim = Simulation(_short("fig5-Q1-C2.5", {"time.strict": True}))
     assert "strict" in _fast.ineligible(sim)
+
+
+def test_no_jit_keeps_the_python_loop(tmp_path):
+    """``TROPISM_NO_JIT=1``: compiled=True and simulate_many run the Python loop, with its
+    results, and numba is never imported."""
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, numpy as np, tropism\n"
+        "from coupling import Simulation, _fast\n"
+        "sc = tropism.load_scenario('fig5-Q1-C2.5', {'time.end': 0.2, 'output.vtk': False})\n"
+        "s = Simulation(sc, compiled=True); r = s.run()\n"
+        "a = Simulation(sc, compiled=False).run()\n"
+        "m = tropism.simulate_many([sc, sc])\n"
+        "assert s._fast is None and not _fast.loaded()\n"
+        "assert all(np.array_equal(x.r, a.r) for x in (r, *m))\n"
+        "assert 'numba' not in sys.modules\n"
+    )
+    env = {**os.environ, "TROPISM_NO_JIT": "1"}
+    p = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                       text=True, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
