@@ -16,6 +16,9 @@ from ._errors import TropismError as TropismError
 from ._errors import one_line as one_line
 from ._events import ONSET_TOL as ONSET_TOL
 from ._events import ContactEvents as ContactEvents
+from ._fast import batch_key as batch_key
+from ._fast import batchable as batchable
+from ._fast import run_batch as run_batch
 from ._growth import GrowthField as GrowthField
 from ._growth import SectionMoments as SectionMoments
 from ._guard import ResolutionWarning as ResolutionWarning
@@ -90,6 +93,9 @@ __all__ = [
     "MAX_TURN",
     "MIN_POSITIVE",
     "ORTHO_TOL",
+    "batch_key",
+    "batchable",
+    "run_batch",
     "EQUILIBRIUM_LOG",
     "ONSET_TOL",
     "STIMULI",

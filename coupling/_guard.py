@@ -86,6 +86,11 @@ class RunGuard:
                 dn = np.zeros(self.n)
                 dn[nz] = m[nz] * np.linalg.norm(d[nz] / m[nz, None], axis=1)
                 turn = float(np.sum(self.w * g * dn))
+        self.note(t, dt, seg, turn)
+
+    def note(self, t: float, dt: float, seg: float, turn: float) -> None:
+        """A step from ``t`` of length ``dt`` whose largest segment turn ``seg`` and step
+        turn ``turn`` were computed elsewhere (:meth:`step`; the compiled time loop)."""
         self.segment_turn = max(self.segment_turn, seg)
         self.step_turn = max(self.step_turn, turn)
         problems = []

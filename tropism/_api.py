@@ -2,20 +2,21 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
-from coupling import Result, Scenario, Simulation
+from coupling import Result, Scenario, Simulation, SimulationError, batch_key, batchable, run_batch
 
 from ._progress import ProgressBar
 from ._run_folder import RunWriter, prepare_run_folder
 from ._scenario_io import load_scenario
 
-__all__ = ["simulate", "run"]
+__all__ = ["simulate", "simulate_many", "run"]
 
 
 def simulate(scenario: Scenario, outdir: str | Path | None = None,
-             progress: bool | None = None, observers=(), *, overwrite: bool = False
-             ) -> Result:
+             progress: bool | None = None, observers=(), *, overwrite: bool = False,
+             compiled: bool | None = None) -> Result:
     """Run a scenario to ``time.end``; write the run folder to ``outdir`` if given.
 
     Parameters
@@ -33,6 +34,11 @@ def simulate(scenario: Scenario, outdir: str | Path | None = None,
         Replace the previous run in ``outdir`` (its outputs are removed first); without
         it a folder holding a ``scenario.toml`` is refused (:class:`ScenarioError`).
         Temporary files that killed runs left there are removed either way.
+    compiled
+        The compiled path of the time loop for a closed-form run without loads
+        (:class:`coupling.Simulation`): ``None`` when the run is long enough to pay for
+        numba's start-up, ``True`` whenever eligible (many runs: fits, sweeps),
+        ``False`` never. The results agree to round-off.
 
     Returns
     -------
@@ -41,11 +47,84 @@ def simulate(scenario: Scenario, outdir: str | Path | None = None,
     """
     if outdir is not None:
         prepare_run_folder(outdir, overwrite)
-    sim = Simulation(scenario)
+    sim = Simulation(scenario, compiled=compiled)
     obs = [ProgressBar(progress, label=sim.sc.name), *observers]
     if outdir is not None:
         obs.insert(0, RunWriter(outdir, sim.sc))
     return sim.run(obs, outdir=outdir)
+
+
+def simulate_many(scenarios: Sequence[Scenario], outdirs: Sequence | None = None, *,
+                  errors: str = "raise", batch: bool = True, overwrite: bool = False
+                  ) -> list:
+    """Run many scenarios; those that share structure are stepped together.
+
+    Closed-form scenarios without loads that share the grid (nodes, length, Magnus
+    order), the time steps and output times and the kinds and latencies of their
+    stimuli (:func:`coupling.batch_key`) run as one batch through the compiled
+    kernels (numba, the ``jit`` extra), each call taking the whole batch through many
+    steps and output times; every other scenario (FEM, loads, obstacles, or numba missing) runs on
+    its own, as :func:`simulate` runs it with ``compiled=True``. Each result equals
+    :func:`simulate`'s to round-off.
+
+    Parameters
+    ----------
+    scenarios
+        Validated scenarios (:func:`load_scenario`).
+    outdirs
+        One run folder (or ``None``: none written) per scenario.
+    errors
+        ``"raise"``: the first :class:`~coupling.SimulationError` (in the order of
+        ``scenarios``) is raised after every scenario has run; ``"return"``: it takes
+        the scenario's place in the list.
+    batch
+        ``False``: one by one (the same results; for comparison).
+    overwrite
+        As :func:`simulate`, for every run folder.
+
+    Returns
+    -------
+    list of Result
+        One per scenario, in order.
+    """
+    if errors not in ("raise", "return"):
+        raise ValueError(f"errors must be 'raise' or 'return', not {errors!r}")
+    scenarios = list(scenarios)
+    outdirs = list(outdirs) if outdirs is not None else [None] * len(scenarios)
+    if len(outdirs) != len(scenarios):
+        raise ValueError(f"{len(outdirs)} outdirs for {len(scenarios)} scenarios")
+    for d in outdirs:
+        if d is not None:
+            prepare_run_folder(d, overwrite)
+    sims = [Simulation(sc, compiled=True) for sc in scenarios]
+    groups: dict[tuple, list[int]] = {}
+    alone = []
+    for i, sim in enumerate(sims):
+        if batch and batchable(sim):
+            groups.setdefault(batch_key(sim), []).append(i)
+        else:
+            alone.append(i)
+    out: list = [None] * len(sims)
+    for idx in groups.values():
+        if len(idx) == 1:
+            alone.extend(idx)
+            continue
+        obs = [[RunWriter(outdirs[i], sims[i].sc)] if outdirs[i] is not None else []
+               for i in idx]
+        for i, res in zip(idx, run_batch([sims[i] for i in idx], obs,
+                                               [outdirs[i] for i in idx]), strict=True):
+            out[i] = res
+    for i in sorted(alone):
+        obs = [RunWriter(outdirs[i], sims[i].sc)] if outdirs[i] is not None else []
+        try:
+            out[i] = sims[i].run(obs, outdir=outdirs[i])
+        except SimulationError as err:
+            out[i] = err
+    if errors == "raise":
+        first = next((r for r in out if isinstance(r, SimulationError)), None)
+        if first is not None:
+            raise first
+    return out
 
 
 def run(source, overrides=None, outdir: str | Path | None = None,

@@ -80,7 +80,8 @@ class ScenarioModel:
     def run(self, values) -> Result:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", ResolutionWarning)
-            res = simulate(self.scenario(values), progress=False)
+            # many runs of one scenario: numba's start-up is paid once per process
+            res = simulate(self.scenario(values), progress=False, compiled=True)
         self.resolution = [str(w.message) for w in caught
                            if issubclass(w.category, ResolutionWarning)]
         for w in caught:  # any other warning goes on as it came
