@@ -13,49 +13,62 @@ the application's (:mod:`tropism`).
 from ._errors import ScenarioError as ScenarioError
 from ._errors import SimulationError as SimulationError
 from ._errors import TropismError as TropismError
+from ._errors import one_line as one_line
 from ._events import ONSET_TOL as ONSET_TOL
 from ._events import ContactEvents as ContactEvents
+from ._fast import batch_key as batch_key
+from ._fast import batchable as batchable
+from ._fast import run_batch as run_batch
 from ._growth import GrowthField as GrowthField
 from ._growth import SectionMoments as SectionMoments
+from ._guard import ResolutionWarning as ResolutionWarning
+from ._guard import RunGuard as RunGuard
 from ._laws import Context as Context
 from ._laws import make_law as make_law
 from ._laws import pole_limited_curvature as pole_limited_curvature
 from ._laws import tip_growth_rate as tip_growth_rate
+from ._limits import MAX_MAGNITUDE as MAX_MAGNITUDE
+from ._limits import MAX_OUTPUTS as MAX_OUTPUTS
+from ._limits import MAX_STEPS as MAX_STEPS
+from ._limits import MAX_TURN as MAX_TURN
+from ._limits import MIN_POSITIVE as MIN_POSITIVE
+from ._limits import ORTHO_TOL as ORTHO_TOL
+from ._limits import unit as unit
 from ._loop import Observer as Observer
 from ._loop import Simulation as Simulation
 from ._loop import output_times as output_times
 from ._mechanics import EQUILIBRIUM_LOG as EQUILIBRIUM_LOG
 from ._mechanics import StemMechanics as StemMechanics
 from ._mechanics import contact_summary as contact_summary
+from ._resolve import check_cross as check_cross
+from ._resolve import inradius as inradius
+from ._resolve import resolve as resolve
+from ._resolve import section_defaults as section_defaults
 from ._result import Frame as Frame
 from ._result import Result as Result
 from ._signals import DelayLine as DelayLine
 from ._signals import LightSignal as LightSignal
 from ._signals import gravity_in_sections as gravity_in_sections
 from ._signals import oscillator_phase as oscillator_phase
-from ._specs import STIMULI as STIMULI
 from ._specs import Base as Base
 from ._specs import BaseRotation as BaseRotation
-from ._specs import Gravitropism as Gravitropism
 from ._specs import Growth as Growth
-from ._specs import Light as Light
 from ._specs import Mechanics as Mechanics
-from ._specs import Nutation as Nutation
 from ._specs import Obstacle as Obstacle
 from ._specs import Output as Output
-from ._specs import Phototropism as Phototropism
 from ._specs import Rod as Rod
 from ._specs import Scenario as Scenario
 from ._specs import SectionSpec as SectionSpec
-from ._specs import Stimulus as Stimulus
-from ._specs import Thigmotropism as Thigmotropism
 from ._specs import Time as Time
 from ._specs import Transport as Transport
-from ._specs import check_cross as check_cross
-from ._specs import inradius as inradius
-from ._specs import resolve as resolve
-from ._specs import section_defaults as section_defaults
 from ._stem import stem_grid as stem_grid
+from ._stimulus_specs import STIMULI as STIMULI
+from ._stimulus_specs import Gravitropism as Gravitropism
+from ._stimulus_specs import Light as Light
+from ._stimulus_specs import Nutation as Nutation
+from ._stimulus_specs import Phototropism as Phototropism
+from ._stimulus_specs import Stimulus as Stimulus
+from ._stimulus_specs import Thigmotropism as Thigmotropism
 from ._tables import scenario_table as scenario_table
 from ._tables import scenario_toml as scenario_toml
 from ._tables import to_table as to_table
@@ -74,6 +87,15 @@ def __getattr__(name: str):
 
 
 __all__ = [
+    "MAX_MAGNITUDE",
+    "MAX_OUTPUTS",
+    "MAX_STEPS",
+    "MAX_TURN",
+    "MIN_POSITIVE",
+    "ORTHO_TOL",
+    "batch_key",
+    "batchable",
+    "run_batch",
     "EQUILIBRIUM_LOG",
     "ONSET_TOL",
     "STIMULI",
@@ -97,8 +119,10 @@ __all__ = [
     "Obstacle",
     "Output",
     "Phototropism",
+    "ResolutionWarning",
     "Result",
     "Rod",
+    "RunGuard",
     "Scenario",
     "ScenarioError",
     "SectionMoments",
@@ -118,6 +142,7 @@ __all__ = [
     "gravity_in_sections",
     "inradius",
     "make_law",
+    "one_line",
     "oscillator_phase",
     "output_times",
     "pole_limited_curvature",
@@ -127,5 +152,6 @@ __all__ = [
     "section_defaults",
     "stem_grid",
     "tip_growth_rate",
+    "unit",
     "to_table",
 ]

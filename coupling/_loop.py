@@ -22,21 +22,32 @@ import numpy as np
 
 from rod import frenet, metrics
 
+from . import _fast
 from ._errors import SimulationError
 from ._events import ContactEvents
+from ._guard import RunGuard
 from ._laws import Context, tip_growth_rate
 from ._mechanics import StemMechanics
-from ._result import Frame, Result, collect
+from ._resolve import resolve
+from ._result import Frame, Result, collect, output_times
 from ._signals import BREAKPOINT_SNAP
-from ._specs import Scenario, resolve
+from ._specs import Scenario
 
 __all__ = ["Observer", "Simulation", "output_times"]
+
+# Inside the loop numpy's floating-point overflow, division by zero and invalid values
+# raise (as the tests run) instead of printing a warning: the guard turns them into a
+# SimulationError naming the time and the likely cause. Underflow (to 0) is benign.
+def _fp_errors() -> np.errstate:
+    return np.errstate(over="raise", divide="raise", invalid="raise", under="ignore")
 
 
 class Observer(Protocol):
     """What the time loop reports, in order: ``start``, then ``output`` at every output
     time and ``step`` after every accepted step, and ``close`` at the end (also when the
-    run stops with an error, with ``result = None``). Any method may be left out."""
+    run stops with an error, with ``result = None``). Any method may be left out.
+    An observer with ``steps(sim, count)`` is told of ``count`` steps at once where the
+    compiled path takes a stretch of steps in one call (else ``step`` after each)."""
 
     def start(self, sim: Simulation) -> None: ...
 
@@ -72,19 +83,31 @@ class Simulation:
         Auxin sources solved by finite elements (:class:`~coupling.AuxinSource`), with
         ``growth_field`` the :class:`~coupling.GrowthField` over their fields. Built from
         the scenario when ``transport.model = "fem"``.
+    compiled
+        Whether :meth:`run` takes the compiled path (:mod:`coupling._fast`: closed-form
+        runs without loads; this loop is the reference): ``None`` when the run is long
+        enough to pay for numba's start-up, ``True`` whenever eligible, ``False`` never.
     """
 
-    def __init__(self, scenario: Scenario, sources=None, growth_field=None):
+    def __init__(self, scenario: Scenario, sources=None, growth_field=None, *,
+                 compiled: bool | None = None):
         sc = resolve(scenario)
         self.sc = sc
         n = sc.rod.nodes
         self.S = np.linspace(0.0, sc.rod.length, n)
-        self.mechanics = StemMechanics(sc, self.S)
-        if sources is None and sc.transport.model == "fem":
-            # imported here: the FEM stack (scikit-fem) loads only for fem runs
-            from ._sources import build_sources
+        self.guard = RunGuard(self.S, strict=sc.time.strict)
+        with _fp_errors():
+            try:
+                self.mechanics = StemMechanics(sc, self.S)
+                if sources is None and sc.transport.model == "fem":
+                    # imported here: the FEM stack (scikit-fem) loads only for fem runs
+                    from ._sources import build_sources
 
-            sources, growth_field = build_sources(sc, self.S)
+                    sources, growth_field = build_sources(sc, self.S)
+            except FloatingPointError as err:
+                raise SimulationError(f"setting up the run: floating-point {err}; likely "
+                                      "cause: a value of the scenario beyond what the "
+                                      "computation holds") from None
         self.sources = list(sources or [])
         fem_types = {src.stimulus_type for src in self.sources}
         specs = [st for st in sc.stimulus if st.type not in fem_types]
@@ -97,6 +120,8 @@ class Simulation:
         self.tip_growth = sc.growth.model == "tip"
         self.t = 0.0
         self.state = self.initial_state()
+        self.compiled = compiled
+        self._fast = None  # the compiled stepper running this simulation (run())
 
     @property
     def events(self) -> list[dict]:
@@ -150,11 +175,15 @@ class Simulation:
         ``left``: a stage at the end of a step, where rates that switch on at ``t`` (a
         latency ending) take their value just before ``t``.
         """
+        if self._fast is not None:  # stepping in Python again: take the state back
+            self._fast.release()
+            self._fast = None
         uhat, gamma = self.curvature_and_stretch(t, y)
         u, shape = self.mechanics.configuration(t, uhat, gamma)
         ctx = Context(t=t, shape=shape, u=u, uhat=uhat, gamma=gamma, accepted=accepted,
                       left=left)
         if accepted:
+            self._accepted = (u, gamma, uhat)  # for the guard's resolution check
             if self.mechanics.loaded:
                 self.mechanics.record(t)
             self.laws = self.contact.check(ctx, self.laws, self.sources, self.mechanics.last)
@@ -212,19 +241,19 @@ class Simulation:
             dt = onset - t
         for src in self.sources:
             src.advance(t, dt)
+        u0, gamma0, uhat0 = self._accepted
         if self.sc.time.scheme == "euler":
             new = {key: y[key] + dt * k1[key] for key in y}
         else:
             y1 = {key: y[key] + dt * k1[key] for key in y}
+            self.guard.state(t + dt, y1, "predicted state")
             k2 = self.rates(t + dt, y1, left=True)
             new = {key: y[key] + 0.5 * dt * (k1[key] + k2[key]) for key in y}
-        for key, v in new.items():
-            if not np.all(np.isfinite(v)):
-                raise SimulationError(f"the state ({key}) became non-finite at "
-                                      f"t = {t + dt:.6g}; reduce time.dt")
+        self.guard.state(t + dt, new)
         if self.tip_growth and np.any(new["gamma"] <= 0):
             raise SimulationError(f"the growth stretch reached zero at t = {t + dt:.6g} "
                                   "(SI Eq. 42 gives negative growth here)")
+        self.guard.step(t, dt, u0, gamma0, uhat0, self.curvature_and_stretch(t + dt, new)[0])
         for src in self.sources:
             src.accept()
         self.t, self.state = t + dt, new
@@ -251,6 +280,9 @@ class Simulation:
         where its breakpoints fall (a latency being fitted, say)."""
         dt = self.sc.time.dt
         snap = BREAKPOINT_SNAP * dt
+        if self._fast is not None:  # compiled: no events, the breakpoints known
+            self._fast.advance_to(self, target, observers)
+            return
         n_sub = max(1, math.ceil((target - self.t) / dt - 1e-9))
         h = (target - self.t) / n_sub
         for _ in range(n_sub):
@@ -284,12 +316,22 @@ class Simulation:
 
     def observe(self) -> Frame:
         """The stem now: shape, curvatures, Frenet curvature and torsion, metrics."""
+        if self._fast is not None:
+            return self._fast.frame(self)
         uhat, gamma = self.curvature_and_stretch(self.t, self.state)
         u, shape = self.mechanics.configuration(self.t, uhat, gamma)
         kappa, tau = frenet(self.S, u, gamma)
-        m = metrics(shape, u, gamma, vertical=self.vertical)
+        m = metrics(shape, u, gamma, vertical=self.vertical, kappa_tau=(kappa, tau))
         return Frame(t=self.t, shape=shape, u=u.copy(), uhat=uhat.copy(), gamma=gamma.copy(),
                      kappa=kappa, tau=tau, metrics=m)
+
+    def _own_stepping(self) -> bool:
+        """Whether this class steps and observes as :class:`Simulation` does (a subclass
+        that changes either keeps the Python loop)."""
+        cls = type(self)
+        return all(getattr(cls, name) is getattr(Simulation, name)
+                   for name in ("rates", "step", "curvature_and_stretch", "_project",
+                                "observe", "advance_to"))
 
     def run(self, observers: Sequence[Observer] = (), outdir: str | Path | None = None
             ) -> Result:
@@ -300,34 +342,48 @@ class Simulation:
         frames: list[Frame] = []
         result = None
         _notify(observers, "start", self)
-        self._project()
         try:
-            frame = self.observe()
-            frames.append(frame)
-            _notify(observers, "output", self, frame)
-            for t_next in times[1:]:
-                self.advance_to(float(t_next), observers)
-                frame = self.observe()
-                frames.append(frame)
-                _notify(observers, "output", self, frame)
-            result = collect(sc, self.S, frames, Path(outdir) if outdir is not None else None)
-            if self.mechanics.loaded:
-                self.mechanics.configuration(self.t, *self.curvature_and_stretch(self.t,
-                                                                                 self.state))
-                self.mechanics.record(self.t)
-                result.equilibrium = self.mechanics.log_table()
-            result.events = list(self.events)
+            with _fp_errors():
+                try:
+                    result = self._run(observers, times, frames, outdir)
+                except FloatingPointError as err:
+                    # numpy's overflow / invalid value, raised (not printed) in the loop
+                    raise SimulationError(f"floating-point {err} in the step from "
+                                          f"t = {self.t:.6g}; {self.guard.cause()}") from None
         finally:
             _notify(observers, "close", self, result)
         return result
 
+    def _run(self, observers, times, frames, outdir) -> Result:
+        sc = self.sc
+        self._project()
+        if self._own_stepping() and _fast.worth_compiling(self, self.compiled):
+            self._fast = _fast.FastStepper([self])
+            if _fast.drives(observers):  # many output times per compiled call
+                (outputs, err), = self._fast.drive(times, [observers], stop_on_error=True)
+                if err is not None:
+                    raise err
+                result = self._fast.result(self, times, outputs, outdir)
+                result.events = list(self.events)
+                result.warnings = list(self.guard.warnings)
+                return result
+        frame = self.observe()
+        self.guard.frame(frame)
+        frames.append(frame)
+        _notify(observers, "output", self, frame)
+        for t_next in times[1:]:
+            self.advance_to(float(t_next), observers)
+            frame = self.observe()
+            self.guard.frame(frame)  # before any observer writes it
+            frames.append(frame)
+            _notify(observers, "output", self, frame)
+        result = collect(sc, self.S, frames, Path(outdir) if outdir is not None else None)
+        if self.mechanics.loaded:
+            self.mechanics.configuration(self.t, *self.curvature_and_stretch(self.t,
+                                                                             self.state))
+            self.mechanics.record(self.t)
+            result.equilibrium = self.mechanics.log_table()
+        result.events = list(self.events)
+        result.warnings = list(self.guard.warnings)
+        return result
 
-def output_times(end: float, every: float) -> np.ndarray:
-    """``0, every, 2 every, ...`` up to ``end``, with ``end`` itself always included."""
-    k = int(math.floor(end / every * (1 + 1e-12)))
-    t = every * np.arange(k + 1)
-    if end - t[-1] > 1e-9 * every:
-        t = np.append(t, end)
-    else:
-        t[-1] = end
-    return t

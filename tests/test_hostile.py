@@ -1,230 +1,620 @@
-"""Hostile input to tissue's public entry points: refused with a TissueError naming the key,
-or finite results; never a numpy/scipy/meshio exception, a traceback from deep inside, an
-exit, or a silent NaN. Properties by Hypothesis (``hypothesis`` belongs in the ``test``
-extra), regressions for the cases the scan found, and the size limits (refused before
-anything is allocated)."""
-
-import math
+"""Hostile input, one case per class the fuzzing pass found: each is refused with one
+line naming the key (or the file), or runs to finite outputs, or stops with one line
+naming the time, the quantity and the likely cause. (The generated cases are in
+tests/test_fuzz.py.)"""
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
 
-from tissue import (
-    AxialTransport,
-    DriftParams,
-    DriftResponse,
-    TissueError,
-    axial_grid,
-    disk,
-    ellipse,
-    from_mesh,
-    from_triangles,
-    section_modes,
-    solve_drift,
-    wall_layer,
-)
-from tissue._meshing import MAX_NODES
-
-HOSTILE = [math.nan, math.inf, -math.inf, 1e300, -1e300, 1e-300, -1e-300, 0.0, -1.0, 1e-12,
-           5e-324, 2.2e-311]  # subnormals too (a subnormal D overflowed a Peclet number)
+from coupling import ScenarioError
+from tropism import load_scenario
+from tropism._scenario_io import apply_overrides, tomllib
 
 
-def sometimes_hostile(ordinary):
-    """An ordinary value 7 times in 8, else a hostile one: with a dozen parameters about a
-    fifth of the examples are all-ordinary and reach the solvers."""
-    return st.integers(0, 7).flatmap(lambda i: st.sampled_from(HOSTILE) if i == 7 else ordinary)
+def base_table():
+    return {
+        "name": "t",
+        "rod": {"nodes": 11},
+        "time": {"end": 0.1, "dt": 0.01},
+        "stimulus": [{"type": "phototropism", "C": 1.0, "U": 1.0,
+                      "light": {"position": [1.0, 1.0, 0.0]}}],
+    }
 
 
-number = sometimes_hostile(st.floats(-10.0, 10.0))
-positive = sometimes_hostile(st.floats(0.05, 5.0))
-nonneg = sometimes_hostile(st.floats(0.0, 5.0))
-# mesh sizes relative to the section: small meshes only (fast), or hostile
-h_rel = sometimes_hostile(st.floats(0.12, 0.9))
-direction = sometimes_hostile(st.floats(-0.7, 0.7))
-FAST = settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-SLOW = settings(max_examples=1500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-
-SECTION_KEYS = {"radius", "a", "b", "h", "ring", "wall_layer", "wall_ratio"}
-DRIFT_KEYS = {"k", "Q", "r0", "C_in", "C_out", "D", "f", "point", "order"}
-AXIAL_KEYS = {"U", "Q", "D_axial", "D_section", "omega", "source", "dt", "gamma",
-              "profile_coeffs", "a1", "a2", "a0", "S", "S_query"}
+def refused(source, overrides=None) -> ScenarioError:
+    """The refusal of a scenario, checked to be one line naming a non-empty key."""
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(source, overrides)
+    err = info.value
+    msg = str(err)
+    assert err.key and msg.startswith(err.key), msg
+    assert "\n" not in msg and "\r" not in msg and msg.isprintable(), msg
+    return err
 
 
-def finite(*arrays) -> bool:
-    return all(np.all(np.isfinite(np.asarray(a, float))) for a in arrays)
+# -- the file itself ---------------------------------------------------------------------
+
+def test_a_file_that_is_not_utf8_is_named(tmp_path):
+    f = tmp_path / "latin1.toml"
+    f.write_bytes('name = "tige\xe9"\n'.encode("latin-1"))
+    err = refused(f)
+    assert err.key == str(f) and "not UTF-8" in err.detail and "0xe9" in err.detail
 
 
-def drift_case(shape, radius, hr, ring_rel, wl, k, Q, D, C_in, C_out, f, order):
-    """Build a section and solve one drift problem: a TissueError naming a key, or finite
-    moments (and field)."""
-    try:
-        r = float(radius)
-        h = hr * r if math.isfinite(hr) and math.isfinite(r) and abs(hr) > 1e-3 else hr
-        ring = ring_rel * r if ring_rel is not None and math.isfinite(r) else ring_rel
-        if shape == "disk":
-            s = disk(radius, h, ring=ring, wall_layer=wl)
+def test_random_bytes_and_a_binary_file(tmp_path, rng):
+    f = tmp_path / "noise.toml"
+    f.write_bytes(bytes(rng.integers(128, 256, 200, dtype=int).tolist()))
+    assert "not UTF-8" in refused(f).detail
+    g = tmp_path / "nul.toml"
+    g.write_bytes(b'name = "a\x00b"\n')  # UTF-8, but a NUL is not TOML
+    assert "not valid TOML" in refused(g).detail
+
+
+def test_deep_nesting_in_a_file_and_in_a_table(tmp_path):
+    f = tmp_path / "deep.toml"
+    f.write_text("name = " + "[" * 5000 + "]" * 5000 + "\n")
+    assert "nested too deeply" in refused(f).detail
+    deep = 1.0
+    for _ in range(2000):
+        deep = [deep]
+    t = base_table()
+    t["rod"]["length"] = deep
+    assert "nested deeper" in refused(t).detail
+
+
+def test_a_directory_is_not_a_scenario(tmp_path):
+    d = tmp_path / "folder.toml"
+    d.mkdir()
+    assert "is a directory" in refused(d).detail
+    assert "is a directory" in refused(tmp_path).detail
+
+
+def test_missing_file_and_preset_are_named(tmp_path):
+    assert refused(tmp_path / "none.toml").key == str(tmp_path / "none.toml")
+    err = refused("fig5-Q1-C25")
+    assert err.key == "fig5-Q1-C25" and "did you mean 'fig5-Q1-C2.5'" in err.detail
+
+
+# -- keys and text -----------------------------------------------------------------------
+
+@pytest.mark.parametrize("key,shown", [
+    ("", '""'),
+    ("a\nb", '"a\\nb"'),
+    ("tab\there", '"tab\\there"'),
+    ("\x1b[31mred", '"\\u001b[31mred"'),
+    ("a.b", '"a.b"'),
+    ("🌱", '"🌱"'),
+])
+def test_unknown_keys_are_shown_as_toml_writes_them(key, shown):
+    """An unknown key is named as a TOML key: quoted and escaped when not bare, so that
+    the empty key names something and a newline cannot split the message."""
+    t = base_table()
+    t["rod"][key] = 1
+    err = refused(t)
+    assert err.key == f"rod.{shown}", err.key
+    assert "unknown key" in err.detail
+
+
+def test_control_characters_in_messages_are_escaped():
+    t = base_table()
+    t["time"]["scheme"] = "heun\nrk4\x07"
+    err = refused(t)
+    assert err.key == "time.scheme" and "\\n" in err.detail
+
+
+def test_unicode_names_round_trip():
+    from tropism import scenario_to_toml
+
+    for name in ("stem 🌱", "tab\tand\nnewline", "nul\x00", "\u2028sep", "é" * 300):
+        sc = load_scenario(base_table(), {"name": name})
+        again = load_scenario(tomllib.loads(scenario_to_toml(sc)))
+        assert again == sc and again.name == name
+
+
+def test_a_lone_surrogate_is_refused():
+    err = refused(base_table(), {"name": "a\ud800b"})
+    assert err.key == "name" and "Unicode" in err.detail
+
+
+def test_long_values_are_shortened_in_messages():
+    err = refused(base_table(), {"time.scheme": "x" * 10_000})
+    assert len(str(err)) < 200
+
+
+# -- overrides of the wrong shape --------------------------------------------------------
+
+@pytest.mark.parametrize("overrides,key", [
+    (["stimulus=3"], "stimulus"),
+    (["rod=[1]"], "rod"),
+    (["stimulus=3", "stimulus.0.C=1"], "stimulus"),
+    (["stimulus.0.C.y=1"], "stimulus.0.C"),
+    (["stimulus.0.light.position.x=1"], "stimulus.0.light.position.x"),
+    (["stimulus.0.light.position.7=1"], "stimulus.0.light.position.7"),
+    (["name.x=1"], "name"),
+    (["stimulus.0=1"], "stimulus.0"),
+    (["stimulus.\u00b2.C=1"], 'stimulus."\u00b2"'),
+    (["stimulus.-1.C=1"], "stimulus.-1"),
+    (["stimulus.0.type=[1]"], "stimulus.0.type"),
+    (["stimulus.0.type={a=1}"], "stimulus.0.type"),
+    (["time.scheme=[1]"], "time.scheme"),
+    (["transport.fem=[[1]]"], "transport.fem[0]"),
+    (["rod..x=1"], 'rod.""'),
+    (["=1"], '""'),
+    (["rod.nodes"], "rod.nodes"),
+])
+def test_overrides_of_the_wrong_shape_are_refused(overrides, key):
+    err = refused(base_table(), overrides)
+    assert err.key == key, str(err)
+
+
+def test_a_swapped_stimulus_type_names_the_stray_key():
+    """``stimulus.0.type=nutation`` on a phototropism keeps its light: refused."""
+    err = refused(base_table(), ["stimulus.0.type=nutation"])
+    assert err.key == "stimulus.0.light" and "unknown key" in err.detail
+
+
+def test_an_entry_of_a_vector_can_be_set():
+    sc = load_scenario("fig5-Q1-C2.5", ["rod.base.position.2=0.5"])
+    assert sc.rod.base.position == (0.0, 0.0, 0.5)
+
+
+def test_override_values_are_copied():
+    value = [1.0, 2.0, 3.0]
+    t = apply_overrides(base_table(), {"rod.base.position": value})
+    t["rod"]["base"]["position"].append(4.0)
+    assert value == [1.0, 2.0, 3.0]
+
+
+def test_overrides_must_be_key_value_strings():
+    assert refused(base_table(), [3]).key == "3"
+    assert refused(base_table(), "time.end=1").key == "overrides"
+
+
+# -- numbers -----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("value", [10**400, -(10**400)])
+def test_an_integer_beyond_the_float_range(value):
+    err = refused(base_table(), {"rod.length": value})
+    assert err.key == "rod.length" and "finite" in err.detail
+
+
+@pytest.mark.parametrize("value", [float("nan"), float("inf"), 1e300 * 1e10])
+def test_a_non_finite_integer_field(value):
+    err = refused(base_table(), {"rod.nodes": value})
+    assert err.key == "rod.nodes" and "integer" in err.detail
+
+
+# -- sizes -------------------------------------------------------------------------------
+
+def test_nodes_beyond_the_magnitude_bound():
+    err = refused(base_table(), {"rod.nodes": 99999999999999999999999999999101})
+    assert err.key == "rod.nodes" and "digits" in err.detail
+
+
+def test_nodes_beyond_memory_name_the_estimate():
+    """1e11 nodes: ~ 2e14 B for the frames alone, more than any machine this runs on."""
+    err = refused(base_table(), {"rod.nodes": 10**11})
+    assert err.key == "rod.nodes" and "GB of memory" in err.detail
+
+
+def test_memory_estimate_against_a_given_memory():
+    from coupling._limits import check_run_size, memory_estimate
+
+    # 1001 nodes, 11 output times: 1001 (11 x 176 + 2048) B; loaded adds 88 n^2 B
+    assert memory_estimate(1001, 11, False) == 1001 * (11 * 176 + 2048)
+    assert memory_estimate(1001, 11, True) == 1001 * (11 * 176 + 2048) + 88 * 1001**2
+    assert check_run_size(1.0, 0.01, 0.1, 1001, False, memory=10**8) is None
+    key, why = check_run_size(1.0, 0.01, 0.1, 1001, True, memory=10**7)
+    assert key == "rod.nodes" and "equilibrium" in why
+
+
+@pytest.mark.parametrize("overrides,key,words", [
+    ({"time.end": 1e12, "time.output_every": 1e-12, "time.dt": 1.0}, "time.output_every",
+     "output times"),
+    ({"time.end": 1e300, "time.output_every": 1e-300}, "time.end", "at most"),
+    ({"time.end": 1.0, "time.dt": 1e-9}, "time.dt", "time steps"),
+    ({"time.dt": 1e-300}, "time.dt", ">= 1e-12"),
+    ({"rod.radius": 1e-300}, "rod.radius", ">= 1e-12"),
+    ({"stimulus.0.C": 1e300}, "stimulus.0.C", "at most 1e+12"),
+    ({"rod.base.position": [0.0, 0.0, -1e13]}, "rod.base.position[2]", "at most"),
+    ({"transport.n_rho": 10**6}, "transport.n_rho", "<= 200"),
+    ({"transport.axial_refine": 10**6}, "transport.axial_refine", "<= 64"),
+])
+def test_counts_and_magnitudes_beyond_range(overrides, key, words):
+    err = refused(base_table(), overrides)
+    assert err.key == key and words in err.detail, str(err)
+
+
+def test_a_derived_default_beyond_range_is_named():
+    """Q = 40 k / a = 2e15 with k = 1e12: the resolved file could not be loaded again."""
+    t = base_table()
+    t["stimulus"] = [{"type": "gravitropism", "C": 1.0, "k": 1e12}]
+    err = refused(t)
+    assert err.key == "stimulus.0.Q" and "derived" in err.detail
+
+
+# -- directions of any magnitude ---------------------------------------------------------
+
+def _run(overrides):
+    from tropism import simulate
+
+    return simulate(load_scenario("fig4-s2-C1", {"time.end": 0.2, "rod.nodes": 21,
+                                                 "time.dt": 0.02, **overrides}))
+
+
+@pytest.mark.parametrize("overrides", [
+    {"mechanics.gravity": [0.0, 0.0, -1e300]},
+    {"mechanics.gravity": [0.0, 0.0, -5e-324]},
+    {"rod.base.d1": [-5e299, 0.0, 0.0], "rod.base.d3": [0.0, 0.0, 1e-300]},
+    {"rod.base.d3": [0.0, 0.0, 1e300], "rod.base.d1": [1e-300, 0.0, 0.0]},
+])
+def test_directions_are_normalised_whatever_their_norm(overrides):
+    """A direction is its unit vector: the run is that of the unit vectors (to
+    round-off: the scaled normalisation is exact up to an ulp per entry)."""
+    unit = {k: [float(x != 0) * (1 if x > 0 else -1) for x in v] for k, v in overrides.items()}
+    a, b = _run(overrides), _run(unit)
+    assert np.isfinite(a.r).all() and np.isfinite(a.R).all()
+    assert np.allclose(a.r, b.r, rtol=0, atol=1e-14) and np.allclose(a.R, b.R, rtol=0,
+                                                                        atol=1e-14)
+
+
+@pytest.mark.parametrize("axis", [[0.0, 0.0, 1e-300], [0.0, 0.0, 1e300]])
+def test_a_pole_axis_is_a_direction_whatever_its_norm(axis):
+    """A pole's axis is normalised like every direction (found by fuzzing: 1e-300 was an
+    internal error): the run is that of the unit axis, to an ulp per entry."""
+    from tropism import simulate
+
+    def run(ax):
+        return simulate(load_scenario("pole-dance", {"time.end": 0.1, "rod.nodes": 21,
+                                                     "obstacle.0.axis": ax}), progress=False)
+
+    a, b = run(axis), run([0.0, 0.0, 1.0])
+    assert np.allclose(a.r, b.r, rtol=0, atol=1e-14)
+
+
+def test_a_zero_pole_axis_is_refused_naming_it():
+    assert refused("pole-dance", {"obstacle.0.axis": [0.0, 0.0, 0.0]}).key == "obstacle.0.axis"
+
+
+def test_a_far_light_runs_to_finite_outputs():
+    from tropism import simulate
+
+    res = simulate(load_scenario(base_table(), {"stimulus.0.light.position": [1e12, 0, 0]}))
+    assert all(np.isfinite(v).all() for v in (res.r, res.R, res.u, res.kappa, res.tau))
+
+
+# -- stability of autotropism ------------------------------------------------------------
+
+def test_autotropism_beyond_the_stability_limit_is_refused():
+    err = refused(base_table(), {"growth.autotropism": 1e3, "time.dt": 0.5, "time.end": 9.0})
+    assert err.key == "time.dt" and "growth.autotropism" in err.detail
+    assert "xi dt < 2" in err.detail and "time.dt < 0.002" in err.detail
+    refused(base_table(), {"growth.autotropism": 200.0})  # xi dt = 2 exactly: no decay
+
+
+@pytest.mark.filterwarnings("ignore::coupling.ResolutionWarning")  # euler at z = 1.9
+@pytest.mark.parametrize("scheme,factor", [
+    ("euler", lambda z: 1 - z),
+    ("heun", lambda z: 1 - z + z * z / 2),
+])
+@pytest.mark.parametrize("z", [0.5, 1.9])
+def test_autotropism_per_step_factor_is_the_scheme_s(scheme, factor, z):
+    """Autotropism alone, d u/dt = -xi u: every step multiplies u by the scheme's factor
+    R(z), z = xi dt; |R| < 1 on 0 < z < 2 (the limit the check enforces). Exact up to
+    round-off (1e-12 over 10 steps)."""
+    from tropism import simulate
+
+    xi, dt = z / 0.01, 0.01
+    t = {"time": {"end": 0.1, "dt": dt, "output_every": 0.1, "scheme": scheme},
+         "rod": {"nodes": 5, "initial_curvature": [0.3, -0.2]},
+         "growth": {"autotropism": xi}}
+    res = simulate(load_scenario(t))
+    ratio = res.uhat[-1, :, :2] / np.array([0.3, -0.2])
+    assert abs(factor(z)) < 1
+    assert np.allclose(ratio, factor(z) ** 10, rtol=1e-12, atol=0)
+
+
+# -- the run-time guard ------------------------------------------------------------------
+
+def _grav(**ov):
+    return load_scenario("fig4-s2-C1", {"time.end": 0.2, "time.dt": 0.01, "rod.nodes": 21,
+                                        "time.output_every": 0.02, **ov})
+
+
+def _poison(monkeypatch, after: float, value):
+    """Make the gravitropic law return ``value`` from time ``after`` on."""
+    from coupling import _laws
+
+    rate = _laws.GravitropismLaw.rate
+
+    def poisoned(self, ctx):
+        out = rate(self, ctx)
+        if ctx.t > after:
+            out[3, 0] = value(out[3, 0])
+        return out
+
+    monkeypatch.setattr(_laws.GravitropismLaw, "rate", poisoned)
+
+
+def test_a_state_turning_non_finite_stops_before_it_is_written(monkeypatch, tmp_path):
+    """A NaN rate at t > 0.1: the run stops naming the time and the quantity; every
+    output time written before stays readable and finite."""
+    from coupling import SimulationError
+    from tropism import load_run, simulate
+
+    _poison(monkeypatch, 0.1, lambda v: np.nan)
+    with pytest.raises(SimulationError) as info:
+        simulate(_grav(), tmp_path / "run")
+    msg = str(info.value)
+    assert "intrinsic curvature uhat" in msg and "non-finite at t = 0.1" in msg
+    assert "likely cause" in msg
+    res = load_run(tmp_path / "run")
+    assert res.t[-1] == pytest.approx(0.1) and np.isfinite(res.r).all()
+    rows = (tmp_path / "run" / "tip.csv").read_text().splitlines()[1:]
+    assert len(rows) == len(res.t)
+    assert np.isfinite(np.array([r.split(",") for r in rows], float)).all()
+
+
+def test_an_overflow_in_a_law_is_the_guard_s_message(monkeypatch):
+    """numpy's overflow raises inside the loop (no RuntimeWarning printed) and stops the
+    run with the time, as under the tests' np.seterr(all='raise')."""
+    from coupling import SimulationError
+    from tropism import simulate
+
+    _poison(monkeypatch, 0.05, lambda v: np.float64(1e308) * 10.0)
+    with np.errstate(all="warn"):  # what a user's session has
+        with pytest.raises(SimulationError, match=r"floating-point overflow .* t = 0\.05"):
+            simulate(_grav())
+
+
+def test_frames_orthonormal_to_the_named_tolerance():
+    """|R^T R - I| <= ORTHO_TOL = 1e-9 passes (a run's frames are at ~1e-15); a rotation
+    perturbed by 1e-8 stops the run."""
+    import dataclasses
+
+    from coupling import ORTHO_TOL, RunGuard, Simulation, SimulationError
+    from rod import RodShape
+
+    sim = Simulation(_grav())
+    frame = sim.observe()
+    guard = RunGuard(sim.S)
+    guard.frame(frame)
+    R = frame.shape.R
+    assert np.abs(np.einsum("nki,nkj->nij", R, R) - np.eye(3)).max() < 1e-3 * ORTHO_TOL
+    for eps, stops in ((1e-11, False), (1e-8, True)):
+        bad = R.copy()
+        bad[5, 0, 0] += eps
+        sh = RodShape(S=frame.shape.S, s=frame.shape.s, r=frame.shape.r, R=bad)
+        f = dataclasses.replace(frame, shape=sh)
+        if stops:
+            with pytest.raises(SimulationError, match="orthonormality"):
+                guard.frame(f)
         else:
-            s = ellipse(radius, 0.7 * radius, h, ring=ring, wall_layer=wl)
-    except TissueError as err:
-        assert err.key in SECTION_KEYS, err
-        return
-    assert finite(s.x1, s.x2, s.w0, s.w1, s.w2, [s.area, s.I1, s.I2])
-    r0 = ring if ring is not None else 0.5 * s.inradius
-    try:
-        sol = solve_drift(s, DriftParams(k=k, Q=Q, r0=r0, C_in=C_in, C_out=C_out, D=D), f,
-                          order=order)
-    except TissueError as err:
-        assert err.key in DRIFT_KEYS, err
-        return
-    assert finite(sol.A, sol.moments, sol.boundary, sol.wall_flux)
+            guard.frame(f)
 
 
-@FAST
-@given(shape=st.sampled_from(["disk", "ellipse"]), radius=positive, hr=h_rel,
-       ring_rel=st.one_of(st.none(), sometimes_hostile(st.floats(0.2, 0.8))),
-       wl=st.one_of(st.none(), sometimes_hostile(st.floats(1e-4, 0.5))),
-       k=nonneg, Q=positive, D=nonneg, C_in=number, C_out=number,
-       f=st.tuples(direction, direction), order=st.sampled_from([1, 2]))
-def test_sections_and_drift_refuse_with_a_key_or_give_finite_results(**kw):
-    drift_case(**kw)
+# -- resolution --------------------------------------------------------------------------
+
+def test_under_resolved_in_time_and_space_warns_with_the_fix():
+    """Gravitropism with C = 1e6: the first step turns the stem by ~C dt L |f| (> 0.5
+    rad): reduce time.dt; the curvature it builds turns segments by more than 0.5 rad:
+    increase rod.nodes."""
+    from coupling import ResolutionWarning
+    from tropism import simulate
+
+    with pytest.warns(ResolutionWarning) as rec:
+        res = simulate(_grav(**{"stimulus.0.C": 1e6}))
+    msgs = [str(w.message) for w in rec]
+    assert any("reduce time.dt" in m for m in msgs)
+    assert any("increase rod.nodes (to >= " in m for m in msgs)
+    assert res.warnings == msgs and len(msgs) == 2  # once per kind
 
 
-@pytest.mark.slow
-@SLOW
-@given(shape=st.sampled_from(["disk", "ellipse"]), radius=positive, hr=h_rel,
-       ring_rel=st.one_of(st.none(), sometimes_hostile(st.floats(0.2, 0.8))),
-       wl=st.one_of(st.none(), sometimes_hostile(st.floats(1e-4, 0.5))),
-       k=nonneg, Q=positive, D=nonneg, C_in=number, C_out=number,
-       f=st.tuples(direction, direction), order=st.sampled_from([1, 2]))
-def test_sections_and_drift_long_profile(**kw):
-    drift_case(**kw)
+def test_under_resolved_in_space_only_names_only_the_nodes():
+    """A stem coiled by its initial curvature (u h = 0.6 rad per segment), nothing
+    changing: the nodes are the cause, not the step."""
+    from coupling import ResolutionWarning
+    from tropism import simulate
+
+    t = {"time": {"end": 0.1, "dt": 0.05}, "rod": {"nodes": 11, "initial_curvature": [6, 0]}}
+    with pytest.warns(ResolutionWarning) as rec:
+        simulate(load_scenario(t))
+    (msg,) = [str(w.message) for w in rec]
+    assert "increase rod.nodes (to >= 13)" in msg and "time.dt" not in msg
 
 
-@pytest.fixture(scope="module")
-def small_modes():
-    return section_modes(disk(0.25, 0.1))
+def test_the_presets_resolution_is_left_alone():
+    """A preset at its own nodes and dt warns of nothing (fig4-s4-C50 turns the stem by
+    0.16 rad in its largest step)."""
+    import warnings
+
+    from coupling import ResolutionWarning
+    from tropism import simulate
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ResolutionWarning)
+        simulate(load_scenario("fig4-s4-C50", {"time.end": 0.2}))
 
 
-def axial_case(m, U, Q, Da, Ds, omega, source, dt, gamma, a1, scheme):
-    S = np.linspace(0.0, 1.0, 11)
-    try:
-        tr = AxialTransport(m, S, U=U, Q=Q, D_axial=Da, D_section=Ds, omega=omega,
-                            source=source, both_ways=True, scheme=scheme)
-        tr.steady(tr.profile(a1, 1.0))
-        tr.step(dt, tr.profile(1.0, a1), gamma=gamma)
-    except TissueError as err:
-        assert err.key in AXIAL_KEYS, err
-        return
-    assert finite(tr.moments(), tr.state)
+def test_strict_stops_at_the_first_resolution_problem():
+    from coupling import SimulationError
+    from tropism import simulate
+
+    with pytest.raises(SimulationError, match=r"at t = 0, one step turns .* reduce time\.dt "
+                                              r".*\(time\.strict = true\)"):
+        simulate(_grav(**{"stimulus.0.C": 1e6, "time.strict": True}))
 
 
-@settings(max_examples=100, deadline=None)
-@given(U=positive, Q=nonneg, Da=nonneg, Ds=nonneg, omega=number,
-       source=sometimes_hostile(st.floats(0.0, 1.0)), dt=positive,
-       gamma=st.one_of(st.none(), sometimes_hostile(st.floats(0.5, 2.0))),
-       a1=number, scheme=st.sampled_from(["cn", "trbdf2"]))
-def test_axial_transport_refuses_with_a_key_or_gives_finite_results(small_modes, **kw):
-    axial_case(small_modes, **kw)
+# -- the run folder ----------------------------------------------------------------------
+
+def _dead_pid() -> int:
+    import subprocess
+    import sys
+
+    p = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                       capture_output=True, text=True, check=True)
+    return int(p.stdout)
 
 
-@pytest.mark.slow
-@SLOW
-@given(U=positive, Q=nonneg, Da=nonneg, Ds=nonneg, omega=number,
-       source=sometimes_hostile(st.floats(0.0, 1.0)), dt=positive,
-       gamma=st.one_of(st.none(), sometimes_hostile(st.floats(0.5, 2.0))),
-       a1=number, scheme=st.sampled_from(["cn", "trbdf2"]))
-def test_axial_transport_long_profile(small_modes, **kw):
-    axial_case(small_modes, **kw)
+def test_rerun_into_a_run_folder_needs_overwrite(tmp_path):
+    """A second run into the same folder is refused naming it; with overwrite the
+    previous run's frames, plots and temporary files of killed runs are cleared."""
+    from tropism import load_run, simulate
+
+    out = tmp_path / "run"
+    simulate(_grav(**{"time.end": 0.1}), out)
+    err = pytest.raises(ScenarioError, simulate, _grav(), out).value
+    assert err.key == str(out) and "--overwrite" in err.detail
+    pid = _dead_pid()
+    stale = [out / "rod" / "rod_00099.vtp", out / "plots" / "shape.png",
+             out / f".rod.pvd.tmp{pid}", out / "rod" / f".rod_00003.vtp.tmp{pid}",
+             out / "mechanics.csv"]
+    (out / "plots").mkdir()
+    for f in stale:
+        f.write_text("stale")
+    live = out / f".rod.pvd.tmp{__import__('os').getppid()}"  # a live process's: kept
+    live.write_text("in use")
+    keep = out / "notes.txt"  # not a run's output
+    keep.write_text("mine")
+    res = simulate(_grav(**{"time.end": 0.04}), out, overwrite=True)
+    assert not any(f.exists() for f in stale)
+    assert live.exists() and keep.exists()
+    assert len(list((out / "rod").glob("*.vtp"))) == len(res.t) == 3
+    assert len(load_run(out).t) == 3
 
 
-# --------------------------------------------------------------------------- regressions
+def test_stale_temporaries_are_removed_from_a_fresh_folder(tmp_path):
+    from tropism import simulate
+
+    out = tmp_path / "run"
+    (out / "tissue").mkdir(parents=True)
+    pid = _dead_pid()
+    stale = [out / f".tip.csv.tmp{pid}", out / "tissue" / f".tissue_00000.tmp{pid}.vtu"]
+    for f in stale:
+        f.write_text("x")
+    simulate(_grav(**{"time.end": 0.02}), out)
+    assert not any(f.exists() for f in stale)
 
 
-@pytest.mark.parametrize("call, key", [
-    (lambda: disk(1.0, 1e-300), "h"),  # h = 1e-300: a ValueError deep in numpy before
-    (lambda: disk(1.0, 1e-4), "h"),  # 6e8 nodes: refused before allocating
-    (lambda: disk(1e300, 1.0), "radius"),
-    (lambda: disk(1.0, 0.1, wall_layer=1e-300), "wall_layer"),
-    (lambda: disk(1.0, 0.1, wall_layer=1e-5, wall_ratio=1 + 1e-12), "wall_ratio"),
-    (lambda: disk(1.0, 0.1, ring=math.nan), "ring"),
-    (lambda: disk(1.0, 0.1, ring=1.5), "ring"),
-    (lambda: disk("one", 0.1), "radius"),
-    (lambda: ellipse(1.0, 0.5, 0.6), "h"),
-    (lambda: wall_layer(math.nan, 1.0, 0.1), "D"),
-    (lambda: disk(1.0, 0.2).point_load((1e300, 0.0)), "point"),  # an IndexError before
-    (lambda: disk(1.0, 0.2).point_load(("x", 0.0)), "point"),
-    (lambda: solve_drift(disk(1.0, 0.2), DriftParams(1, 1, 0.5, 1, 0.5, 0.1), ([1, 2], 0)),
-     "f"),
-    (lambda: solve_drift(disk(1.0, 0.2), DriftParams(1.0, 1e-300, 0.5, 1, 0.5, 0.1), (0, 1)),
-     "Q"),
-    (lambda: DriftResponse(disk(1.0, 0.3), DriftParams(1, 1, 0.5, 1, 0.5, 0.1), n_rho=1e12),
-     "n_rho"),
-    (lambda: DriftResponse(disk(1.0, 0.3), DriftParams(1, 1, 0.5, 1, 0.5, 0.1),
-                           n_theta=math.inf), "n_theta"),
-    (lambda: section_modes(disk(1.0, 0.3), tol="x"), "tol"),
-    (lambda: axial_grid(np.linspace(0, 1, 3), math.nan), "refine"),
-    (lambda: axial_grid(np.linspace(0, 1, 3), 1e12), "refine"),
-    (lambda: from_triangles([[0, 0], [1]], [[0, 1, 2]]), "mesh"),
-    (lambda: from_triangles(np.array([[0, 0], [1e200, 0], [0, 1e200]]),
-                            np.array([[0, 1, 2]])), "mesh"),
-], ids=lambda v: v if isinstance(v, str) else "")
-def test_hostile_values_name_the_key(call, key):
-    with pytest.raises(TissueError) as err:
-        call()
-    assert err.value.key == key
+def test_a_file_as_the_run_folder_is_refused(tmp_path):
+    from tropism import simulate
+
+    f = tmp_path / "file"
+    f.write_text("x")
+    err = pytest.raises(ScenarioError, simulate, _grav(), f).value
+    assert err.key == str(f) and "not a folder" in err.detail
 
 
-def test_axial_hostile_arrays_name_the_key(small_modes):
-    m = small_modes
-    S = np.linspace(0.0, 1.0, 11)
-    tr = AxialTransport(m, S, U=1.0, Q=1.0, source=1.0)
-    for call, key in ((lambda: tr.coefficients(np.array([math.nan])), "S_query"),
-                      (lambda: tr.steady(np.full(m.K, math.nan)), "profile_coeffs"),
-                      (lambda: tr.profile("x", 1.0), "a1"),
-                      (lambda: AxialTransport(m, S, U=1.0, Q=1.0, source=1.0,
-                                              production=np.full(m.vectors.shape[0],
-                                                                 math.nan)), "production"),
-                      (lambda: AxialTransport(m, [0.0, "x"], U=1.0, Q=1.0, source=0.0,
-                                              both_ways=True), "S"),
-                      (lambda: AxialTransport(m, S, U=None, Q=1.0, source=1.0), "U")):
-        with pytest.raises(TissueError) as err:
-            call()
-        assert err.value.key == key
+# -- the command line --------------------------------------------------------------------
+
+def _main(capsys, *argv):
+    from tropism.cli import main
+
+    code = main(list(argv))
+    cap = capsys.readouterr()
+    return code, cap.err.splitlines()
 
 
-def test_dense_mode_solve_too_large_is_refused_up_front_with_the_estimate():
-    """8,101 dofs: the dense eigenproblem would need 6 n^2 doubles = 3.2 GB, above the
-    2 GiB cap (or half the available memory): refused before assembling, naming h."""
-    s = disk(1.0, 0.02)
-    with pytest.raises(TissueError) as err:
-        section_modes(s)
-    assert err.value.key == "h"
-    assert "GB" in err.value.detail and f"{s.n_dofs:,}" in err.value.detail
+def test_cli_rerun_refused_then_overwritten(tmp_path, capsys):
+    out = str(tmp_path / "run")
+    args = ["run", "fig4-s2-C1", "-q", "-o", out, "--set", "time.end=0.05"]
+    assert _main(capsys, *args) == (0, [])
+    code, err = _main(capsys, *args)
+    assert code == 2 and len(err) == 1 and out in err[0] and "--overwrite" in err[0]
+    assert _main(capsys, *args, "--overwrite") == (0, [])
 
 
-def test_mesher_refuses_above_max_nodes_without_allocating():
-    """h = a/1000 would be ~3e6 nodes: refused by the estimate (no arrays built)."""
-    import tracemalloc
-
-    tracemalloc.start()
-    with pytest.raises(TissueError) as err:
-        disk(1.0, 1e-3)
-    peak = tracemalloc.get_traced_memory()[1]
-    tracemalloc.stop()
-    assert err.value.key == "h" and f"{MAX_NODES:,}" in err.value.detail
-    assert peak < 1e6  # bytes: nothing the size of the mesh was allocated
+def test_cli_resolution_warnings_are_one_line_each(tmp_path, capsys):
+    code, err = _main(capsys, "run", "fig4-s2-C1", "-q", "-o", str(tmp_path / "r"),
+                      "--set", "stimulus.0.C=1e6", "--set", "time.end=0.05")
+    assert code == 0 and len(err) == 2, err
+    assert all(line.startswith("tropism: warning: at t = ") for line in err)
 
 
-def test_from_mesh_refuses_files_that_are_not_meshes(tmp_path):
-    """Text, random bytes, a directory, a missing file: a TissueError naming ``mesh`` (meshio
-    itself exits the interpreter on an unreadable .msh: SystemExit is caught)."""
-    text = tmp_path / "a.msh"
-    text.write_text("not a mesh")
-    noise = tmp_path / "b.vtu"
-    noise.write_bytes(np.random.default_rng(1).bytes(200))
-    for path in (text, noise, tmp_path, tmp_path / "missing.msh", None):
-        with pytest.raises(TissueError) as err:
-            from_mesh(path)
-        assert err.value.key == "mesh"
+def test_cli_strict_stops_with_status_1(tmp_path, capsys):
+    code, err = _main(capsys, "run", "fig4-s2-C1", "-q", "-o", str(tmp_path / "r"),
+                      "--set", "stimulus.0.C=1e6", "--set", "time.strict=true")
+    assert code == 1 and len(err) == 1 and err[0].startswith("tropism: run stopped: at t = 0")
+    assert "reduce time.dt" in err[0]
+
+
+def test_cli_an_internal_error_is_one_line_and_status_3(monkeypatch, tmp_path, capsys):
+    import tropism._api
+
+    def broken(*args, **kwargs):
+        return {}["no such key"]
+
+    monkeypatch.setattr(tropism._api, "simulate", broken)
+    code, err = _main(capsys, "run", "fig4-s2-C1", "-o", str(tmp_path / "r"))
+    assert code == 3 and err == ["tropism: internal error: KeyError: 'no such key' (rerun "
+                                 "with --debug for the traceback)"]
+    code, err = _main(capsys, "--debug", "run", "fig4-s2-C1", "-o", str(tmp_path / "r"))
+    assert code == 3 and err[0] == "Traceback (most recent call last):"
+    assert err[-1].startswith("tropism: internal error: KeyError")
+
+
+def test_cli_debug_shows_the_traceback_of_a_user_error(capsys):
+    code, err = _main(capsys, "--debug", "run", "fig4-s2-C1", "--set", "time.dt=-1")
+    assert code == 2 and err[0] == "Traceback (most recent call last):"
+    assert err[-1] == "tropism: error: time.dt: must be > 0, got -1.0"
+
+
+def test_cli_subprocess_refusals_are_one_line(tmp_path):
+    """Through a real process (the interpreter's own warnings included): one stderr line,
+    exit 2, no traceback, for a file that is not text and for a deep nesting."""
+    import subprocess
+    import sys
+
+    bad = tmp_path / "bad.toml"
+    bad.write_bytes(b"\xff\xfe\x00garbage")
+    deep = tmp_path / "deep.toml"
+    deep.write_text("a = " + "[" * 3000 + "]" * 3000)
+    for f in (bad, deep):
+        p = subprocess.run([sys.executable, "-m", "tropism.cli", "run", str(f)],
+                           capture_output=True, text=True, cwd=tmp_path)
+        assert p.returncode == 2 and len(p.stderr.splitlines()) == 1, p.stderr
+        assert str(f) in p.stderr and "Traceback" not in p.stderr
+
+
+@pytest.mark.parametrize("damage", ["pvd", "vtp", "empty", "metrics"])
+def test_a_damaged_run_folder_is_named(tmp_path, damage):
+    from tropism import load_run, simulate
+
+    out = tmp_path / "run"
+    simulate(_grav(**{"time.end": 0.04}), out)
+    if damage == "pvd":
+        (out / "rod.pvd").write_text("<VTKFile")
+    elif damage == "vtp":
+        (out / "rod" / "rod_00001.vtp").write_bytes(b"\x00garbage")
+    elif damage == "empty":
+        (out / "rod.pvd").write_text('<?xml version="1.0"?><VTKFile><Collection/></VTKFile>')
+    else:
+        (out / "metrics.csv").unlink()
+    err = pytest.raises(ScenarioError, load_run, out).value
+    assert err.key == str(out) and "cannot be read" in err.detail
+
+
+def test_a_pole_through_the_stem_is_refused():
+    """Poles are solid: a pole whose axis passes closer than its radius plus the stem's
+    to the initial stem is refused; one just outside is accepted."""
+    t = base_table()
+    t["obstacle"] = [{"type": "pole", "point": [0.05, 0.0, 0.0], "radius": 0.05}]
+    err = refused(t)
+    assert err.key == "obstacle.0.point" and "overlaps the stem" in err.detail
+    t["obstacle"][0]["point"] = [0.0701, 0.0, 0.0]  # 0.05 + 0.02 = 0.07
+    load_scenario(t)
+
+
+def test_a_stretch_beyond_the_axial_transport_s_range_stops_the_run_naming_it(tmp_path):
+    """fem mode, growth.rate at its bound: the stretch leaves the range the axial
+    transport solves within the first steps; the run stops with the time and the
+    quantity (found by the long edge profile: it escaped as a TissueError)."""
+    from coupling import SimulationError
+    from tropism import simulate
+
+    sc = load_scenario("fig5-Q1-C2.5", {"transport.model": "fem", "transport.n_rho": 3,
+                                        "rod.nodes": 11, "time.end": 0.05,
+                                        "growth.rate": 1e12})
+    with pytest.raises(SimulationError, match=r"t = [0-9.e-]+: gamma the growth stretch"):
+        simulate(sc, tmp_path / "run", progress=False)
+    assert (tmp_path / "run" / "tip.csv").read_text().count("\n") >= 2  # t = 0 kept

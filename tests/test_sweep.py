@@ -80,6 +80,48 @@ def test_bad_point_is_refused_up_front(tmp_path):
         load_sweep(f)
 
 
+LONG = """
+scenario = "fig5-Q1-C2.5"
+[set]
+"time.dt" = 0.002
+"output.vtk" = false
+[grid]
+"stimulus.0.C" = [0.5, 1.0, 2.5, 3.0]
+"""
+
+
+@pytest.mark.parametrize("when", ["starting", "running"])
+def test_ctrl_c_stops_the_sweep_with_one_line(tmp_path, when):
+    """Ctrl-C at the terminal (SIGINT to the whole process group) while the cluster
+    starts or while points run: one line, exit status 130, no Dask log or traceback (the
+    workers never see the signal; the cluster is closed with Dask's loggers silenced)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    f = tmp_path / "long.toml"
+    f.write_text(LONG)
+    p = subprocess.Popen([sys.executable, "-m", "tropism.cli", "sweep", str(f), "-o",
+                          str(tmp_path / "out"), "--workers", "2"], cwd=tmp_path,
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                         start_new_session=True)
+    first = p.stderr.readline()  # "sweep: 4 points, ...": the cluster starts next
+    assert first.startswith("sweep: 4 points"), first
+    if when == "running":
+        deadline = time.time() + 120
+        while not list((tmp_path / "out" / "points").glob("p*/tip.csv")):
+            assert time.time() < deadline and p.poll() is None
+            time.sleep(0.05)
+    os.killpg(p.pid, signal.SIGINT)
+    rest = p.stderr.read()
+    assert p.wait(timeout=120) == 130
+    # the sweep's own progress lines (its dashboard, finished points) may come first
+    said = [ln for ln in rest.splitlines() if not ln.startswith(("sweep: ", "  ["))]
+    assert said == ["tropism: interrupted (finished output times are kept)"], rest
+
+
 def test_local_cluster_serves_a_dashboard_on_a_free_port():
     """With bokeh installed the sweep's LocalCluster has a dashboard, and its address is
     what the sweep prints when it starts."""
@@ -93,3 +135,28 @@ def test_local_cluster_serves_a_dashboard_on_a_free_port():
     finally:
         client.close()
         cluster.close()
+
+
+def test_points_run_as_a_batch_as_they_run_alone(tmp_path):
+    """``run_points`` (a worker's chunk, batched through simulate_many) writes each
+    point's folder and status as ``run_point`` does: the same tips to round-off, the
+    same failure for the point whose stretch reaches zero."""
+    import numpy as np
+
+    from tropism.sweep import run_point, run_points
+
+    f = tmp_path / "sweep.toml"
+    f.write_text(SWEEP)
+    sw = load_sweep(f)
+    pts = [{**sw.common, **p} for p in sw.points]
+    batch = run_points(sw.scenario, [(p, str(tmp_path / f"b{i}")) for i, p in enumerate(pts)])
+    alone = [run_point(sw.scenario, p, str(tmp_path / f"a{i}")) for i, p in enumerate(pts)]
+    assert [s["status"] for s in batch] == [s["status"] for s in alone]
+    assert [s["error"] for s in batch] == [s["error"] for s in alone]
+    for i, st in enumerate(alone):
+        assert json.loads((tmp_path / f"b{i}" / "status.json").read_text())["status"] == \
+            st["status"]
+        if st["status"] == "done":
+            a, b = (np.loadtxt(tmp_path / f"{k}{i}" / "tip.csv", delimiter=",", skiprows=1)
+                    for k in "ab")
+            assert np.allclose(a, b, rtol=0, atol=1e-12)

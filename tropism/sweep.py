@@ -23,21 +23,27 @@ Sec. 5 metrics; a failed point has one row with its error.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import itertools
 import json
+import logging
+import math
+import signal
 import sys
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from coupling import ScenarioError
+from coupling import ResolutionWarning, ScenarioError, one_line
 
-from ._api import simulate
-from ._scenario_io import load_scenario, tomllib
+from ._api import simulate, simulate_many
+from ._scenario_io import load_scenario, read_text_file, tomllib
+from ._schema import show, toml_key
 from ._vtk import atomic_write_text
 
-__all__ = ["EXAMPLE", "Sweep", "load_sweep", "run_sweep", "run_point"]
+__all__ = ["EXAMPLE", "Sweep", "load_sweep", "run_sweep", "run_point", "run_points"]
 
 EXAMPLE = """\
 # A sweep: one scenario run at every point of a grid of overrides (tropism sweep FILE).
@@ -70,6 +76,9 @@ output = "runs/light-sweep"
 # Running the sweep again skips the points already done.
 """
 
+# most points a sweep may have: each is a run folder, validated up front
+_MAX_POINTS = 100_000
+
 _SWEEP_KEYS = {"scenario", "output", "set", "grid", "points", "name", "description"}
 
 
@@ -96,33 +105,55 @@ def load_sweep(path: str | Path, output: str | Path | None = None) -> Sweep:
     """Read and validate a sweep file; every point's scenario is validated up front so a
     typo fails at once, with the key named, before any work is sent out."""
     path = Path(path)
-    if not path.is_file():
-        raise ScenarioError("", f"no sweep file {str(path)!r}")
+    if not path.exists():
+        raise ScenarioError(str(path), "no sweep file at this path")
+    text = read_text_file(path, "sweep file")
     try:
-        table = tomllib.loads(path.read_text())
+        table = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
-        raise ScenarioError("", f"{path}: not valid TOML ({err})") from None
+        raise ScenarioError(str(path), f"not valid TOML ({err})") from None
+    except RecursionError:
+        raise ScenarioError(str(path), "not valid TOML (nested too deeply)") from None
     for k in table:
         if k not in _SWEEP_KEYS:
-            raise ScenarioError(k, f"unknown sweep key (known: {', '.join(sorted(_SWEEP_KEYS))})")
+            raise ScenarioError(toml_key(k), "unknown sweep key (known: "
+                                             f"{', '.join(sorted(_SWEEP_KEYS))})")
     if "scenario" not in table:
         raise ScenarioError("scenario", "missing required key")
-    src = str(table["scenario"])
+    for k in ("scenario", "output"):
+        if k in table and not isinstance(table[k], str):
+            raise ScenarioError(k, f"must be a string, got {show(table[k])}")
+    src = table["scenario"]
     if (path.parent / src).is_file():
         src = str((path.parent / src).resolve())
-    common = dict(table.get("set", {}))
+    common = table.get("set", {})
     grid = table.get("grid", {})
     listed = table.get("points", [])
+    for k, v, kind in (("set", common, dict), ("grid", grid, dict), ("points", listed, list)):
+        if not isinstance(v, kind):
+            raise ScenarioError(k, f"must be {'a table' if kind is dict else 'an array of tables'}"
+                                   f", got {show(v)}")
+    common = dict(common)
     if grid and listed:
         raise ScenarioError("grid", "give either [grid] or [[points]], not both")
     if grid:
         for k, v in grid.items():
             if not isinstance(v, list) or not v:
-                raise ScenarioError(f"grid.{k}", "must be a non-empty list of values")
+                raise ScenarioError(f"grid.{toml_key(k)}", "must be a non-empty list of values")
         keys = list(grid)
+        n = math.prod(len(grid[k]) for k in keys)
+        if n > _MAX_POINTS:
+            raise ScenarioError("grid", f"has {n:.3g} points, more than {_MAX_POINTS} (each "
+                                        "point is a run folder)")
         points = tuple(dict(zip(keys, vals, strict=True))
                        for vals in itertools.product(*(grid[k] for k in keys)))
     elif listed:
+        for i, p in enumerate(listed):
+            if not isinstance(p, dict):
+                raise ScenarioError(f"points.{i}", f"must be a table, got {show(p)}")
+        if len(listed) > _MAX_POINTS:
+            raise ScenarioError("points", f"has {len(listed)} points, more than {_MAX_POINTS} "
+                                          "(each point is a run folder)")
         points = tuple(dict(p) for p in listed)
     else:
         points = ({},)
@@ -146,13 +177,65 @@ def run_point(scenario: str, overrides: dict, folder: str) -> dict:
     folder.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     status = {"overrides": overrides, "status": "done", "error": ""}
+    (folder / "status.json").unlink(missing_ok=True)  # a killed rerun must not look done
     try:
-        simulate(load_scenario(scenario, overrides), folder, progress=False)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", ResolutionWarning)
+            # the sweep reruns its own points (not done, or done with other overrides)
+            simulate(load_scenario(scenario, overrides), folder, progress=False,
+                     overwrite=True)
+        status["warnings"] = [one_line(str(w.message)) for w in caught]
     except Exception as err:  # a failed point is a result, not a crash of the sweep
-        status.update(status="failed", error=f"{type(err).__name__}: {err}")
+        status.update(status="failed", error=f"{type(err).__name__}: {one_line(str(err))}")
     status["seconds"] = time.perf_counter() - t0
     atomic_write_text(folder / "status.json", json.dumps(status, indent=1))
     return status
+
+
+def run_points(scenario: str, points: list[tuple[dict, str]]) -> list[dict]:
+    """Run several points, ``(overrides, folder)`` each, as one batch where they share
+    structure (:func:`tropism.simulate_many`: one compiled call for many steps of all of
+    them), each into its folder; never raises. Should the batch fail as a whole (not a
+    point's :class:`~coupling.SimulationError`), the points run one by one
+    (:func:`run_point`). A point's ``seconds`` is its share of the batch's time; its
+    ``warnings`` are its run's resolution warnings."""
+    t0 = time.perf_counter()
+    todo, out = [], [None] * len(points)
+    for i, (overrides, folder) in enumerate(points):
+        Path(folder).mkdir(parents=True, exist_ok=True)
+        (Path(folder) / "status.json").unlink(missing_ok=True)  # a killed rerun: not done
+        try:
+            todo.append((i, load_scenario(scenario, overrides)))
+        except Exception as err:  # noqa: BLE001 - recorded in the point's status
+            out[i] = {"overrides": overrides, "status": "failed",
+                      "error": f"{type(err).__name__}: {one_line(str(err))}"}
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ResolutionWarning)  # kept per point below
+            # the sweep reruns its own points (not done, or done with other overrides)
+            results = simulate_many([sc for _, sc in todo], [points[i][1] for i, _ in todo],
+                                    errors="return", overwrite=True)
+    except Exception:  # noqa: BLE001 - the batch as a whole failed: point by point
+        return [run_point(scenario, overrides, folder) for overrides, folder in points]
+    for (i, _), res in zip(todo, results, strict=True):
+        err = res if isinstance(res, Exception) else None
+        out[i] = {"overrides": points[i][0], "status": "failed" if err else "done",
+                  "error": f"{type(err).__name__}: {one_line(str(err))}" if err else ""}
+        if err is None:
+            out[i]["warnings"] = [one_line(w) for w in getattr(res, "warnings", [])]
+    share = (time.perf_counter() - t0) / max(1, len(points))
+    for st, (_, folder) in zip(out, points, strict=True):
+        st["seconds"] = share
+        atomic_write_text(Path(folder) / "status.json", json.dumps(st, indent=1))
+    return out
+
+
+def _chunks(todo: list[int], workers: int, size: int = 16) -> list[list[int]]:
+    """Consecutive points (a grid's neighbours share structure) in chunks of at most
+    ``size``, at least two per worker when there are enough (so that the workers stay
+    busy to the end)."""
+    n = max(1, min(size, -(-len(todo) // (2 * max(1, workers)))))
+    return [todo[i:i + n] for i in range(0, len(todo), n)]
 
 
 def _is_done(folder: Path, overrides: dict) -> bool:
@@ -173,15 +256,95 @@ def _client(scheduler: str | None, workers: int):
         raise ScenarioError("sweep", "needs dask: pip install 'tropism[sweep]'") from err
     if scheduler:
         return Client(scheduler), None
-    try:  # the dashboard needs bokeh: on a free port when it is there, else none
+    # The workers must not see Ctrl-C: at the terminal it reaches the whole process
+    # group, and only this process is to act on it (stopping the workers quietly), not
+    # each worker with its own traceback. They are forked from a fork server started
+    # with SIGINT ignored, a disposition it keeps and hands to every worker (a Ctrl-C
+    # meanwhile still interrupts this process). The workers log errors only
+    # (silence_logs), and the scheduler's HTTP server takes any free local port (no
+    # "port 8787 in use" warning).
+    import multiprocessing.forkserver
+
+    try:  # the dashboard needs bokeh: on a free local port when it is there, else none
         import bokeh  # noqa: F401
 
-        dashboard = ":0"
+        dashboard = "127.0.0.1:0"
     except ImportError:
         dashboard = None
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=dashboard)
-    return Client(cluster), cluster
+
+    import dask
+
+    method = dask.config.get("distributed.worker.multiprocessing-method")
+    if "forkserver" in multiprocessing.get_all_start_methods():  # POSIX
+        method = "forkserver"
+        ctx = multiprocessing.get_context("forkserver")
+        ctx.set_forkserver_preload(["tropism.sweep"])
+        with _sigint_ignored():
+            multiprocessing.forkserver.ensure_running()
+    # a Ctrl-C while the cluster starts is held until it is up, then stops it quietly
+    with dask.config.set({"distributed.worker.multiprocessing-method": method}), \
+            _sigint_held() as held:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=dashboard, silence_logs=logging.ERROR)
+        client = Client(cluster)
+    if held:
+        _close_quietly(client, cluster, {})
+        raise KeyboardInterrupt
+    return client, cluster
+
+
+@contextlib.contextmanager
+def _sigint_held():
+    """Ctrl-C (SIGINT) recorded, not raised, during the block: the list it yields is
+    non-empty afterwards if one came. A no-op off the main thread."""
+    held: list[int] = []
+    try:
+        old = signal.signal(signal.SIGINT, lambda signum, frame: held.append(signum))
+    except ValueError:  # not the main thread: signals are not ours to handle
+        yield held
+        return
+    try:
+        yield held
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+@contextlib.contextmanager
+def _sigint_ignored():
+    """SIGINT ignored in this process (and the processes it starts) for the block; a
+    no-op off the main thread, where signals cannot be handled."""
+    try:
+        old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:  # not the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+def _close_quietly(client, cluster, futures) -> None:
+    """Stop the sweep's work after a Ctrl-C: cancel what is pending and close the client
+    and the local cluster with Dask's loggers silenced (its shutdown warnings and
+    tracebacks are not the user's), further Ctrl-C ignored until done."""
+    loggers = [logging.getLogger(name) for name in ("distributed", "tornado", "asyncio")]
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(logging.CRITICAL + 1)
+    try:
+        with _sigint_ignored(), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            with contextlib.suppress(Exception):
+                client.cancel(list(futures), force=True)
+            with contextlib.suppress(Exception):
+                client.close(timeout=5)
+            if cluster is not None:
+                with contextlib.suppress(Exception):
+                    cluster.close(timeout=5)
+    finally:
+        for lg, level in zip(loggers, levels, strict=True):
+            lg.setLevel(level)
 
 
 def dashboard_address(client) -> str | None:
@@ -215,28 +378,34 @@ def run_sweep(sweep: Sweep, scheduler: str | None = None, workers: int = 2,
         from dask.distributed import as_completed
 
         client, cluster = _client(scheduler, workers)
+        futures = {}
+        interrupted = False
         if progress:
             link = dashboard_address(client)
             print(f"sweep: Dask dashboard at {link}" if link else
                   "sweep: no Dask dashboard (pip install bokeh for one)", file=sys.stderr)
         try:
-            futures = {client.submit(run_point, sweep.scenario,
-                                     {**sweep.common, **sweep.points[i]}, str(folders[i]),
-                                     pure=False): i for i in todo}
-            failed = 0
+            futures = {client.submit(run_points, sweep.scenario,
+                                     [({**sweep.common, **sweep.points[i]}, str(folders[i]))
+                                      for i in chunk], pure=False): chunk
+                       for chunk in _chunks(todo, workers)}
             for fut in as_completed(futures):
-                st = fut.result()
-                n_done += 1
-                failed += st["status"] != "done"
-                if progress:
-                    i = futures[fut]
-                    print(f"  [{n_done}/{n_total}] p{i:04d} {st['status']} "
-                          f"({st['seconds']:.1f} s) {_label(sweep.points[i])}"
-                          + (f": {st['error']}" if st["error"] else ""), file=sys.stderr)
+                for i, st in zip(futures[fut], fut.result(), strict=True):
+                    n_done += 1
+                    if progress:
+                        print(f"  [{n_done}/{n_total}] p{i:04d} {st['status']} "
+                              f"({st['seconds']:.1f} s) {_label(sweep.points[i])}"
+                              + (f": {st['error']}" if st["error"] else ""),
+                              file=sys.stderr)
+        except KeyboardInterrupt:
+            interrupted = True
+            _close_quietly(client, cluster, futures)
+            raise
         finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
+            if not interrupted:
+                client.close()
+                if cluster is not None:
+                    cluster.close()
     return write_table(sweep, folders)
 
 

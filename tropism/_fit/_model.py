@@ -4,11 +4,12 @@ read the observable at the data's times (:class:`ScenarioModel`, picklable for D
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable
 
 import numpy as np
 
-from coupling import Result, Scenario, TropismError
+from coupling import ResolutionWarning, Result, Scenario, TropismError
 
 from .._api import simulate
 from .._scenario_io import apply_overrides, load_scenario
@@ -58,6 +59,9 @@ class ScenarioModel:
         self.rows = data.t.size
         self.on_eval: Callable[[], None] | None = None  # progress; not sent to workers
         self.calls = 0
+        # the resolution warnings of the last run (coupling's run guard); a search's
+        # trial points are not reported one by one, the optimum's are (_run._curve)
+        self.resolution: list[str] = []
 
     def __getstate__(self):
         state = dict(self.__dict__)
@@ -74,7 +78,16 @@ class ScenarioModel:
         return load_scenario(self.table, ov)
 
     def run(self, values) -> Result:
-        return simulate(self.scenario(values), progress=False)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", ResolutionWarning)
+            # many runs of one scenario: numba's start-up is paid once per process
+            res = simulate(self.scenario(values), progress=False, compiled=True)
+        self.resolution = [str(w.message) for w in caught
+                           if issubclass(w.category, ResolutionWarning)]
+        for w in caught:  # any other warning goes on as it came
+            if not issubclass(w.category, ResolutionWarning):
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+        return res
 
     def curve(self, res: Result) -> np.ndarray:
         """The observable at every output time: ``(m,)`` tip angle (degrees), ``(m, 3)``

@@ -74,6 +74,8 @@ def _curve(model: ScenarioModel, stats: FitStats, params, confidence: float,
     from scipy import stats as st
 
     res = model.run(stats.x)
+    stats.warnings.extend(f"the fitted scenario is under-resolved: {msg}"
+                          for msg in model.resolution)
     y0 = model.curve(res)
     out = {"t": res.t * model.observable.time_scale, "y": y0}
     if not band or not np.all(np.isfinite(stats.cov_internal)):
@@ -127,7 +129,11 @@ def _client(scheduler: str | None, workers: int):
 
 
 def _bar(enabled: bool | None, unit: str, total: int | None, desc: str):
-    from tqdm.auto import tqdm
+    with warnings.catch_warnings():
+        # in Jupyter without ipywidgets tqdm.auto falls back to the text bar, which
+        # works there, and warns about it (as tropism._progress)
+        warnings.simplefilter("ignore", category=Warning)
+        from tqdm.auto import tqdm
 
     on = sys.stderr.isatty() if enabled is None else bool(enabled)
     return tqdm(total=total, unit=unit, desc=desc, disable=not on, dynamic_ncols=True,
