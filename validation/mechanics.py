@@ -432,7 +432,8 @@ def _axis_distance(r: np.ndarray, ob) -> np.ndarray:
 
 def check_pole_presets(quick: bool) -> list[Check]:
     """Every preset with a pole, run in the time loop (quick: the pole dance to its end,
-    t = 4.5, and fig8d-pole to t = 2, past its first freezes; else all to their ends):
+    t = 4.5, and fig8d-pole to t = 2, past its first freezes; else all to their ends,
+    pole-dance-wrap to t = 5.5, where the stem winds round the pole):
     the closest approach of the centreline to each pole's axis over all output frames,
     relative to c + a (no interpenetration); for the pole dance, that the stem stays in
     contact once it touches, and against the SI its first contact (t, S_c, psi_c; findings:
@@ -457,24 +458,24 @@ def check_pole_presets(quick: bool) -> list[Check]:
             checks.append(Check(f"{name} to t = {res.t[-1]:g}: closest approach to pole {j}, "
                                 "1 - d_min/(c + a)", max(1.0 - closest / reach, 0.0),
                                 PENETRATION / reach, f"d_min/(c + a) = {closest / reach:.10f}"))
-        if name != "pole-dance":
+        if not name.startswith("pole-dance"):
             continue
         e, log = res.events[0], res.equilibrium
         after = log["t"] > e["t"] + 1e-9
-        checks.append(Check("pole dance: output times after the first contact with none",
+        checks.append(Check(f"{name}: output times after the first contact with none",
                             float((log["contact_count"][after] == 0).sum()), 0.0,
                             f"of {int(after.sum())}"))
         for key in ("t", "S", "psi"):
-            checks.append(Check(f"pole dance: first contact {key} - SI's {SI_CONTACT[key]}",
+            checks.append(Check(f"{name}: first contact {key} - SI's {SI_CONTACT[key]}",
                                 abs(e[key] - SI_CONTACT[key]), np.inf,
                                 f"a finding: ours {e[key]:.6g}"))
-        at = int(np.argmin(np.abs(log["t"] - 4.5)))
         wound = log["t"][np.nan_to_num(log["winding"]) > 0]
-        checks.append(Check(f"pole dance: winding about the pole at t = {log['t'][at]:g} (rad)",
-                            float(np.nan_to_num(log["winding"][at])), np.inf,
-                            f"a finding: {int(log['contact_count'][at])} contact(s); "
-                            + (f"the wrap starts at t = {wound[0]:g}" if wound.size else
-                               "no wrap yet")))
+        for at in sorted({int(np.argmin(np.abs(log["t"] - 4.5))), log["t"].size - 1}):
+            checks.append(Check(f"{name}: winding about the pole at t = {log['t'][at]:g} "
+                                "(rad)", float(np.nan_to_num(log["winding"][at])), np.inf,
+                                f"a finding: {int(log['contact_count'][at])} contact(s); "
+                                + (f"the wrap starts at t = {wound[0]:g}" if wound.size else
+                                   "no wrap yet")))
     return checks
 
 
