@@ -10,12 +10,11 @@ at its ``t = 0`` value for earlier times (constant history, SI Sec. 8C).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from rod import RodShape
+from rod import RodShape, helix_on_pole
 
 from ._signals import (
     BREAKPOINT_SNAP,
@@ -154,9 +153,9 @@ def pole_limited_curvature(a: float, c: float, omega: float, U: float) -> float:
     its torsion being the touch's ``omega/U`` (SI Eq. 60) fixes
     ``sin(2 phi) = 2 omega (a + c)/U``. (The SI prints ``sin(2 phi) = omega (a + c)/U``,
     a factor 2 short: with it the frozen helix has radius ``rho/(1 + 3 sin^2 phi)``,
-    inside the pole; tests/test_laws.py measures both.)"""
-    phi = 0.5 * math.asin(2.0 * omega * (a + c) / U)
-    return math.cos(phi) ** 2 / (a + c)
+    inside the pole; tests/test_laws.py measures both.) The curvature of
+    :func:`rod.helix_on_pole`, which derives it."""
+    return helix_on_pole(a, c, omega, U)[0]
 
 
 class ThigmotropismLaw:

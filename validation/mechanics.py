@@ -465,6 +465,14 @@ def check_pole_presets(quick: bool) -> list[Check]:
         checks.append(Check(f"{name}: output times after the first contact with none",
                             float((log["contact_count"][after] == 0).sum()), 0.0,
                             f"of {int(after.sum())}"))
+        ob = sc.obstacle[0]
+        reach = ob.radius + sc.rod.radius
+        gap = _axis_distance(res.r, ob).min(axis=1) / reach - 1.0  # nodes only
+        late = res.t > e["t"] + 1e-9
+        checks.append(Check(f"{name}: largest node gap after the first contact / (c + a)",
+                            float(gap[late].max()), np.inf,
+                            "a finding: how far a stem with no active contact is from the "
+                            "pole (grazing, no force)"))
         for key in ("t", "S", "psi"):
             checks.append(Check(f"{name}: first contact {key} - SI's {SI_CONTACT[key]}",
                                 abs(e[key] - SI_CONTACT[key]), np.inf,
