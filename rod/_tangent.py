@@ -249,7 +249,19 @@ def _contact(eq, p: Problem, ev: Eval, F: np.ndarray, g_A: np.ndarray, c_rhs):
     live = c_lam  # columns that can be nonzero before the next impulse: dm0, dN0, sliding
     XT, YT = X.transpose(0, 2, 1), Y.transpose(0, 2, 1)
     store = np.zeros((2 * len(bps), d, nx + 1))  # Vm and Vp of each breakpoint
-    for q_, b in enumerate(bps):  # the state at each breakpoint: a map (d, nx + 1) of x~
+    if not nA and bps:  # no jumps: every breakpoint's map straight from the base, at once
+        B = np.asarray(bps) - 1
+        Vs = store[: len(bps)]
+        Vs[:, :, :live] = XT[B] @ V[:, :live]
+        Vs[:, :, nx] = XT[B] @ V[:, nx] + YT[B, :, 0]
+        for k in range(ns):
+            Vs[:, :, c_sl + 8 * k:c_sl + 8 * k + 6] += YT[B, :, 1 + 6 * k:7 + 6 * k]
+        Vm.update(zip(bps, Vs))
+        Vp = Vm
+        bps_seq = []
+    else:
+        bps_seq = bps
+    for q_, b in enumerate(bps_seq):  # the state at each breakpoint: a map (d, nx + 1) of x~
         Vb = store[2 * q_]
         if not nA:
             prev = 0
