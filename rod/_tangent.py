@@ -256,7 +256,7 @@ def _contact(eq, p: Problem, ev: Eval, F: np.ndarray, g_A: np.ndarray, c_rhs):
         Vs[:, :, nx] = XT[B] @ V[:, nx] + YT[B, :, 0]
         for k in range(ns):
             Vs[:, :, c_sl + 8 * k:c_sl + 8 * k + 6] += YT[B, :, 1 + 6 * k:7 + 6 * k]
-        Vm.update(zip(bps, Vs))
+        Vm.update(zip(bps, Vs, strict=True))
         Vp = Vm
         bps_seq = []
     else:
