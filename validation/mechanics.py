@@ -468,11 +468,12 @@ def check_pole_presets(quick: bool) -> list[Check]:
         ob = sc.obstacle[0]
         reach = ob.radius + sc.rod.radius
         gap = _axis_distance(res.r, ob).min(axis=1) / reach - 1.0  # nodes only
-        late = res.t > e["t"] + 1e-9
-        checks.append(Check(f"{name}: largest node gap after the first contact / (c + a)",
-                            float(gap[late].max()), np.inf,
-                            "a finding: how far a stem with no active contact is from the "
-                            "pole (grazing, no force)"))
+        k = np.minimum(np.searchsorted(log["t"], res.t - 1e-9), log["t"].size - 1)
+        free = (res.t > e["t"] + 1e-9) & (log["contact_count"][k] == 0)  # output times
+        checks.append(Check(f"{name}: largest gap / (c + a) at those times",
+                            float(gap[free].max()) if free.any() else 0.0, np.inf,
+                            "a finding: nearest node's gap, the stem grazing the pole with "
+                            "no force"))
         for key in ("t", "S", "psi"):
             checks.append(Check(f"{name}: first contact {key} - SI's {SI_CONTACT[key]}",
                                 abs(e[key] - SI_CONTACT[key]), np.inf,
