@@ -20,6 +20,10 @@ hindsight). The choice depends on the run alone (and on whether the cache is war
 on what the process ran before, so that a scenario gives the same bits in any process;
 ``compiled=True`` forces it (fits, sweeps, ensembles), ``False`` (or
 ``TROPISM_NO_JIT=1``) forbids it.
+
+One module of ~690 lines: :class:`FastStepper` is one class (a simulation's laws packed
+into the kernels' slots, its stretches of steps, its frames unpacked), and the policy
+before it decides when it runs.
 """
 
 from __future__ import annotations

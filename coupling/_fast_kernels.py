@@ -19,6 +19,10 @@ Cache: compiled with ``cache=True``; numba keys a cached function on its own sou
 only, so :data:`FRAMES_SOURCE` records a fingerprint of ``rod/_kernels.py`` (inlined
 here) and a test fails when that file changes without this one (edit both: the edit here
 invalidates the cache).
+
+One module of ~730 lines: the stage, the step loop and the output loop share the slot
+layout of their parameter arrays (the tables below) and are read side by side with the
+Python loop they mirror.
 """
 
 from __future__ import annotations

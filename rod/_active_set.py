@@ -21,6 +21,9 @@ when the rod cuts the corner, a sliding point on a pole when the touch is point-
 neighbouring nodes penetrate (the rod starts wrapping) becomes nodal contacts at its two
 nodes, its force split linearly. A warm start takes the active set and the multipliers of
 the guess (:meth:`ActiveSet.from_contacts`).
+
+One module of ~480 lines: the rules that add, move, spread and release contacts keep one
+set of invariants of :class:`ActiveSet` between them.
 """
 
 from __future__ import annotations
