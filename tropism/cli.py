@@ -6,6 +6,9 @@ User errors print one line ``tropism: error: ...`` and exit with status 2; a run
 cannot be completed exits with status 1 after keeping what it wrote; an unexpected
 exception (a bug) prints one line ``tropism: internal error: ...`` and exits with status
 3. Never a traceback, unless ``tropism --debug ...`` asks for it.
+
+One module of ~460 lines: the parser, each command's few lines and the one report of
+every exit path (``section`` and ``fit``, larger, have their own modules).
 """
 
 from __future__ import annotations
