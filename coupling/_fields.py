@@ -26,13 +26,18 @@ Vec3 = tuple[float, ...]
 
 def spec_field(default: Any = dataclasses.MISSING, *, check: Check | None = None,
                length: int | None = None, doc: str = "", key: str | None = None,
-               direction: bool = False):
+               direction: bool = False, si: str = "", computed: str = ""):
     """A dataclass field with its check, fixed length (for vectors) and TOML key.
 
     ``direction``: a vector used only as a direction (normalised by
     :func:`coupling._limits.unit`), exempt from the magnitude bound on numbers.
+    ``doc``, ``si``, ``computed``: what the key means, where the SI defines it (``"Eq.
+    27"``; else read from a ``"SI Eq. N"`` in ``doc``) and, for a default computed from
+    other keys when the scenario is resolved, how (``"40 k/a"``): the scenario key
+    reference of the documentation is generated from them (``docs/hooks.py``).
     """
-    meta = {"check": check, "length": length, "doc": doc, "key": key, "direction": direction}
+    meta = {"check": check, "length": length, "doc": doc, "key": key, "direction": direction,
+            "si": si, "computed": computed}
     if isinstance(default, (list, dict)):
         raise TypeError("use tuples for defaults")
     return dataclasses.field(default=default, metadata=meta)

@@ -66,9 +66,11 @@ def _known_types(v) -> str | None:
 class Base:
     """Clamped base (SI Eq. 12): position and frame at ``S = 0``; ``d2 = d3 x d1``."""
 
-    position: Vec3 = spec_field((0.0, 0.0, 0.0), length=3)
-    d3: Vec3 = spec_field((0.0, 0.0, 1.0), length=3, check=_nonzero3, direction=True)
-    d1: Vec3 = spec_field((1.0, 0.0, 0.0), length=3, check=_nonzero3, direction=True)
+    position: Vec3 = spec_field((0.0, 0.0, 0.0), length=3, doc="r(0), the base point")
+    d3: Vec3 = spec_field((0.0, 0.0, 1.0), length=3, check=_nonzero3, direction=True,
+                          doc="the base tangent (normalised)")
+    d1: Vec3 = spec_field((1.0, 0.0, 0.0), length=3, check=_nonzero3, direction=True,
+                          doc="the first director at the base (orthogonal to d3; d2 = d3 x d1)")
 
     def __post_init__(self):
         if math.hypot(*self.d3) > 0 and math.hypot(*self.d1) > 0:
@@ -93,8 +95,10 @@ class BaseRotation:
     about its own ``d3`` by the angle ``2 pi rate t``.
     """
 
-    tilt: float = spec_field(0.0)
-    rate: float = spec_field(0.0)
+    tilt: float = spec_field(0.0, doc="tilt of the base about the global y axis [rad]", si="Eq. 53")
+    rate: float = spec_field(0.0,
+                             doc="spin of the base about its tangent: angle 2 pi rate t",
+                             si="Eqs. 54-55")
 
 
 @dataclass(frozen=True)
@@ -105,10 +109,11 @@ class SectionSpec:
     and ``b``; or ``mesh``, a triangle mesh file meshio reads. Used in fem mode.
     """
 
-    shape: str = spec_field("disk", check=one_of("disk", "ellipse", "mesh"))
-    a: float | None = spec_field(None, check=positive)
-    b: float | None = spec_field(None, check=positive)
-    mesh: str | None = spec_field(None)
+    shape: str = spec_field("disk", check=one_of("disk", "ellipse", "mesh"),
+                            doc="disk (radius rod.radius), ellipse (a, b) or mesh (a file)")
+    a: float | None = spec_field(None, check=positive, doc="ellipse semi-axis along d1")
+    b: float | None = spec_field(None, check=positive, doc="ellipse semi-axis along d2")
+    mesh: str | None = spec_field(None, doc="a triangle mesh file meshio reads (shape = 'mesh')")
 
     def __post_init__(self):
         if self.shape == "ellipse":
@@ -123,13 +128,22 @@ class SectionSpec:
 
 @dataclass(frozen=True)
 class Rod:
-    length: float = spec_field(1.0, check=positive, doc="L, initial length")
-    radius: float = spec_field(0.02, check=positive, doc="a, disk radius")
+    length: float = spec_field(1.0, check=positive, doc="L, initial length", si="Sec. 8")
+    radius: float = spec_field(0.02, check=positive, doc="a, disk radius", si="Eq. 14")
     nodes: int = spec_field(201, check=at_least(3), doc="material points, uniform in S")
-    initial_curvature: tuple[float, ...] = spec_field((0.0, 0.0), length=2)
-    base: Base = spec_field(Base())
-    base_rotation: BaseRotation = spec_field(BaseRotation())
-    section: SectionSpec = spec_field(SectionSpec())
+    initial_curvature: tuple[float, ...] = spec_field((0.0, 0.0), length=2,
+                                                      doc="(uhat1, uhat2) at t = 0, uniform along "
+                                                          "the stem",
+                                                      si="Eqs. 16-17")
+    base: Base = spec_field(Base(),
+                            doc="`[rod.base]`: the clamped base's position and frame",
+                            si="Eq. 12")
+    base_rotation: BaseRotation = spec_field(BaseRotation(),
+                                             doc="`[rod.base_rotation]`: a tilted, spinning base",
+                                             si="Eqs. 53-55")
+    section: SectionSpec = spec_field(SectionSpec(),
+                                      doc="`[rod.section]`: the cross-section's shape (fem mode)",
+                                      si="Eq. 14")
     magnus_order: int = spec_field(4, check=one_of(2, 4), doc="order of the frame integrator")
 
     def base_frame(self, t: float, at_zero: np.ndarray | None = None) -> np.ndarray:
@@ -161,9 +175,11 @@ class Time:
     end: float = spec_field(check=positive, doc="final time")
     dt: float = spec_field(1e-3, check=positive, doc="time step")
     output_every: float | None = spec_field(None, check=positive,
-                                            doc="output interval (default end/100)")
+                                            doc="output interval (default end/100)",
+                                            computed="end/100")
     scheme: str = spec_field("heun", check=one_of("heun", "euler"),
-                             doc="'heun' (2nd order) or 'euler' (forward Euler, as the SI)")
+                             doc="'heun' (2nd order) or 'euler' (forward Euler, as the SI)",
+                             si="Sec. 8")
     strict: bool = spec_field(False, doc="stop, instead of warning, at a step or a segment "
                                          "beyond what the schemes resolve")
 
@@ -184,14 +200,16 @@ class Growth:
     SI Eq. 42, ``d gamma/dt = beta [exp(-Q (l - s)/U) (delta_C/Q - 1) - A_star]``.
     """
 
-    model: str = spec_field("uniform", check=one_of("uniform", "tip"))
-    rate: float = spec_field(0.0, doc="uniform d gamma/dt")
+    model: str = spec_field("uniform", check=one_of("uniform", "tip"),
+                            doc="'uniform' (gamma = 1 + rate t) or 'tip' (the tip-focused law)",
+                            si="Eqs. 20, 42")
+    rate: float = spec_field(0.0, doc="uniform d gamma/dt", si="Eq. 20")
     autotropism: float = spec_field(0.0, check=nonnegative, doc="xi of SI Eq. 22")
-    beta: float = spec_field(1.0, check=nonnegative, doc="tip law: growth sensitivity")
-    delta_C: float = spec_field(0.0, doc="tip law: net source C_in - C_out")
-    Q: float = spec_field(1.0, check=positive, doc="tip law: turnover")
-    U: float = spec_field(1.0, check=positive, doc="tip law: transport speed")
-    A_star: float = spec_field(0.0, doc="tip law: growth threshold")
+    beta: float = spec_field(1.0, check=nonnegative, doc="tip law: growth sensitivity", si="Eq. 42")
+    delta_C: float = spec_field(0.0, doc="tip law: net source C_in - C_out", si="Eq. 42")
+    Q: float = spec_field(1.0, check=positive, doc="tip law: turnover", si="Eq. 42")
+    U: float = spec_field(1.0, check=positive, doc="tip law: transport speed", si="Eq. 42")
+    A_star: float = spec_field(0.0, doc="tip law: growth threshold", si="Eq. 42")
 
     def __post_init__(self):
         if self.model == "tip" and self.rate:
@@ -203,6 +221,11 @@ def _diffusivity(v) -> str | None:
     if v == 0:
         return None
     return nonnegative(v) or positive(v)
+
+
+def _fraction(v) -> str | None:
+    """In ``(0, 1)``."""
+    return positive(v) or (None if v < 1 else f"must be < 1 (a fraction), got {v!r}")
 
 
 def _poisson(v) -> str | None:
@@ -219,9 +242,10 @@ class Mechanics:
     """
 
     gravity: Vec3 = spec_field((0.0, 0.0, -1.0), length=3, check=_nonzero3, direction=True,
-                               doc="direction of gravity (normalised)")
+                               doc="direction of gravity (normalised)", si="Eqs. 33-34")
     self_weight: float = spec_field(0.0, check=nonnegative, doc="G of SI Eq. 56")
-    poisson: float = spec_field(0.5, check=_poisson, doc="Poisson ratio (K3 = 1/(1+nu))")
+    poisson: float = spec_field(0.5, check=_poisson, doc="Poisson ratio (K3 = 1/(1+nu))",
+                                si="Eq. 11")
 
     @property
     def g(self) -> np.ndarray:
@@ -241,20 +265,32 @@ class Transport:
     SI Eq. 50: the rates add).
     """
 
-    model: str = spec_field("closed-form", check=one_of("closed-form", "fem"))
-    D: float = spec_field(0.0, check=_diffusivity, doc="auxin diffusivity (fem only)")
-    D_section: float | None = spec_field(None, check=_diffusivity)
-    D_axial: float | None = spec_field(None, check=_diffusivity)
-    h: float | None = spec_field(None, check=positive, doc="section mesh size")
+    model: str = spec_field("closed-form", check=one_of("closed-form", "fem"),
+                            doc="'closed-form' (the D = 0 laws) or 'fem' (auxin by finite "
+                                "elements)")
+    D: float = spec_field(0.0, check=_diffusivity, doc="auxin diffusivity (fem only)",
+                          si="Eqs. 27, 36")
+    D_section: float | None = spec_field(None, check=_diffusivity,
+                                         doc="diffusivity across the stem (default D)",
+                                         si="Eq. 27",
+                                         computed="D")
+    D_axial: float | None = spec_field(None, check=_diffusivity,
+                                       doc="diffusivity along the stem (default D)",
+                                       si="Eq. 36",
+                                       computed="D")
+    h: float | None = spec_field(None, check=positive, doc="section mesh size",
+                                 computed="radius/12")
     n_rho: int = spec_field(13, check=in_range(2, 200, "Chebyshev points converge "
-                                               "spectrally; each is a FEM solve"))
+                                               "spectrally; each is a FEM solve"),
+                                               doc="Chebyshev points in |f| of the gravitropic "
+                                                   "drift response",
+                                               si="Eq. 27")
     scheme: str = spec_field("trbdf2", check=one_of("trbdf2", "cn"),
                              doc="time scheme of the axial transport")
     axial_refine: int = spec_field(2, check=in_range(1, 64, "each multiplies the axial "
                                                           "unknowns"),
                                    doc="axial elements per rod segment")
-    mode_tol: float = spec_field(1e-6, check=lambda v: positive(v) or (
-                                     None if v < 1 else f"must be < 1 (a fraction), got {v!r}"),
+    mode_tol: float = spec_field(1e-6, check=_fraction,
                                  doc="section modes kept: all but this fraction of the "
                                      "moments of 1, x1, x2")
     fem: tuple[str, ...] = spec_field(_STIMULUS_TYPES, check=lambda v: _known_types(v),
@@ -291,9 +327,11 @@ class Obstacle:
       centreline keeps at least ``radius + a`` from the axis (``a`` the rod radius).
     """
 
-    type: str = spec_field(check=one_of("corner", "pole"))
-    point: Vec3 = spec_field(length=3)
-    radius: float | None = spec_field(None, check=positive)
+    type: str = spec_field(check=one_of("corner", "pole"),
+                           doc="'corner' (a canopy x <= px, y >= py) or 'pole' (vertical)",
+                           si="Sec. 6")
+    point: Vec3 = spec_field(length=3, doc="the corner, or a point on the pole's axis", si="Sec. 6")
+    radius: float | None = spec_field(None, check=positive, doc="the pole's radius")
     axis: Vec3 | None = spec_field(None, length=3, check=_nonzero3, direction=True,
                                    doc="pole: axis direction (default vertical)")
     length: float | None = spec_field(None, check=positive,
@@ -322,16 +360,19 @@ class Output:
 class Scenario:
     """A whole run: the contract's scenario file as typed, validated data."""
 
-    time: Time = spec_field()
-    name: str = spec_field("scenario")
-    description: str = spec_field("")
-    rod: Rod = spec_field(Rod())
-    growth: Growth = spec_field(Growth())
-    mechanics: Mechanics = spec_field(Mechanics())
-    transport: Transport = spec_field(Transport())
-    stimulus: tuple = spec_field(())
-    obstacle: tuple = spec_field(())
-    output: Output = spec_field(Output())
+    time: Time = spec_field(doc="`[time]`: the time span and steps")
+    name: str = spec_field("scenario", doc="the run's name (default output folder runs/NAME)")
+    description: str = spec_field("", doc="one line shown by tropism presets")
+    rod: Rod = spec_field(Rod(), doc="`[rod]`: the stem")
+    growth: Growth = spec_field(Growth(), doc="`[growth]`: axial growth and autotropism")
+    mechanics: Mechanics = spec_field(Mechanics(), doc="`[mechanics]`: gravity, loads, stiffness")
+    transport: Transport = spec_field(Transport(),
+                                      doc="`[transport]`: closed-form laws or finite elements")
+    stimulus: tuple = spec_field((),
+                                 doc="`[[stimulus]]`: one table per stimulus; their rates add (SI "
+                                     "Eq. 50)")
+    obstacle: tuple = spec_field((), doc="`[[obstacle]]`: corners and poles")
+    output: Output = spec_field(Output(), doc="`[output]`: what the run folder gets")
 
     @property
     def stimuli(self) -> tuple[Stimulus, ...]:

@@ -32,11 +32,14 @@ class Light:
     """A light: a point ``position``, a plane wave from ``direction`` (unit vector towards
     the light), or ``path = "arc"``: ``p(t) = (R cos wt, Y, R sin wt)`` (SI Sec. 8C)."""
 
-    position: Vec3 | None = spec_field(None, length=3)
-    direction: Vec3 | None = spec_field(None, length=3, check=_nonzero3, direction=True)
-    path: str | None = spec_field(None, check=one_of("arc"))
-    R: float | None = spec_field(None, check=positive)
-    Y: float | None = spec_field(None)
+    position: Vec3 | None = spec_field(None, length=3, doc="a point light at this position")
+    direction: Vec3 | None = spec_field(None, length=3, check=_nonzero3, direction=True,
+                                        doc="a light at infinity: unit vector towards it")
+    path: str | None = spec_field(None, check=one_of("arc"),
+                                  doc="'arc': a light moving on p(t) = (R cos wt, Y, R sin wt)",
+                                  si="Sec. 8C")
+    R: float | None = spec_field(None, check=positive, doc="radius of the arc")
+    Y: float | None = spec_field(None, doc="height (y) of the arc")
     omega: float | None = spec_field(None, doc="angular speed of the path / day-night cycle")
 
     def __post_init__(self):
@@ -75,17 +78,24 @@ class Gravitropism:
     from the source to the wall, where the closed form holds (validation/section.py).
     """
 
-    C: float = spec_field(doc="C_grav")
-    k: float = spec_field(1.0, check=positive, doc="fem: drift rate")
-    Q: float | None = spec_field(None, check=positive, doc="fem: turnover (default 40 k/a)")
-    C_in: float = spec_field(1.0, doc="fem: ring source per section")
-    C_out: float = spec_field(0.5, check=nonnegative, doc="fem: central sink per section")
-    r0: float | None = spec_field(None, check=positive, doc="fem: ring radius (default a/2)")
-    A_star: float | None = spec_field(None, doc="fem: growth threshold (default mean auxin)")
+    C: float = spec_field(doc="C_grav", si="Eqs. 33-34")
+    k: float = spec_field(1.0, check=positive, doc="fem: drift rate", si="Eq. 27")
+    Q: float | None = spec_field(None, check=positive, doc="fem: turnover (default 40 k/a)",
+                                 si="Eq. 27",
+                                 computed="40 k/a")
+    C_in: float = spec_field(1.0, doc="fem: ring source per section", si="Eq. 27")
+    C_out: float = spec_field(0.5, check=nonnegative, doc="fem: central sink per section",
+                              si="Eq. 27")
+    r0: float | None = spec_field(None, check=positive, doc="fem: ring radius (default a/2)",
+                                  si="Eq. 27",
+                                  computed="a/2")
+    A_star: float | None = spec_field(None, doc="fem: growth threshold (default mean auxin)",
+                                      si="Eqs. 18, 35",
+                                      computed="the mean auxin")
     latency: float = spec_field(0.0, check=nonnegative, doc="lag before the response starts: "
                                 "none before t = latency (counted from the stimulus' start), "
                                 "then the response to the stimulus as it was latency earlier")
-    type: str = spec_field("gravitropism")
+    type: str = spec_field("gravitropism", doc="'gravitropism'")
 
     def __post_init__(self):
         if not self.C_in > self.C_out:
@@ -97,15 +107,17 @@ class Gravitropism:
 class Phototropism:
     """SI Eq. 39 with the transport delay ``(l - s)/U``; intensity ``I(t)`` (SI Sec. 8C)."""
 
-    C: float = spec_field(doc="C_photo")
-    U: float = spec_field(check=positive, doc="axial auxin speed")
-    light: Light = spec_field()
-    Q: float = spec_field(0.0, check=nonnegative, doc="turnover")
-    intensity: str = spec_field("constant", check=one_of("constant", "day-night"))
+    C: float = spec_field(doc="C_photo", si="Eq. 39")
+    U: float = spec_field(check=positive, doc="axial auxin speed", si="Eqs. 36, 39")
+    light: Light = spec_field(doc="`[stimulus.light]`: position, direction or path", si="Eq. 37")
+    Q: float = spec_field(0.0, check=nonnegative, doc="turnover", si="Eq. 39")
+    intensity: str = spec_field("constant", check=one_of("constant", "day-night"),
+                                doc="'constant' or 'day-night': I = max(0, sin omega t)",
+                                si="Sec. 8C")
     latency: float = spec_field(0.0, check=nonnegative, doc="lag before the response starts: "
                                 "none before t = latency (counted from the stimulus' start), "
                                 "then the response to the stimulus as it was latency earlier")
-    type: str = spec_field("phototropism")
+    type: str = spec_field("phototropism", doc="'phototropism'")
 
     def __post_init__(self):
         if self.intensity == "day-night" and self.light.omega is None:
@@ -117,21 +129,26 @@ class Phototropism:
 class Nutation:
     """SI Eqs. 43-44, ``theta(t) = theta0 + omega t + alpha sin(omega_hat t)``."""
 
-    C: float = spec_field(doc="C_circ")
-    U: float = spec_field(check=positive)
-    Q: float = spec_field(0.0, check=nonnegative)
+    C: float = spec_field(doc="C_circ", si="Eqs. 43-44")
+    U: float = spec_field(check=positive, doc="axial auxin speed", si="Eqs. 43-44")
+    Q: float = spec_field(0.0, check=nonnegative, doc="turnover", si="Eqs. 43-44")
     source: float | None = spec_field(None, check=nonnegative,
-                                      doc="S_c, material position of the oscillator (default tip)")
-    theta0: float = spec_field(0.0)
-    omega: float = spec_field(1.0)
-    alpha: float = spec_field(0.0)
-    omega_hat: float = spec_field(0.0)
+                                      doc="S_c, material position of the oscillator (default tip)",
+                                      si="Sec. 4D",
+                                      computed="the tip, rod.length")
+    theta0: float = spec_field(0.0, doc="initial phase of the oscillator", si="Eqs. 43-44")
+    omega: float = spec_field(1.0, doc="angular speed of the oscillator", si="Eqs. 43-44")
+    alpha: float = spec_field(0.0,
+                              doc="amplitude of the non-uniform part of the phase",
+                              si="Eqs. 43-44")
+    omega_hat: float = spec_field(0.0, doc="angular speed of the non-uniform part", si="Eqs. 43-44")
     until: str | None = spec_field(None, check=one_of("contact"),
-                                   doc="'contact': switched off at the first pole contact")
+                                   doc="'contact': switched off at the first pole contact",
+                                   si="Sec. 8G")
     latency: float = spec_field(0.0, check=nonnegative, doc="lag before the response starts: "
                                 "none before t = latency (counted from the stimulus' start), "
                                 "then the response to the stimulus as it was latency earlier")
-    type: str = spec_field("nutation")
+    type: str = spec_field("nutation", doc="'nutation'")
 
 
 @dataclass(frozen=True)
@@ -148,24 +165,24 @@ class Thigmotropism:
       ``khat`` (:func:`~coupling.pole_limited_curvature`).
     """
 
-    C: float = spec_field(doc="C_thig")
-    U: float = spec_field(check=positive)
-    Q: float = spec_field(0.0, check=nonnegative)
-    omega: float = spec_field(0.0, doc="rotational auxin speed in the section")
-    contact: float = spec_field(0.0, check=nonnegative, doc="S_c")
-    angle: float = spec_field(math.pi / 2, doc="psi_c")
-    pole_radius: float | None = spec_field(None, check=positive, doc="c")
+    C: float = spec_field(doc="C_thig", si="Eqs. 57-58")
+    U: float = spec_field(check=positive, doc="axial auxin speed", si="Eqs. 57-58")
+    Q: float = spec_field(0.0, check=nonnegative, doc="turnover", si="Eqs. 57-58")
+    omega: float = spec_field(0.0, doc="rotational auxin speed in the section", si="Eqs. 45-46")
+    contact: float = spec_field(0.0, check=nonnegative, doc="S_c", si="Eqs. 57-58")
+    angle: float = spec_field(math.pi / 2, doc="psi_c", si="Eqs. 57-58")
+    pole_radius: float | None = spec_field(None, check=positive, doc="c", si="Sec. 8F")
     decay: float = spec_field(0.0, check=nonnegative, doc="beta of SI Eq. 61")
     from_contact: bool = spec_field(False, doc="switched on at the first pole contact, with "
                                     "contact and angle taken from it; the stem below S_c "
-                                    "then holds its shape (SI Sec. 8G)")
+                                    "then holds its shape (SI Sec. 8G)", si="Sec. 8G")
     wrap: str | None = spec_field(None, check=one_of("contact", "freeze"),
                                   doc="'contact': a solid pole limits the wrap; 'freeze': "
                                       "the curvature freezes at khat (SI Sec. 8F)")
     latency: float = spec_field(0.0, check=nonnegative, doc="lag before the response starts: "
                                 "none before t = latency (counted from the stimulus' start), "
                                 "then the response to the stimulus as it was latency earlier")
-    type: str = spec_field("thigmotropism")
+    type: str = spec_field("thigmotropism", doc="'thigmotropism'")
 
 
 Stimulus = Gravitropism | Phototropism | Nutation | Thigmotropism

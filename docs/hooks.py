@@ -6,9 +6,10 @@
 - ``<!-- gen:sweep-example -->``: the commented template of ``tropism sweep --example``;
 - ``<!-- gen:validation -->``: ``validation/README.md`` with its figures copied in.
 
-A field without a doc (in its ``spec_field(doc=...)`` or in :data:`DOCS` below) or an
-entry of :data:`DOCS` naming no field is logged as a warning, which fails
-``mkdocs build --strict`` (``tests/test_docs.py``).
+Each field's meaning, SI reference and computed default live in its spec
+(``spec_field(doc=..., si=..., computed=...)`` in ``coupling/_specs.py`` and
+``coupling/_stimulus_specs.py``); a field without a doc is logged as a warning, which
+fails ``mkdocs build --strict`` (``tests/test_docs.py``).
 """
 
 from __future__ import annotations
@@ -21,101 +22,6 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 log = logging.getLogger("mkdocs.hooks.tropism")
-
-# Meaning of the fields whose spec declares no doc, by "Class.field". Keep these short;
-# a doc given in the spec (coupling/_specs.py, _stimulus_specs.py: spec_field(doc=...))
-# takes precedence.
-DOCS = {
-    "Scenario.name": "the run's name (default output folder runs/NAME)",
-    "Scenario.description": "one line shown by tropism presets",
-    "Scenario.time": "`[time]`: the time span and steps",
-    "Scenario.rod": "`[rod]`: the stem",
-    "Scenario.growth": "`[growth]`: axial growth and autotropism",
-    "Scenario.mechanics": "`[mechanics]`: gravity, loads, stiffness",
-    "Scenario.transport": "`[transport]`: closed-form laws or finite elements",
-    "Scenario.stimulus": "`[[stimulus]]`: one table per stimulus; their rates add (SI Eq. 50)",
-    "Scenario.obstacle": "`[[obstacle]]`: corners and poles",
-    "Scenario.output": "`[output]`: what the run folder gets",
-    "Rod.initial_curvature": "(uhat1, uhat2) at t = 0, uniform along the stem",
-    "Rod.base": "`[rod.base]`: the clamped base's position and frame",
-    "Rod.base_rotation": "`[rod.base_rotation]`: a tilted, spinning base",
-    "Rod.section": "`[rod.section]`: the cross-section's shape (fem mode)",
-    "Base.position": "r(0), the base point",
-    "Base.d3": "the base tangent (normalised)",
-    "Base.d1": "the first director at the base (orthogonal to d3; d2 = d3 x d1)",
-    "BaseRotation.tilt": "tilt of the base about the global y axis [rad]",
-    "BaseRotation.rate": "spin of the base about its tangent: angle 2 pi rate t",
-    "SectionSpec.shape": "disk (radius rod.radius), ellipse (a, b) or mesh (a file)",
-    "SectionSpec.a": "ellipse semi-axis along d1",
-    "SectionSpec.b": "ellipse semi-axis along d2",
-    "SectionSpec.mesh": "a triangle mesh file meshio reads (shape = 'mesh')",
-    "Growth.model": "'uniform' (gamma = 1 + rate t) or 'tip' (the tip-focused law)",
-    "Transport.model": "'closed-form' (the D = 0 laws) or 'fem' (auxin by finite elements)",
-    "Transport.D_section": "diffusivity across the stem (default D)",
-    "Transport.D_axial": "diffusivity along the stem (default D)",
-    "Transport.n_rho": "Chebyshev points in |f| of the gravitropic drift response",
-    "Light.position": "a point light at this position",
-    "Light.direction": "a light at infinity: unit vector towards it",
-    "Light.path": "'arc': a light moving on p(t) = (R cos wt, Y, R sin wt)",
-    "Light.R": "radius of the arc",
-    "Light.Y": "height (y) of the arc",
-    "Gravitropism.type": "'gravitropism'",
-    "Phototropism.light": "`[stimulus.light]`: position, direction or path",
-    "Phototropism.intensity": "'constant' or 'day-night': I = max(0, sin omega t)",
-    "Phototropism.type": "'phototropism'",
-    "Nutation.U": "axial auxin speed",
-    "Nutation.Q": "turnover",
-    "Nutation.theta0": "initial phase of the oscillator",
-    "Nutation.omega": "angular speed of the oscillator",
-    "Nutation.alpha": "amplitude of the non-uniform part of the phase",
-    "Nutation.omega_hat": "angular speed of the non-uniform part",
-    "Nutation.type": "'nutation'",
-    "Thigmotropism.U": "axial auxin speed",
-    "Thigmotropism.Q": "turnover",
-    "Thigmotropism.type": "'thigmotropism'",
-    "Obstacle.type": "'corner' (a canopy x <= px, y >= py) or 'pole' (vertical)",
-    "Obstacle.point": "the corner, or a point on the pole's axis",
-    "Obstacle.radius": "the pole's radius",
-}
-
-# Where the SI defines what a key means, by "Class.field" (a doc naming "SI Eq. N" or
-# "SI Sec. N" is read for itself).
-SI = {
-    "Rod.length": "Sec. 8", "Rod.radius": "Eq. 14", "Rod.base": "Eq. 12",
-    "Rod.base_rotation": "Eqs. 53-55", "Rod.section": "Eq. 14",
-    "Rod.initial_curvature": "Eqs. 16-17",
-    "BaseRotation.tilt": "Eq. 53", "BaseRotation.rate": "Eqs. 54-55",
-    "Time.scheme": "Sec. 8",
-    "Growth.rate": "Eq. 20", "Growth.model": "Eqs. 20, 42", "Growth.beta": "Eq. 42",
-    "Growth.delta_C": "Eq. 42", "Growth.Q": "Eq. 42", "Growth.U": "Eq. 42",
-    "Growth.A_star": "Eq. 42",
-    "Mechanics.gravity": "Eqs. 33-34", "Mechanics.poisson": "Eq. 11",
-    "Transport.D": "Eqs. 27, 36", "Transport.D_section": "Eq. 27",
-    "Transport.D_axial": "Eq. 36", "Transport.n_rho": "Eq. 27",
-    "Gravitropism.C": "Eqs. 33-34", "Gravitropism.k": "Eq. 27", "Gravitropism.Q": "Eq. 27",
-    "Gravitropism.C_in": "Eq. 27", "Gravitropism.C_out": "Eq. 27", "Gravitropism.r0": "Eq. 27",
-    "Gravitropism.A_star": "Eqs. 18, 35",
-    "Phototropism.C": "Eq. 39", "Phototropism.U": "Eqs. 36, 39", "Phototropism.Q": "Eq. 39",
-    "Phototropism.light": "Eq. 37", "Phototropism.intensity": "Sec. 8C",
-    "Light.path": "Sec. 8C",
-    "Nutation.C": "Eqs. 43-44", "Nutation.U": "Eqs. 43-44", "Nutation.Q": "Eqs. 43-44",
-    "Nutation.source": "Sec. 4D", "Nutation.theta0": "Eqs. 43-44",
-    "Nutation.omega": "Eqs. 43-44", "Nutation.alpha": "Eqs. 43-44",
-    "Nutation.omega_hat": "Eqs. 43-44", "Nutation.until": "Sec. 8G",
-    "Thigmotropism.C": "Eqs. 57-58", "Thigmotropism.U": "Eqs. 57-58",
-    "Thigmotropism.Q": "Eqs. 57-58", "Thigmotropism.omega": "Eqs. 45-46",
-    "Thigmotropism.contact": "Eqs. 57-58", "Thigmotropism.angle": "Eqs. 57-58",
-    "Thigmotropism.pole_radius": "Sec. 8F", "Thigmotropism.from_contact": "Sec. 8G",
-    "Obstacle.type": "Sec. 6", "Obstacle.point": "Sec. 6",
-}
-
-# Defaults computed from other keys when the scenario is loaded (coupling.resolve and
-# the transport's own), by "Class.field"
-COMPUTED = {
-    "Time.output_every": "end/100", "Transport.h": "radius/12", "Transport.D_section": "D",
-    "Transport.D_axial": "D", "Gravitropism.Q": "40 k/a", "Gravitropism.r0": "a/2",
-    "Gravitropism.A_star": "the mean auxin", "Nutation.source": "the tip, rod.length",
-}
 
 _SI_RE = re.compile(r"SI ((?:Eqs?|Secs?)\. [0-9A-Z][0-9A-Z,\- ]*?)(?=[),;:]|$| [a-z(])")
 
@@ -150,6 +56,10 @@ def _check_text(check) -> str:
         return "nonzero vector"
     if "_poisson" in names:
         return "in (-1, 0.5]"
+    if "_fraction" in names:
+        return "in (0, 1)"
+    if "_diffusivity" in names:
+        return "0, or > 0"
     if "_known_types" in names:
         return "stimulus types"
     log.warning("docs: no description of the check %r", name)
@@ -183,7 +93,7 @@ def _type_text(tp, meta) -> str:
 
 
 def _default_text(cls, f) -> str:
-    computed = COMPUTED.get(f"{cls.__name__}.{f.name}")
+    computed = f.metadata.get("computed")
     if computed:
         return f"{computed} (computed)"
     if f.default is dataclasses.MISSING:
@@ -209,16 +119,15 @@ def _default_text(cls, f) -> str:
 def _doc(cls, f, seen: set) -> str:
     key = f"{cls.__name__}.{f.name}"
     seen.add(key)
-    text = f.metadata.get("doc") or DOCS.get(key, "")
+    text = f.metadata.get("doc", "")
     if not text:
-        log.warning("docs: scenario key %s has no doc (spec_field(doc=...) or DOCS)", key)
+        log.warning("docs: scenario key %s has no doc (spec_field(doc=...))", key)
     return text
 
 
 def _si(cls, f, doc: str) -> str:
-    key = f"{cls.__name__}.{f.name}"
-    if key in SI:
-        return SI[key]
+    if f.metadata.get("si"):
+        return f.metadata["si"]
     m = _SI_RE.search(doc)
     return m.group(1).strip() if m else ""
 
@@ -275,9 +184,6 @@ def scenario_keys() -> str:
     for kind, cls in coupling.STIMULI.items():
         lines += _section(_STIMULUS_HEADINGS[kind], cls, "stimulus.N", seen)
     lines += _section("`[[obstacle]]`", coupling.Obstacle, "obstacle.N", seen)
-    for key in DOCS.keys() | SI.keys() | COMPUTED.keys():
-        if key not in seen:
-            log.warning("docs: %s in docs/hooks.py names no scenario key", key)
     return "\n".join(lines)
 
 

@@ -16,10 +16,12 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_docs_build_strictly(tmp_path):
     pytest.importorskip("mkdocs")
     pytest.importorskip("mkdocstrings")
-    p = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "-q", "-d",
+    # not -q: mkdocs counts the warnings strict mode refuses only at the level it logs
+    p = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "-d",
                         str(tmp_path / "site")], cwd=ROOT, capture_output=True, text=True,
                        env={**os.environ, "NO_MKDOCS_2_WARNING": "1"})
     assert p.returncode == 0, p.stdout + p.stderr
+    assert "WARNING" not in p.stdout + p.stderr, p.stdout + p.stderr
     keys = (tmp_path / "site" / "scenarios" / "index.html").read_text()
     for key in ("output_every", "tissue_frames", "mode_tol", "from_contact", "omega_hat"):
         assert f"<code>{key}</code>" in keys, key
