@@ -70,3 +70,26 @@ def test_tissue_frames_carry_their_time_and_section_coordinates(tmp_path):
         r = np.hypot(grid["x1"], grid["x2"])
         assert r.max() == pytest.approx(0.02, rel=1e-6)  # the disk's wall, single precision
     assert pv.read(out / rod[-1][1]).field_data["TimeValue"][0] == pytest.approx(res.t[-1])
+
+
+def test_an_error_of_the_tissue_writer_thread_reaches_the_caller(tmp_path, monkeypatch):
+    """Tissue frames are written on a thread; its failure (a full disk, say) is raised in
+    the run, not lost, and the frames finished before it stay listed."""
+    from tropism import _run_folder, load_scenario, simulate
+    from tropism._vtk import read_pvd
+
+    real, calls = _run_folder.write_tissue, []
+
+    def failing(*args, **kw):
+        calls.append(1)
+        if len(calls) == 2:
+            raise OSError(28, "No space left on device")
+        return real(*args, **kw)
+
+    monkeypatch.setattr(_run_folder, "write_tissue", failing)
+    out = tmp_path / "run"
+    with pytest.raises(OSError, match="No space left"):
+        simulate(load_scenario("fig4-s2-C1", {"transport.model": "fem", "time.end": 0.2,
+                                              "rod.nodes": 11, "time.output_every": 0.05}),
+                 out)
+    assert len(read_pvd(out / "tissue.pvd")) == 1

@@ -14,6 +14,7 @@ import os
 import re
 import shutil
 import xml.etree.ElementTree as ET
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -138,6 +139,10 @@ class RunWriter:
         self._n_events = 0
         self._tissue_pvd: list[tuple[float, str]] = []
         self.tissue = scenario.output.tissue and scenario.transport.model == "fem"
+        # tissue frames are compressed on one writer thread (zlib releases the GIL) while
+        # the run goes on; at most one frame is in flight, and close() waits for it
+        self._writer: ThreadPoolExecutor | None = None
+        self._pending = None
         self.stations = scenario.output.tissue_stations
         self._tissue_calls = 0
         # at most output.tissue_frames 3D frames over the run (they are large)
@@ -161,6 +166,12 @@ class RunWriter:
                               sim.tissue_fields(frame, st))
 
     def close(self, sim=None, result=None) -> None:
+        try:
+            self._wait_tissue()
+        finally:
+            if self._writer is not None:
+                self._writer.shutdown(wait=True)
+                self._writer = None
         self._tip.close()
         self._met.close()
         if self._mech is not None:
@@ -215,14 +226,29 @@ class RunWriter:
         """``tissue.pvd`` and ``tissue/tissue_NNNNN.vtu``: the 3D stem in its current shape
         with ``fields`` ``(len(stations), n_dofs)`` on the sections of ``stations``."""
         (self.outdir / "tissue").mkdir(exist_ok=True)
+        self._wait_tissue()  # the previous frame written (and its error, if any, raised)
         name = f"tissue/tissue_{len(self._tissue_pvd):05d}.vtu"
-        write_tissue(self.outdir / name, np.stack([section.x1, section.x2], 1),
-                     section.mesh.t.T, shape, stations, fields, t=t)
+        args = (self.outdir / name, np.stack([section.x1, section.x2], 1),
+                np.array(section.mesh.t.T), shape, np.array(stations),
+                {k: np.array(v) for k, v in fields.items()})
+        if self._writer is None:
+            self._writer = ThreadPoolExecutor(max_workers=1, thread_name_prefix="tissue")
+        self._pending = self._writer.submit(self._write_tissue_frame, t, name, args)
+
+    def _write_tissue_frame(self, t: float, name: str, args) -> None:
+        """On the writer thread: the frame, then ``tissue.pvd`` listing it (so the pvd
+        never names a frame not yet complete)."""
+        write_tissue(*args, t=t)
         self._tissue_pvd.append((t, name))
         every = ("every output time of rod.pvd" if self.tissue_every == 1 else
                  f"every k-th output time of rod.pvd from t = 0, k = {self.tissue_every}")
         write_pvd(self.outdir / "tissue.pvd", self._tissue_pvd,
                   note=f"tissue frames at {every} (output.tissue_frames)")
+
+    def _wait_tissue(self) -> None:
+        pending, self._pending = self._pending, None
+        if pending is not None:
+            pending.result()
 
     def write_mechanics(self, t: float, st) -> None:
         """``mechanics.csv``: equilibrium residual, Newton iterations and the contact
