@@ -467,13 +467,17 @@ def check_pole_presets(quick: bool) -> list[Check]:
                             f"of {int(after.sum())}"))
         ob = sc.obstacle[0]
         reach = ob.radius + sc.rod.radius
-        gap = _axis_distance(res.r, ob).min(axis=1) / reach - 1.0  # nodes only
-        k = np.minimum(np.searchsorted(log["t"], res.t - 1e-9), log["t"].size - 1)
-        free = (res.t > e["t"] + 1e-9) & (log["contact_count"][k] == 0)  # output times
-        checks.append(Check(f"{name}: largest gap / (c + a) at those times",
-                            float(gap[free].max()) if free.any() else 0.0, np.inf,
-                            "a finding: nearest node's gap, the stem grazing the pole with "
-                            "no force"))
+        pole = Pole(point=tuple(ob.point), radius=ob.radius, axis=tuple(ob.axis))
+        late = np.flatnonzero(res.t > e["t"] + 1e-9)
+        clear = np.array([pole.proximity(res.shape(i), res.gamma[i], sc.rod.radius).gap
+                          for i in late]) / reach  # the interpolated centreline's clearance
+        checks.append(Check(f"{name}: after first contact, largest clearance of the "
+                            "interpolated centreline / (c + a)", float(clear.max()), np.inf,
+                            f"a finding: at t = {res.t[late[np.argmax(clear)]]:g}"))
+        checks.append(Check(f"{name}: after first contact, deepest dip of the interpolated "
+                            "centreline between nodes / (c + a)", float(max(-clear.min(), 0)),
+                            np.inf, "a finding: contact holds the nodes; between them the "
+                                    "cubic interpolant of a wound stem may cut the pole"))
         for key in ("t", "S", "psi"):
             checks.append(Check(f"{name}: first contact {key} - SI's {SI_CONTACT[key]}",
                                 abs(e[key] - SI_CONTACT[key]), np.inf,
