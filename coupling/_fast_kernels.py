@@ -38,7 +38,7 @@ from rod._kernels import shape_into_series as shape_into
 __all__ = ["advance", "observe", "CACHED", "FRAMES_SOURCE"]
 
 # sha256 of rod/_kernels.py, whose kernels are compiled into these (see the docstring)
-FRAMES_SOURCE = "d25c6777a10728abb9cddf3f383639767535723416439c4af2f7e6a09b274336"
+FRAMES_SOURCE = "4888cd9556f173db5306d19710e983bae1ed2c50607102ce9d8a01fb11255fa9"
 
 # law types (coupling._fast packs the laws in this order of codes)
 GRAVITROPISM, PHOTOTROPISM, NUTATION, THIGMOTROPISM = 0, 1, 2, 3

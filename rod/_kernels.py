@@ -41,6 +41,24 @@ def compile_kernel(fn):
 _jit = compile_kernel
 
 
+def _se3_from(a, b, c, t2, w0, w1, w2, v0, v1, v2):
+    """The exponential of the twist ``(w, v)`` (``t2 = |w|^2``) from its coefficients
+    ``a = sin t/t``, ``b = (1 - cos t)/t^2``, ``c = (t - sin t)/t^3``: the rotation's 9
+    entries row by row, then the translation."""
+    d = 1.0 - b * t2
+    f = 1.0 - c * t2
+    cwv = c * (w0 * v0 + w1 * v1 + w2 * v2)
+    return (b * w0 * w0 + d, b * w0 * w1 - a * w2, b * w0 * w2 + a * w1,
+            b * w1 * w0 + a * w2, b * w1 * w1 + d, b * w1 * w2 - a * w0,
+            b * w2 * w0 - a * w1, b * w2 * w1 + a * w0, b * w2 * w2 + d,
+            f * v0 + b * (w1 * v2 - w2 * v1) + cwv * w0,
+            f * v1 + b * (w2 * v0 - w0 * v2) + cwv * w1,
+            f * v2 + b * (w0 * v1 - w1 * v0) + cwv * w2)
+
+
+_se3_from = njit(inline="always", fastmath=False, error_model="numpy")(_se3_from)
+
+
 def _se3_exp(w0, w1, w2, v0, v1, v2):
     """Rotation ``E`` (row-major, 9 values) and translation ``p`` (3) of the SE(3)
     exponential of the twist ``(w, v)``: the formulas and small-angle series of
@@ -58,15 +76,7 @@ def _se3_exp(w0, w1, w2, v0, v1, v2):
         a = st / t
         b = (1.0 - math.cos(t)) / (t * t)
         c = (t - st) / (t * t * t)
-    d = 1.0 - b * t2
-    f = 1.0 - c * t2
-    cwv = c * (w0 * v0 + w1 * v1 + w2 * v2)
-    return (b * w0 * w0 + d, b * w0 * w1 - a * w2, b * w0 * w2 + a * w1,
-            b * w1 * w0 + a * w2, b * w1 * w1 + d, b * w1 * w2 - a * w0,
-            b * w2 * w0 - a * w1, b * w2 * w1 + a * w0, b * w2 * w2 + d,
-            f * v0 + b * (w1 * v2 - w2 * v1) + cwv * w0,
-            f * v1 + b * (w2 * v0 - w0 * v2) + cwv * w1,
-            f * v2 + b * (w0 * v1 - w1 * v0) + cwv * w2)
+    return _se3_from(a, b, c, t2, w0, w1, w2, v0, v1, v2)
 
 
 _se3_exp = njit(inline="always", fastmath=False, error_model="numpy")(_se3_exp)
@@ -105,15 +115,7 @@ def _se3_exp_series(w0, w1, w2, v0, v1, v2):
         a = st / t
         b = (1.0 - math.cos(t)) / (t * t)
         c = (t - st) / (t * t * t)
-    d = 1.0 - b * t2
-    f = 1.0 - c * t2
-    cwv = c * (w0 * v0 + w1 * v1 + w2 * v2)
-    return (b * w0 * w0 + d, b * w0 * w1 - a * w2, b * w0 * w2 + a * w1,
-            b * w1 * w0 + a * w2, b * w1 * w1 + d, b * w1 * w2 - a * w0,
-            b * w2 * w0 - a * w1, b * w2 * w1 + a * w0, b * w2 * w2 + d,
-            f * v0 + b * (w1 * v2 - w2 * v1) + cwv * w0,
-            f * v1 + b * (w2 * v0 - w0 * v2) + cwv * w1,
-            f * v2 + b * (w0 * v1 - w1 * v0) + cwv * w2)
+    return _se3_from(a, b, c, t2, w0, w1, w2, v0, v1, v2)
 
 
 _se3_exp_series = njit(inline="always", fastmath=False, error_model="numpy")(_se3_exp_series)
