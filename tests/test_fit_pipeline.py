@@ -333,3 +333,30 @@ def test_starts_and_profiles_on_a_dask_scheduler_match_the_serial_fit(tmp_path, 
     assert d["value"] == pytest.approx(serial.value, rel=1e-12)
     assert d["stderr"] == pytest.approx(serial.stderr, rel=1e-9)
     assert d["ci95"] == pytest.approx(list(serial.ci95), rel=1e-9)
+
+
+def test_ctrl_c_stops_a_fit_on_dask_with_one_line(tmp_path, rng):
+    """Ctrl-C at the terminal (SIGINT to the whole process group) while a fit's starts
+    run on two local workers: one line, exit status 130, no Dask log or traceback (the
+    fit's cluster is the sweep's: workers that never see the signal, a quiet close)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    table = shoot(**{"rod.nodes": 11, "time.dt": 0.4, "time.output_every": 0.4})
+    t, y = angle_data(rng, table, {"stimulus.0.C": 1.0}, NOISE)
+    write_csv(tmp_path / "data.csv", {"t": t, "value": y})
+    fit_file = write_fit(tmp_path, table, [{"key": "stimulus.0.C", "bounds": [0.1, 5.0]}],
+                         options={"starts": 400})
+    p = subprocess.Popen([sys.executable, "-m", "tropism.cli", "fit", str(fit_file), "-o",
+                          str(tmp_path / "out"), "--workers", "2", "--no-progress"],
+                         cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                         text=True, start_new_session=True)
+    time.sleep(8.0)  # the cluster up and the starts running (400 of them: minutes)
+    assert p.poll() is None
+    os.killpg(p.pid, signal.SIGINT)
+    rest = p.stderr.read()
+    assert p.wait(timeout=120) == 130
+    assert rest.splitlines() == ["tropism: interrupted (finished output times are kept)"], rest

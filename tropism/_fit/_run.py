@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._dask import close_quietly, local_client
 from ._data import Data
 from ._engine import fit_least_squares
 from ._model import ScenarioModel, prepare
@@ -113,19 +114,11 @@ def _run_task(task: _SeriesTask) -> SeriesFit:
 
 
 def _client(scheduler: str | None, workers: int):
+    """The fit's Dask client (:func:`tropism._dask.local_client`, as the sweep's)."""
     from ._params import FitError
 
-    try:
-        from dask.distributed import Client, LocalCluster
-    except ImportError as err:  # pragma: no cover - depends on the install
-        raise FitError("workers", "needs dask: pip install 'tropism[sweep]'") from err
-    if scheduler:
-        return Client(scheduler), None
-    with warnings.catch_warnings():  # its health-check server moves off a busy port 8787
-        warnings.filterwarnings("ignore", message="Port .* is already in use")
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None)
-    return Client(cluster), cluster
+    return local_client(scheduler, workers, "tropism._fit",
+                        FitError("workers", "needs dask: pip install 'tropism[sweep]'"))
 
 
 def _bar(enabled: bool | None, unit: str, total: int | None, desc: str):
@@ -182,6 +175,11 @@ def fit(source: str | os.PathLike | dict | FitSpec, outdir: str | os.PathLike | 
             fits = {labels[0]: _fit_one(spec, labels[0], client, progress)}
         else:
             fits = _fit_many(spec, labels, client, progress)
+    except KeyboardInterrupt:
+        if client is not None:  # stop the workers without Dask's shutdown tracebacks
+            close_quietly(client, cluster, {})
+            client = cluster = None
+        raise
     finally:
         if client is not None:
             client.close()
