@@ -38,30 +38,12 @@ import tempfile
 import time
 
 import numpy as np
+from _timing import interleaved
 from threadpoolctl import threadpool_info, threadpool_limits
 
 from rod import FrameIntegrator, _jit
 
 PY = sys.executable
-
-
-def _interleaved(fns: dict, repeat: int, clock, budget: float = 0.004) -> dict:
-    """Median seconds per call of each ``fns[k]()``, ``repeat`` rounds of one ~``budget``
-    batch per function each."""
-    k = {}
-    for name, fn in fns.items():
-        fn()
-        t0 = time.perf_counter()
-        fn()
-        k[name] = max(1, int(budget / max(time.perf_counter() - t0, 1e-7)))
-    out = {name: [] for name in fns}
-    for _ in range(repeat):
-        for name, fn in fns.items():
-            t0 = clock()
-            for _ in range(k[name]):
-                fn()
-            out[name].append((clock() - t0) / k[name])
-    return {name: statistics.median(v) for name, v in out.items()}
 
 
 def _wall(cmd: list[str], runs: int, env=None) -> float:
@@ -149,7 +131,7 @@ def per_call(ns, repeat: int, clock) -> None:
             fns["compiled"] = lambda fi=fi, u=u, g=g: fi(u, g, R0, r0)
             fns["compiled (raw)"] = (lambda fi=fi, u=u, g=g, s=s, r=r, R=R: k.shape_into(
                 u, g, fi.h, fi.order, fi._wts, fi._first, R0, r0, s, r, R))
-        for name, t in _interleaved(fns, repeat, clock).items():
+        for name, t in interleaved(fns, repeat, clock).items():
             print(f"{n:5d} {name:<16} {1e6 * t:9.2f} {n / t / 1e6:15.2f} "
                   f"{n / (2 * t) / 1e6:15.2f}")
 
@@ -169,7 +151,7 @@ def ensemble(Bs, n: int, repeat: int, clock) -> None:
         fns = {"numpy": lambda u=u, g=g, R0=R0, r0=r0: fi.many_reference(u, g, R0, r0)}
         if compiled:
             fns["compiled"] = lambda u=u, g=g, R0=R0, r0=r0: fi.many(u, g, R0, r0)
-        for name, t in _interleaved(fns, repeat, clock).items():
+        for name, t in interleaved(fns, repeat, clock).items():
             print(f"{B:5d} {name:<10} {1e6 * t:10.1f} {1e6 * t / B:8.2f} "
                   f"{B * n / t / 1e6:15.2f}")
 

@@ -16,38 +16,14 @@ from __future__ import annotations
 
 import argparse
 import os
-import statistics
 import sys
-import time
 
+from _timing import interleaved
 from threadpoolctl import threadpool_limits
 
-try:  # the loop is moving to the `tropism` package; read it where it is
-    from coupling import Simulation, load_scenario
-    from coupling._laws import Context
-except ImportError:  # pragma: no cover
-    from tropism import Simulation, load_scenario  # type: ignore[no-redef]
-    from tropism._laws import Context  # type: ignore[no-redef]
-
-
-def _interleaved_us(fns: dict, repeat: int, budget: float = 0.004) -> dict:
-    """Median microseconds per call of each ``fns[k]()``: ``repeat`` rounds, each round one
-    batch of ~``budget`` s per function in turn, so that a burst of load from other
-    processes hits every piece alike instead of one of them."""
-    k = {}
-    for name, fn in fns.items():
-        fn()
-        t0 = time.perf_counter()
-        fn()
-        k[name] = max(1, int(budget / max(time.perf_counter() - t0, 1e-7)))
-    out = {name: [] for name in fns}
-    for _ in range(repeat):
-        for name, fn in fns.items():
-            t0 = time.perf_counter()
-            for _ in range(k[name]):
-                fn()
-            out[name].append((time.perf_counter() - t0) / k[name])
-    return {name: 1e6 * statistics.median(v) for name, v in out.items()}
+from coupling import Simulation
+from coupling._laws import Context
+from tropism import load_scenario
 
 
 def main(argv=None) -> int:
@@ -65,7 +41,7 @@ def main(argv=None) -> int:
         _jit.THRESHOLD = 0  # the auto integrator switches at its first call
     sc = load_scenario(args.preset, {"output.vtk": False})
     sim = Simulation(sc)
-    if sim.equilibrium is not None or sim.sources:
+    if sim.mechanics.loaded or sim.sources:
         print("this profile is for closed-form presets without loads", file=sys.stderr)
         return 2
     dt = sc.time.dt
@@ -74,13 +50,13 @@ def main(argv=None) -> int:
             sim.step(dt)
         t, y = sim.t, sim.state
         uhat, gamma = sim.curvature_and_stretch(t, y)
-        u, shape = sim.configuration(t, uhat, gamma)
+        u, shape = sim.mechanics.configuration(t, uhat, gamma)
         ctx = Context(t=t, shape=shape, u=u, uhat=uhat, gamma=gamma, accepted=False)
         n = sim.S.size
         fns = {
             "step (whole Heun step)": lambda: sim.step(dt),
             "rates (one stage)": lambda: sim.rates(t, y),
-            "  configuration (frames)": lambda: sim.configuration(t, uhat, gamma),
+            "  configuration (frames)": lambda: sim.mechanics.configuration(t, uhat, gamma),
             "  curvature_and_stretch": lambda: sim.curvature_and_stretch(t, y),
         }
         for law in sim.laws:
@@ -88,12 +64,12 @@ def main(argv=None) -> int:
             if hasattr(law, "delay"):
                 s = shape.s
                 tq = t - (s[-1] - s) / law.U
-                now = law.signal(t, shape)
+                now = law.light.signal(t, shape)
                 fns["    DelayLine.sample"] = (
                     lambda law=law, tq=tq, now=now: law.delay.sample(tq, t, now))
-                fns["    signal (tip)"] = lambda law=law: law.signal(t, shape)
+                fns["    signal (tip)"] = lambda law=law: law.light.signal(t, shape)
         fns["observe (per output)"] = sim.observe
-        rows = _interleaved_us(fns, args.repeat)
+        rows = {k: 1e6 * v for k, v in interleaved(fns, args.repeat).items()}
     stage = rows["rates (one stage)"]
     laws = sum(v for k, v in rows.items() if k.endswith(".rate"))
     frames = rows["  configuration (frames)"]
