@@ -32,13 +32,16 @@ class ResolutionWarning(UserWarning):
     """A step or a segment beyond what the schemes resolve (the message names the fix)."""
 
 
-def _max_norm(a: np.ndarray) -> float:
-    """Largest Euclidean norm of the rows of ``a`` ``(n, k)``, by rows scaled first."""
-    m = np.max(np.abs(a), axis=1)
-    nz = m > 0
-    if not nz.any():
-        return 0.0
-    return float(np.max(m[nz] * np.linalg.norm(a[nz] / m[nz, None], axis=1)))
+def _row_norms(a: np.ndarray) -> np.ndarray:
+    """Euclidean norms of the rows of ``a`` ``(n, k)``: ``sqrt(sum a^2)`` as the compiled
+    loop computes them, rows scaled by their largest entry first only where a square
+    overflows (the underflow of squares below 1e-154 is immaterial to a turn of 0.5 rad)."""
+    out = np.sqrt(np.einsum("ij,ij->i", a, a))
+    bad = ~np.isfinite(out)
+    if bad.any():
+        m = np.max(np.abs(a[bad]), axis=1)
+        out[bad] = m * np.linalg.norm(a[bad] / np.where(m > 0, m, 1.0)[:, None], axis=1)
+    return out
 
 
 class RunGuard:
@@ -77,15 +80,8 @@ class RunGuard:
         ``(n,)``; intrinsic curvature before and after ``(n, 3)``."""
         with np.errstate(all="ignore"):  # an overflow here is the state check's to report
             g = np.abs(gamma)
-            seg = _max_norm(u * g[:, None]) * self.h
-            d = uhat_new - uhat_old
-            m = np.max(np.abs(d), axis=1)
-            nz = m > 0
-            turn = 0.0
-            if nz.any():
-                dn = np.zeros(self.n)
-                dn[nz] = m[nz] * np.linalg.norm(d[nz] / m[nz, None], axis=1)
-                turn = float(np.sum(self.w * g * dn))
+            seg = float(np.max(_row_norms(u) * g)) * self.h
+            turn = float(np.sum(self.w * g * _row_norms(uhat_new - uhat_old)))
         self.note(t, dt, seg, turn)
 
     def note(self, t: float, dt: float, seg: float, turn: float) -> None:
