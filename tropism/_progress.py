@@ -8,7 +8,19 @@ import sys
 
 from coupling import Simulation, output_times
 
-__all__ = ["ProgressBar"]
+__all__ = ["ProgressBar", "tqdm_auto"]
+
+
+def tqdm_auto():
+    """``tqdm.auto.tqdm``: the notebook bar in Jupyter, the text bar elsewhere. (In
+    Jupyter without ipywidgets it falls back to the text bar, which works there, and
+    warns about it on every import: silenced.)"""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", category=Warning)
+        from tqdm.auto import tqdm
+    return tqdm
 
 
 def _n_steps(sim: Simulation) -> int:
@@ -42,14 +54,7 @@ class ProgressBar:
     def start(self, sim: Simulation) -> None:
         if not self.enabled:
             return
-        import warnings
-
-        with warnings.catch_warnings():
-            # in Jupyter without ipywidgets tqdm.auto falls back to the text bar, which
-            # works there, and warns about it on every run
-            warnings.simplefilter("ignore", category=Warning)
-            from tqdm.auto import tqdm
-
+        tqdm = tqdm_auto()
         self._bar = tqdm(total=_n_steps(sim), desc=self.label or sim.sc.name, unit="step",
                          delay=self.delay, leave=True, dynamic_ncols=True)
 

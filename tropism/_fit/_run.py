@@ -8,12 +8,12 @@ import math
 import os
 import sys
 import time
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
 from .._dask import close_quietly, local_client
+from .._progress import tqdm_auto
 from ._data import Data
 from ._engine import fit_least_squares
 from ._model import ScenarioModel, prepare
@@ -122,12 +122,7 @@ def _client(scheduler: str | None, workers: int):
 
 
 def _bar(enabled: bool | None, unit: str, total: int | None, desc: str):
-    with warnings.catch_warnings():
-        # in Jupyter without ipywidgets tqdm.auto falls back to the text bar, which
-        # works there, and warns about it (as tropism._progress)
-        warnings.simplefilter("ignore", category=Warning)
-        from tqdm.auto import tqdm
-
+    tqdm = tqdm_auto()
     on = sys.stderr.isatty() if enabled is None else bool(enabled)
     return tqdm(total=total, unit=unit, desc=desc, disable=not on, dynamic_ncols=True,
                 leave=True)
