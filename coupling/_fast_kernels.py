@@ -443,24 +443,18 @@ def advance(n_steps, h, t_end, heun, tip, S, hS, order, wts, first, ltype, lpar,
                 err[b, 0] = t
                 err[b, 1] = val
                 break
+            for j in range(n):  # forward Euler: Heun's predictor, or the new state
+                y1[j, 0] = uh[j, 0] + h * k1[j, 0]
+                y1[j, 1] = uh[j, 1] + h * k1[j, 1]
+                y1[j, 2] = uh[j, 2] + h * k1[j, 2]
+                if tip:
+                    g1[j] = gm[j] + h * dg1[j]
             if heun:
-                for j in range(n):
-                    y1[j, 0] = uh[j, 0] + h * k1[j, 0]
-                    y1[j, 1] = uh[j, 1] + h * k1[j, 1]
-                    y1[j, 2] = uh[j, 2] + h * k1[j, 2]
-                    if tip:
-                        g1[j] = gm[j] + h * dg1[j]
-                bad = OK
-                for j in range(n):  # RunGuard.state of the predicted state
-                    if not (math.isfinite(y1[j, 0]) and math.isfinite(y1[j, 1])
-                            and math.isfinite(y1[j, 2])):
-                        bad = PRED_UHAT_NONFINITE
-                        break
-                if bad == OK and tip:
-                    for j in range(n):
-                        if not math.isfinite(g1[j]):
-                            bad = PRED_GAMMA_NONFINITE
-                            break
+                bad = OK  # RunGuard.state of the predicted state
+                if not _all_finite(y1):
+                    bad = PRED_UHAT_NONFINITE
+                elif tip and not _all_finite(g1):
+                    bad = PRED_GAMMA_NONFINITE
                 if bad != OK:
                     status[b] = bad
                     err[b, 0] = t + h
@@ -482,29 +476,16 @@ def advance(n_steps, h, t_end, heun, tip, S, hS, order, wts, first, ltype, lpar,
                     y1[j, 2] = uh[j, 2] + hh * (k1[j, 2] + k2[j, 2])
                     if tip:
                         g1[j] = gm[j] + hh * (dg1[j] + dg2[j])
-            else:
-                for j in range(n):
-                    y1[j, 0] = uh[j, 0] + h * k1[j, 0]
-                    y1[j, 1] = uh[j, 1] + h * k1[j, 1]
-                    y1[j, 2] = uh[j, 2] + h * k1[j, 2]
-                    if tip:
-                        g1[j] = gm[j] + h * dg1[j]
-            bad = OK
-            for j in range(n):
-                if not (math.isfinite(y1[j, 0]) and math.isfinite(y1[j, 1])
-                        and math.isfinite(y1[j, 2])):
-                    bad = UHAT_NONFINITE
-                    break
+            bad = OK  # RunGuard.state of the new state
+            if not _all_finite(y1):
+                bad = UHAT_NONFINITE
+            elif tip and not _all_finite(g1):
+                bad = GAMMA_NONFINITE
             if bad == OK and tip:
                 for j in range(n):
-                    if not math.isfinite(g1[j]):
-                        bad = GAMMA_NONFINITE
+                    if g1[j] <= 0.0:
+                        bad = GAMMA_ZERO
                         break
-                if bad == OK:
-                    for j in range(n):
-                        if g1[j] <= 0.0:
-                            bad = GAMMA_ZERO
-                            break
             if bad != OK:
                 status[b] = bad
                 err[b, 0] = t + h
@@ -594,13 +575,6 @@ def observe(S, rpar, uhat, gamma, tip, t, acc_R, floor, gam_out, kappa, tau, met
 
 
 observe, _ = compile_kernel(observe)
-
-
-def _all_finite(a):
-    for x in a.ravel():
-        if not math.isfinite(x):
-            return False
-    return True
 
 
 def _all_finite(a):
