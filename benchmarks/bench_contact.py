@@ -15,8 +15,12 @@ steadier of the two), each a quasi-static step warm-started from the previous st
   arc of ~110 nodes at 201 nodes), the next step of its loading, beta from 20 to 20.2;
 - corner: a vertical stem (G = 0.1) pushed by the canopy corner (SI Sec. 6).
 
-The solver object is built once per grid (outside the timing). The ratio of each median to
-the free one is printed; Newton iterations and contact counts too. OpenBLAS runs with one
+The solver object is built once per grid (outside the timing). Each case runs on the
+numpy path (``Equilibrium(jit=False)``, the reference) and on the compiled one
+(``jit=True``: numba kernels for the frames and the contact tangent; ``jit=None``, the
+default, switches to them after about their start-up's worth of numpy work). The ratio
+of each median to the free solve on the same path is printed, and to the free solve on
+the numpy path; Newton iterations and contact counts too. OpenBLAS runs with one
 thread (``OPENBLAS_NUM_THREADS=1`` unless set): on a shared 2-core machine its threads
 make a 116 x 116 solve (the wrap's contact system) take 17 ms instead of 0.35.
 """
@@ -53,10 +57,10 @@ def _median(f, repeat: int) -> tuple[float, float]:
     return statistics.median(wall), statistics.median(cpu)
 
 
-def cases(n: int):
+def cases(n: int, jit: bool | None = None):
     """``name -> (solve, description)`` warm solves at ``n`` nodes."""
     S = np.linspace(0.0, 1.0, n)
-    eq = Equilibrium(S, radius=0.02)
+    eq = Equilibrium(S, radius=0.02, jit=jit)
     step = 1e-3 * np.stack([np.sin(3 * S), np.cos(2 * S), S], axis=1)
     g, gy = (0.0, 0.0, -1.0), (0.0, -1.0, 0.0)
     out = {}
@@ -74,7 +78,7 @@ def cases(n: int):
 
     L, c, a = 0.25, 0.05, 0.02
     Sw = np.linspace(0.0, L, n)
-    eqw = Equilibrium(Sw, radius=a)
+    eqw = Equilibrium(Sw, radius=a, jit=jit)
     kc, S2 = 1.0 / (a + c), 0.1513
     wpole = [Pole((0.0, 0.0, 0.0), c)]
     st = None
@@ -97,18 +101,26 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--repeat", type=int, default=100)
     p.add_argument("--nodes", type=int, nargs="+", default=[201])
+    p.add_argument("--path", choices=["both", "numpy", "compiled"], default="both",
+                   help="the numpy reference (jit=False), the compiled kernels (jit=True)")
     args = p.parse_args(argv)
-    print(f"{'nodes':>5} {'case':<12} {'wall [ms]':>9} {'cpu [ms]':>9} {'cpu/free':>8} "
-          f"{'iterations':>10} {'contacts':>8}")
+    args.paths = {"both": [False, True], "numpy": [False], "compiled": [True]}[args.path]
+    print(f"{'nodes':>5} {'path':<8} {'case':<12} {'wall [ms]':>9} {'cpu [ms]':>9} "
+          f"{'cpu/free':>8} {'/numpy free':>11} {'iterations':>10} {'contacts':>8}")
     for n in args.nodes:
-        free_cpu = None
-        for name, f in cases(n).items():
-            wall, cpu = _median(f, args.repeat)
-            free_cpu = cpu if free_cpu is None else free_cpu
-            st = f()
-            k = sum(cs.count for cs in st.contacts)
-            print(f"{n:5d} {name:<12} {1e3 * wall:9.3f} {1e3 * cpu:9.3f} {cpu / free_cpu:8.2f} "
-                  f"{st.iterations:10d} {k:8d}", flush=True)
+        numpy_free = None
+        for jit in args.paths:
+            free_cpu = None
+            for name, f in cases(n, jit).items():
+                wall, cpu = _median(f, args.repeat)
+                free_cpu = cpu if free_cpu is None else free_cpu
+                numpy_free = cpu if numpy_free is None else numpy_free
+                st = f()
+                k = sum(cs.count for cs in st.contacts)
+                path = "compiled" if jit else "numpy"
+                print(f"{n:5d} {path:<8} {name:<12} {1e3 * wall:9.3f} {1e3 * cpu:9.3f} "
+                      f"{cpu / free_cpu:8.2f} {cpu / numpy_free:11.2f} {st.iterations:10d} "
+                      f"{k:8d}", flush=True)
     return 0
 
 

@@ -24,6 +24,7 @@ from functools import cached_property
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from . import _jit
 from ._active_set import ActiveSet, contact_sets, refresh
 from ._contact import Contact
 from ._errors import EquilibriumError
@@ -152,15 +153,23 @@ class Equilibrium:
     gap_tol
         A node penetrating an obstacle by less than this is taken as touching: every
         converged state has all node gaps ``>= -gap_tol``.
+    jit
+        Compiled kernels (numba) for the frames and the contact tangent: ``None`` (the
+        default) switches to them once the numpy path has done about their start-up's
+        worth of work (:mod:`rod._jit`), ``True`` from the first call, ``False`` never.
+        Both paths agree to round-off.
     """
 
     def __init__(self, S: np.ndarray, K=(1.0, 1.0, 2.0 / 3.0), *, radius: float = 0.0,
                  order: int = 4, tol: float = 1e-10, max_iter: int = 30,
-                 gap_tol: float = 1e-9):
+                 gap_tol: float = 1e-9, jit: bool | None = None):
         S = np.asarray(S, dtype=float)
         if S.size < 4:
             raise ValueError("the equilibrium solver needs at least 4 nodes")
-        self.frames = FrameIntegrator(S, order)
+        self.frames = FrameIntegrator(S, order, jit=jit)
+        self.jit = jit
+        self._contact_work = 0  # breakpoint steps of the numpy contact tangent (jit=None)
+        self._contact_kernels = None
         self.S, self.h, self.n = S, self.frames.h, S.size
         self.K = np.asarray(K, dtype=float)
         if self.K.shape != (3,) or np.any(self.K <= 0):
@@ -170,6 +179,18 @@ class Equilibrium:
         self.W = tail_quadrature(self.n, self.h)
         self.kinematics = Kinematics(self.n, self.h, self.frames.order)
         self.length = float(S[-1] - S[0])
+
+    def contact_kernel(self, steps: int):
+        """The compiled contact-tangent module for a tangent of ``steps`` breakpoint
+        steps, or ``None`` for the numpy path (see ``jit``)."""
+        if self.jit is False or not _jit.ENABLED:
+            return None
+        if self._contact_kernels is None:
+            if self.jit is None and self._contact_work < _jit.CONTACT_THRESHOLD:
+                self._contact_work += steps
+                return None
+            self._contact_kernels = _jit.contact() or False
+        return self._contact_kernels or None
 
     def _problem(self, uhat, gamma, G, g_dir, base_R, base_r, tip_force=None) -> Problem:
         uhat = np.asarray(uhat, dtype=float)

@@ -74,3 +74,29 @@ def threshold() -> int:
     if k is None:
         return THRESHOLD
     return THRESHOLD if k.CACHED else THRESHOLD_UNCACHED
+
+
+# Breakpoint steps of the contact tangent's numpy recursion (~12 us each at 201 nodes,
+# benchmarks/bench_contact.py) after which an auto solver loads the compiled one: ~0.35 s
+# of numpy work, numba's warm start-up (the ski-rental rule above).
+CONTACT_THRESHOLD: int = 30_000
+
+_contact = None
+_contact_tried = False
+
+
+def contact():
+    """The compiled contact-tangent kernel module :mod:`rod._contact_kernel`, imported on
+    first use; ``None`` when disabled or when numba cannot be imported."""
+    global _contact, _contact_tried, reason
+    if not ENABLED:
+        return None
+    if not _contact_tried:
+        _contact_tried = True
+        try:
+            from . import _contact_kernel as k
+        except Exception as err:  # noqa: BLE001 - numba missing or broken: fall back
+            reason = f"{type(err).__name__}: {err}"
+        else:
+            _contact = k
+    return _contact

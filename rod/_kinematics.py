@@ -112,6 +112,15 @@ class Kinematics:
         AdJ[:, 3:6] = (_hat(p) @ R) @ J[:, 0:3] + R @ J[:, 3:6]
         return AdJ[:, None] @ dxi
 
+    def compiled_sensitivities(self, kern, shape, u: np.ndarray, gamma: np.ndarray,
+                               last: int) -> np.ndarray:
+        """:meth:`sensitivities` of the segments ``0 .. last - 1`` by the compiled kernel
+        ``kern`` (:mod:`rod._contact_kernel`; equal to round-off)."""
+        G = np.empty((last, 4, 6, 3))
+        kern.sensitivities(shape.R, shape.r, u, gamma, self.index, self.weights[0],
+                           self.weights[1], self.h, self.order == 4, G)
+        return G
+
     def span_states(self, G: np.ndarray, D: np.ndarray, lo: int, s0: int,
                     V0: np.ndarray, r: np.ndarray, nodes: np.ndarray):
         """``(dpsi, dr)``, ``(m, 3, q)`` each, at ``nodes`` (all ``>= s0``), ``G`` the

@@ -124,6 +124,30 @@ def _hermite_point(shape, gamma, h, s, dpsi0, dr0, dpsi1, dr1):
     return drc, (_I3 - np.outer(s.d3, s.d3)) @ dt / nt
 
 
+def _breakpoint_maps_numpy(XT, YT, nodes_b, jump_lo, jump_hi, lam, NN, nu, ns, c_sl,
+                           c_lam, VM, VP):
+    """The breakpoint recursion with nodal contacts (the reference; the compiled kernel
+    :func:`rod._contact_kernel.breakpoint_maps` has the same arguments): ``VM[q]``,
+    ``VP[q]`` the maps before and after the jumps at breakpoint ``nodes_b[q]``, from
+    ``VP[q - 1]`` by the segment product ``XT[nodes_b[q] - 1]`` restarted there."""
+    nx = VM.shape[2] - 1
+    live = c_lam  # columns that can be nonzero before the next impulse: dm0, dN0, sliding
+    for q_ in range(1, nodes_b.size):
+        b = int(nodes_b[q_])
+        Vb, P = VM[q_], VP[q_ - 1]
+        Vb[:, :live] = XT[b - 1] @ P[:, :live]
+        Vb[:, nx] = XT[b - 1] @ P[:, nx] + YT[b - 1, :, 0]
+        for k in range(ns):
+            Vb[:, c_sl + 8 * k:c_sl + 8 * k + 6] += YT[b - 1, :, 1 + 6 * k:7 + 6 * k]
+        Vn = VP[q_]
+        Vn[:, :live] = Vb[:, :live]
+        Vn[:, nx] = Vb[:, nx]
+        for i in range(jump_lo[q_], jump_hi[q_]):
+            Vn[9:12] -= lam[i] * (NN[i] @ Vb[3:6])
+            Vn[9:12, c_lam + i] -= nu[i]
+            live = max(live, c_lam + i + 1)
+
+
 def tangent(eq, p: Problem, ev: Eval, rhs=None):
     """Newton direction ``(du (n, 3), dlambda (n_A,), dsliding (n_s, 2))``, the last
     holding ``(dS_c, df_c)`` of each sliding contact: the solution of ``T dx = -r`` with
@@ -227,7 +251,15 @@ def _contact(eq, p: Problem, ev: Eval, F: np.ndarray, g_A: np.ndarray, c_rhs):
     start[0] = True
     if nA:  # (without nodal contacts the state has no jumps: one prefix from the base)
         start[[b for b in bps if b < n - 1]] = True
-    X, Y = segmented_block_scan(Phi.transpose(0, 2, 1), Psi.transpose(0, 2, 1), start)
+    # compiled kernels where Equilibrium.contact_kernel says so (they agree to round-off)
+    kern = eq.contact_kernel(len(bps) + 1)
+    if kern is None:
+        X, Y = segmented_block_scan(Phi.transpose(0, 2, 1), Psi.transpose(0, 2, 1), start)
+        XT, YT = X.transpose(0, 2, 1), Y.transpose(0, 2, 1)
+    else:
+        XT, YT = np.empty_like(Phi), np.empty_like(Psi)
+        kern.segment_products(Phi, Psi, start, XT, YT)
+        X, Y = XT.transpose(0, 2, 1), YT.transpose(0, 2, 1)
 
     # unknowns: dm(0), [dN(0)], per sliding (dr_c, dF_c, dS_c, df_c), dlambda
     c_sl = 6 if nA else 3
@@ -241,51 +273,48 @@ def _contact(eq, p: Problem, ev: Eval, F: np.ndarray, g_A: np.ndarray, c_rhs):
     V[6:9, 0:3] = _I3
     if nA:
         V[9:12, 3:6] = _I3
-    Vm, Vp = {0: V}, {0: V}
-    at_node: dict[int, list[int]] = {}
-    for i, k in enumerate(a.node.tolist()):
-        at_node.setdefault(k, []).append(i)
-    prev = 0
-    live = c_lam  # columns that can be nonzero before the next impulse: dm0, dN0, sliding
-    XT, YT = X.transpose(0, 2, 1), Y.transpose(0, 2, 1)
-    store = np.zeros((2 * len(bps), d, nx + 1))  # Vm and Vp of each breakpoint
-    if not nA and bps:  # no jumps: every breakpoint's map straight from the base, at once
-        B = np.asarray(bps) - 1
-        Vs = store[: len(bps)]
-        Vs[:, :, :live] = XT[B] @ V[:, :live]
+    # the maps (d, nx + 1) of x~ at each breakpoint, before (VM) and after (VP) the jumps
+    # of its nodal contacts; row 0 is the base
+    nodes_b = np.asarray([0] + bps)
+    pos = np.full(n, -1)
+    pos[nodes_b] = np.arange(nodes_b.size)
+    VM = np.zeros((nodes_b.size, d, nx + 1))
+    VM[0] = V
+    if not nA:  # no jumps: every breakpoint's map straight from the base, at once
+        B = nodes_b[1:] - 1
+        Vs = VM[1:]
+        Vs[:, :, :c_lam] = XT[B] @ V[:, :c_lam]
         Vs[:, :, nx] = XT[B] @ V[:, nx] + YT[B, :, 0]
         for k in range(ns):
             Vs[:, :, c_sl + 8 * k:c_sl + 8 * k + 6] += YT[B, :, 1 + 6 * k:7 + 6 * k]
-        Vm.update(zip(bps, Vs, strict=True))
-        Vp = Vm
-        bps_seq = []
+        VP = VM
     else:
-        bps_seq = bps
-    for q_, b in enumerate(bps_seq):  # the state at each breakpoint: a map (d, nx + 1) of x~
-        Vb = store[2 * q_]
-        if not nA:
-            prev = 0
-        P = Vp[prev]
-        Vb[:, :live] = XT[b - 1] @ P[:, :live]
-        Vb[:, nx] = XT[b - 1] @ P[:, nx] + YT[b - 1, :, 0]
-        for k in range(ns):
-            Vb[:, c_sl + 8 * k:c_sl + 8 * k + 6] += YT[b - 1, :, 1 + 6 * k:7 + 6 * k]
-        Vm[b] = Vb
-        if b in at_node:
-            Vn = store[2 * q_ + 1]
-            Vn[:, :live] = Vb[:, :live]
-            Vn[:, nx] = Vb[:, nx]
-            for i in at_node[b]:
-                Vn[9:12] -= a.lam[i] * (ev.nodal_N[i] @ Vb[3:6])
-                Vn[9:12, c_lam + i] -= ev.nodal_nu[i]
-                live = max(live, c_lam + i + 1)
-            Vb = Vn
-        Vp[b] = Vb
-        prev = b
+        VP = np.zeros_like(VM)
+        VP[0] = V
+        # the contacts jumping at each breakpoint: a.node is sorted (rod._active_set)
+        jump_lo = np.searchsorted(a.node, nodes_b, side="left")
+        jump_hi = np.searchsorted(a.node, nodes_b, side="right")
+        (kern.breakpoint_maps if kern is not None else _breakpoint_maps_numpy)(
+            XT, YT, nodes_b, jump_lo, jump_hi, a.lam, ev.nodal_N, ev.nodal_nu, ns, c_sl,
+            c_lam, VM, VP)
 
-    def du_map(nodes):
-        """``du`` at ``nodes`` as affine maps ``(m, 3, nx + 1)`` of ``x~``."""
-        Z = np.stack([Vm[int(k)] for k in nodes])
+    def du_map(nodes, ncol=None):
+        """``du`` at ``nodes`` as affine maps ``(m, 3, nx + 1)`` of ``x~`` (compiled:
+        ``ncol`` the number of leading columns that can be nonzero at each node)."""
+        if kern is not None:
+            D = np.empty((nodes.size, 3, nx + 1))
+            kern.du_maps(VM, pos[nodes], nodes, R, m, F, Kinv, ncol, D)
+            for k, s in enumerate(sl):  # the sliding contacts' moments before S_c
+                h_ = s.H[nodes]
+                if h_.any():
+                    cr, cF = c_sl + 8 * k, c_sl + 8 * k + 3
+                    Fc = hat(s.f * s.nu)
+                    ex = Fc @ VM[pos[nodes[h_]], 3:6]
+                    ex[:, :, cr:cr + 3] -= Fc
+                    ex[:, :, cF:cF + 3] += hat(s.r[None, :] - r[nodes[h_]])
+                    D[h_] += (R[nodes[h_]].transpose(0, 2, 1) @ ex) * Kinv[None, :, None]
+            return D
+        Z = VM[pos[nodes]]
         dm = Z[:, 6:9].copy()
         for k, s in enumerate(sl):  # the sliding contacts' moments before S_c
             h_ = s.H[nodes]
@@ -311,14 +340,28 @@ def _contact(eq, p: Problem, ev: Eval, F: np.ndarray, g_A: np.ndarray, c_rhs):
         rhs[row:row + k] = -E[:, nx]
         row += k
 
-    put(Vp[n - 1][6:9])  # dm(L) = 0
+    put(VP[pos[n - 1], 6:9])  # dm(L) = 0
     if nA:
-        put(Vp[n - 1][9:12])  # dN(L+) = 0
+        put(VP[pos[n - 1], 9:12])  # dN(L+) = 0
     dpsi_x = dr_x = None
     for lo, hi, s0 in spans:  # (dpsi, dr) of the exact kinematics at the nodes `exact`
-        G = eq.kinematics.sensitivities(ev.shape, ev.u, g, np.arange(s0, exact.max()))
-        dpsi_x, dr_x = eq.kinematics.span_states(G, du_map(np.arange(lo, hi + 1)), lo, s0,
-                                                 Vm[s0], r, exact)
+        if kern is None:
+            G = eq.kinematics.sensitivities(ev.shape, ev.u, g, np.arange(s0, exact.max()))
+        else:
+            G = eq.kinematics.compiled_sensitivities(kern, ev.shape, ev.u, g,
+                                                     int(exact.max()))
+        if kern is None:
+            D = du_map(np.arange(lo, hi + 1))
+            dpsi_x, dr_x = eq.kinematics.span_states(G, D, lo, s0, VM[pos[s0]], r, exact)
+        else:  # columns of contacts above a node (or a segment's stencil) are zero there
+            support = (c_lam + jump_lo[pos[lo:hi + 1]]) if nA else np.full(hi - lo + 1, nx)
+            D = du_map(np.arange(lo, hi + 1), support)
+            loc = eq.kinematics.index[s0:int(exact.max())] - lo
+            ncol = support[loc].max(axis=1)
+            dpsi_x = np.empty((exact.size, 3, nx + 1))
+            dr_x = np.empty_like(dpsi_x)
+            kern.span_states(np.ascontiguousarray(G), D, loc, ncol, VM[pos[s0]], r, s0,
+                             exact, dpsi_x, dr_x)
     at = {int(k): i for i, k in enumerate(exact)}
     for k, s in enumerate(sl):
         cr, cF, cS, cf = (c_sl + 8 * k + o for o in (0, 3, 6, 7))
@@ -354,8 +397,7 @@ def _contact(eq, p: Problem, ev: Eval, F: np.ndarray, g_A: np.ndarray, c_rhs):
             ev.residual) from None
     xt = np.append(x, 1.0)
     Zb = np.zeros((n, d))
-    keys = list(Vp)
-    Zb[keys] = np.stack([Vp[b] for b in keys]) @ xt
+    Zb[nodes_b] = VP @ xt
     seg_start = np.maximum.accumulate(np.where(start, np.arange(n - 1), 0))
     z = np.empty((n, d))
     z[0] = Zb[0]
