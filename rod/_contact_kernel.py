@@ -25,43 +25,53 @@ __all__ = ["breakpoint_maps", "span_states", "segment_products", "du_maps", "sen
            "CACHED"]
 
 
-def _breakpoint_maps(XT, YT, bps, jump_lo, jump_hi, lam, NN, nu, ns, c_sl, c_lam, VM, VP):
-    """Fill ``VM[q]``, ``VP[q]`` ``(d, nx + 1)``, zero on entry, the maps before and after
-    the jumps at breakpoint ``bps[q]`` (``q >= 1``; ``VM[0] = VP[0]``, the base's, given). The
-    contacts ``jump_lo[q] .. jump_hi[q] - 1`` jump at ``bps[q]``; ``XT``, ``YT`` are the
-    transposed segment products from the previous breakpoint (restarted at each)."""
+def _breakpoint_maps(XT, YT, bps, jump_lo, jump_hi, lam, NN, nu, ns, c_sl, c_lam, VM, VN):
+    """Fill ``VM[q]`` ``(d, nx + 1)``, the map before the jumps at breakpoint ``bps[q]``,
+    and ``VN[q]`` ``(3, nx + 1)``, the rows ``dN`` (9:12) after them (the other rows do
+    not jump), for ``q >= 1``; ``VM[0]``, ``VN[0]``, the base's, are given. The contacts
+    ``jump_lo[q] .. jump_hi[q] - 1`` jump at ``bps[q]``; ``XT``, ``YT`` are the transposed
+    segment products from the previous breakpoint (restarted at each). Every entry of
+    ``VM[1:]``, ``VN[1:]`` is written (they may come uninitialised)."""
     nb = bps.shape[0]
     d = VM.shape[1]
     nx = VM.shape[2] - 1
     live = c_lam
     for q in range(1, nb):
         s = bps[q] - 1
-        for r in range(d):  # (VM[q] is zero on entry; rows of VP[q - 1] are contiguous)
+        for r in range(d):
+            for c in range(nx + 1):
+                VM[q, r, c] = 0.0
             acc = 0.0
-            for k in range(d):
+            for k in range(d):  # the previous map after its jumps: VM rows 0:9, VN 9:12
                 x = XT[s, r, k]
-                for c in range(live):
-                    VM[q, r, c] += x * VP[q - 1, k, c]
-                acc += x * VP[q - 1, k, nx]
+                if x == 0.0:  # (a third of a transfer's entries: dN' = 0, dr' has no dm)
+                    continue
+                if k < 9:
+                    for c in range(live):
+                        VM[q, r, c] += x * VM[q - 1, k, c]
+                    acc += x * VM[q - 1, k, nx]
+                else:
+                    for c in range(live):
+                        VM[q, r, c] += x * VN[q - 1, k - 9, c]
+                    acc += x * VN[q - 1, k - 9, nx]
             VM[q, r, nx] = acc + YT[s, r, 0]
             for j in range(ns):
                 for o in range(6):
                     VM[q, r, c_sl + 8 * j + o] += YT[s, r, 1 + 6 * j + o]
-        for r in range(d):
-            for c in range(live):
-                VP[q, r, c] = VM[q, r, c]
-            VP[q, r, nx] = VM[q, r, nx]
+        for r in range(3):
+            for c in range(nx + 1):
+                VN[q, r, c] = VM[q, 9 + r, c]
         for i in range(jump_lo[q], jump_hi[q]):
             for r in range(3):
                 for k in range(3):
                     x = lam[i] * NN[i, r, k]
                     for c in range(live):
-                        VP[q, 9 + r, c] -= x * VM[q, 3 + k, c]
+                        VN[q, r, c] -= x * VM[q, 3 + k, c]
                 acc = 0.0
                 for k in range(3):
                     acc += NN[i, r, k] * VM[q, 3 + k, nx]
-                VP[q, 9 + r, nx] -= lam[i] * acc
-                VP[q, 9 + r, c_lam + i] -= nu[i, r]
+                VN[q, r, nx] -= lam[i] * acc
+                VN[q, r, c_lam + i] -= nu[i, r]
             if c_lam + i + 1 > live:
                 live = c_lam + i + 1
 
@@ -109,31 +119,56 @@ def _span_states(G, D, loc, ncol, V0, r, s0, nodes, dpsi, dr):
                 cum[a, q - 1] += g0 * D[l, 0, q - 1] + g1 * D[l, 1, q - 1] + g2 * D[l, 2, q - 1]
 
 
-def _segment_products(Phi, Psi, start, XT, YT):
+def _segment_products(Ab, Bb, h, start, XT, YT):
     """The transposed segmented products of :func:`rod._tangent.segmented_block_scan`
-    in one sequential pass: ``XT_j = Phi_j XT_{j-1}``, ``YT_j = Phi_j YT_{j-1} + Psi_j``,
+    of the second-order transfers of :func:`rod._tangent._transfer` (``Phi = I + h A +
+    h^2 A^2 / 2``, ``Psi = h B + h^2 A B / 2`` from the segment means ``Ab``, ``Bb``), in
+    one sequential pass: ``XT_j = Phi_j XT_{j-1}``, ``YT_j = Phi_j YT_{j-1} + Psi_j``,
     restarted (``XT_j = Phi_j``, ``YT_j = Psi_j``) where ``start[j]``."""
-    m, d = Phi.shape[0], Phi.shape[1]
-    q = Psi.shape[2]
+    m, d = Ab.shape[0], Ab.shape[1]
+    q = Bb.shape[2]
+    hh = 0.5 * h * h
+    Phi = np.empty((d, d))
+    Psi = np.empty((d, q))
     for j in range(m):
+        for r in range(d):  # (A is block-sparse: dN' = 0, dr' = gamma dpsi x d3)
+            for c in range(d):
+                Phi[r, c] = 0.0
+            for c in range(q):
+                Psi[r, c] = 0.0
+            for k in range(d):
+                x = Ab[j, r, k]
+                if x == 0.0:
+                    continue
+                for c in range(d):
+                    Phi[r, c] += x * Ab[j, k, c]
+                for c in range(q):
+                    Psi[r, c] += x * Bb[j, k, c]
+            for c in range(d):
+                Phi[r, c] = h * Ab[j, r, c] + hh * Phi[r, c]
+            Phi[r, r] += 1.0
+            for c in range(q):
+                Psi[r, c] = h * Bb[j, r, c] + hh * Psi[r, c]
         if start[j] or j == 0:
             for r in range(d):
                 for c in range(d):
-                    XT[j, r, c] = Phi[j, r, c]
+                    XT[j, r, c] = Phi[r, c]
                 for c in range(q):
-                    YT[j, r, c] = Psi[j, r, c]
+                    YT[j, r, c] = Psi[r, c]
             continue
         for r in range(d):
             for c in range(d):
-                acc = 0.0
-                for k in range(d):
-                    acc += Phi[j, r, k] * XT[j - 1, k, c]
-                XT[j, r, c] = acc
+                XT[j, r, c] = 0.0
             for c in range(q):
-                acc = Psi[j, r, c]
-                for k in range(d):
-                    acc += Phi[j, r, k] * YT[j - 1, k, c]
-                YT[j, r, c] = acc
+                YT[j, r, c] = Psi[r, c]
+            for k in range(d):
+                x = Phi[r, k]
+                if x == 0.0:
+                    continue
+                for c in range(d):
+                    XT[j, r, c] += x * XT[j - 1, k, c]
+                for c in range(q):
+                    YT[j, r, c] += x * YT[j - 1, k, c]
 
 
 def _du_maps(VM, rows, nodes, R, m, F, Kinv, ncol, D):

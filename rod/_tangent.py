@@ -125,26 +125,28 @@ def _hermite_point(shape, gamma, h, s, dpsi0, dr0, dpsi1, dr1):
 
 
 def _breakpoint_maps_numpy(XT, YT, nodes_b, jump_lo, jump_hi, lam, NN, nu, ns, c_sl,
-                           c_lam, VM, VP):
+                           c_lam, VM, VN):
     """The breakpoint recursion with nodal contacts (the reference; the compiled kernel
-    :func:`rod._contact_kernel.breakpoint_maps` has the same arguments): ``VM[q]``,
-    ``VP[q]`` the maps before and after the jumps at breakpoint ``nodes_b[q]``, from
-    ``VP[q - 1]`` by the segment product ``XT[nodes_b[q] - 1]`` restarted there."""
+    :func:`rod._contact_kernel.breakpoint_maps` has the same arguments): ``VM[q]`` the
+    map before the jumps at breakpoint ``nodes_b[q]``, ``VN[q]`` its rows ``dN`` after
+    them, from the previous breakpoint's by the segment product ``XT[nodes_b[q] - 1]``
+    restarted there. ``VM``, ``VN`` come zeroed."""
     nx = VM.shape[2] - 1
     live = c_lam  # columns that can be nonzero before the next impulse: dm0, dN0, sliding
+    P = np.empty(VM.shape[1:])
     for q_ in range(1, nodes_b.size):
         b = int(nodes_b[q_])
-        Vb, P = VM[q_], VP[q_ - 1]
+        Vb = VM[q_]
+        P[:9], P[9:] = VM[q_ - 1, :9], VN[q_ - 1]
         Vb[:, :live] = XT[b - 1] @ P[:, :live]
         Vb[:, nx] = XT[b - 1] @ P[:, nx] + YT[b - 1, :, 0]
         for k in range(ns):
             Vb[:, c_sl + 8 * k:c_sl + 8 * k + 6] += YT[b - 1, :, 1 + 6 * k:7 + 6 * k]
-        Vn = VP[q_]
-        Vn[:, :live] = Vb[:, :live]
-        Vn[:, nx] = Vb[:, nx]
+        Vn = VN[q_]
+        Vn[:] = Vb[9:12]
         for i in range(jump_lo[q_], jump_hi[q_]):
-            Vn[9:12] -= lam[i] * (NN[i] @ Vb[3:6])
-            Vn[9:12, c_lam + i] -= nu[i]
+            Vn -= lam[i] * (NN[i] @ Vb[3:6])
+            Vn[:, c_lam + i] -= nu[i]
             live = max(live, c_lam + i + 1)
 
 
@@ -236,7 +238,6 @@ def _contact(eq, p: Problem, ev: Eval, F: np.ndarray, g_A: np.ndarray, c_rhs):
         gdb, N = 0.5 * (gd[:-1] + gd[1:]), ev.N_seg
         Ab[:, 6:9, 0:3] += (np.einsum("ji,ji->j", N, gdb)[:, None, None] * _I3
                             - gdb[:, :, None] * N[:, None, :])
-    Phi, Psi = _transfer(Ab, Bb, h, d)
 
     # nodes whose state the exact kinematics gives: the nodal contacts and the two nodes
     # around each sliding contact (its point and tangent are their Hermite interpolant)
@@ -254,11 +255,12 @@ def _contact(eq, p: Problem, ev: Eval, F: np.ndarray, g_A: np.ndarray, c_rhs):
     # compiled kernels where Equilibrium.contact_kernel says so (they agree to round-off)
     kern = eq.contact_kernel(len(bps) + 1)
     if kern is None:
+        Phi, Psi = _transfer(Ab, Bb, h, d)
         X, Y = segmented_block_scan(Phi.transpose(0, 2, 1), Psi.transpose(0, 2, 1), start)
         XT, YT = X.transpose(0, 2, 1), Y.transpose(0, 2, 1)
-    else:
-        XT, YT = np.empty_like(Phi), np.empty_like(Psi)
-        kern.segment_products(Phi, Psi, start, XT, YT)
+    else:  # the transfers are formed inside the kernel
+        XT, YT = np.empty_like(Ab), np.empty_like(Bb)
+        kern.segment_products(Ab, np.ascontiguousarray(Bb), h, start, XT, YT)
         X, Y = XT.transpose(0, 2, 1), YT.transpose(0, 2, 1)
 
     # unknowns: dm(0), [dN(0)], per sliding (dr_c, dF_c, dS_c, df_c), dlambda
@@ -273,12 +275,12 @@ def _contact(eq, p: Problem, ev: Eval, F: np.ndarray, g_A: np.ndarray, c_rhs):
     V[6:9, 0:3] = _I3
     if nA:
         V[9:12, 3:6] = _I3
-    # the maps (d, nx + 1) of x~ at each breakpoint, before (VM) and after (VP) the jumps
-    # of its nodal contacts; row 0 is the base
+    # the maps (d, nx + 1) of x~ at each breakpoint before the jumps of its nodal contacts
+    # (VN: their rows dN after the jumps; the other rows do not jump); row 0 is the base
     nodes_b = np.asarray([0] + bps)
     pos = np.full(n, -1)
     pos[nodes_b] = np.arange(nodes_b.size)
-    VM = np.zeros((nodes_b.size, d, nx + 1))
+    VM = (np.zeros if kern is None or not nA else np.empty)((nodes_b.size, d, nx + 1))
     VM[0] = V
     if not nA:  # no jumps: every breakpoint's map straight from the base, at once
         B = nodes_b[1:] - 1
@@ -287,16 +289,16 @@ def _contact(eq, p: Problem, ev: Eval, F: np.ndarray, g_A: np.ndarray, c_rhs):
         Vs[:, :, nx] = XT[B] @ V[:, nx] + YT[B, :, 0]
         for k in range(ns):
             Vs[:, :, c_sl + 8 * k:c_sl + 8 * k + 6] += YT[B, :, 1 + 6 * k:7 + 6 * k]
-        VP = VM
-    else:
-        VP = np.zeros_like(VM)
-        VP[0] = V
+        VN = None
+    else:  # VN: the rows dN after the jumps (the other rows do not jump)
+        VN = (np.zeros if kern is None else np.empty)((nodes_b.size, 3, nx + 1))
+        VN[0] = V[9:12]
         # the contacts jumping at each breakpoint: a.node is sorted (rod._active_set)
         jump_lo = np.searchsorted(a.node, nodes_b, side="left")
         jump_hi = np.searchsorted(a.node, nodes_b, side="right")
         (kern.breakpoint_maps if kern is not None else _breakpoint_maps_numpy)(
             XT, YT, nodes_b, jump_lo, jump_hi, a.lam, ev.nodal_N, ev.nodal_nu, ns, c_sl,
-            c_lam, VM, VP)
+            c_lam, VM, VN)
 
     def du_map(nodes, ncol=None):
         """``du`` at ``nodes`` as affine maps ``(m, 3, nx + 1)`` of ``x~`` (compiled:
@@ -340,9 +342,9 @@ def _contact(eq, p: Problem, ev: Eval, F: np.ndarray, g_A: np.ndarray, c_rhs):
         rhs[row:row + k] = -E[:, nx]
         row += k
 
-    put(VP[pos[n - 1], 6:9])  # dm(L) = 0
+    put(VM[pos[n - 1], 6:9])  # dm(L) = 0
     if nA:
-        put(VP[pos[n - 1], 9:12])  # dN(L+) = 0
+        put(VN[pos[n - 1]])  # dN(L+) = 0
     dpsi_x = dr_x = None
     for lo, hi, s0 in spans:  # (dpsi, dr) of the exact kinematics at the nodes `exact`
         if kern is None:
@@ -383,7 +385,7 @@ def _contact(eq, p: Problem, ev: Eval, F: np.ndarray, g_A: np.ndarray, c_rhs):
         E[:, nx] += c_rhs[k]
         put(E)
     if nA:  # nu . dr_j = -g_j with dr_j of the discrete kinematics
-        E = np.einsum("ia,iaq->iq", ev.nodal_nu, dr_x[[at[int(k)] for k in a.node]])
+        E = np.einsum("ia,iaq->iq", ev.nodal_nu, dr_x[np.searchsorted(exact, a.node)])
         E[:, nx] += g_A
         E[np.arange(nA), c_lam + np.arange(nA)] += p.compliance
         put(E)
@@ -397,7 +399,9 @@ def _contact(eq, p: Problem, ev: Eval, F: np.ndarray, g_A: np.ndarray, c_rhs):
             ev.residual) from None
     xt = np.append(x, 1.0)
     Zb = np.zeros((n, d))
-    Zb[nodes_b] = VP @ xt
+    Zb[nodes_b] = VM @ xt
+    if nA:
+        Zb[nodes_b, 9:12] = VN @ xt
     seg_start = np.maximum.accumulate(np.where(start, np.arange(n - 1), 0))
     z = np.empty((n, d))
     z[0] = Zb[0]
