@@ -22,7 +22,6 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from ._active_set import ActiveSet, contact_sets, refresh
 from ._contact import Contact
@@ -48,6 +47,7 @@ def _between(p0: Problem, p1: Problem, t: float, W: np.ndarray) -> Problem:
     """The problem at ``t`` of the way from ``p0`` to ``p1`` (see Equilibrium._follow)."""
     if t >= 1.0:
         return p1
+    from scipy.spatial.transform import Rotation  # deferred: scipy is ~40 MB to import
 
     def lin(a, b):
         return None if a is None and b is None else (

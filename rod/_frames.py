@@ -23,7 +23,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
 
 from . import _jit
 from ._frenet import frenet as frenet  # re-exported: rod._frames.frenet predates _frenet
@@ -210,6 +209,8 @@ class FrameIntegrator:
         rows = [g * (n - 1) + seg for g in range(2) for _ in range(4)]
         cols = [first + k for _ in range(2) for k in range(4)]
         vals = [weights[:, g, k] for g in range(2) for k in range(4)]
+        import scipy.sparse as sp  # deferred: scipy is ~40 MB and 0.3 s of every import
+
         return sp.csr_matrix(
             (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
             shape=(2 * (n - 1), n),
