@@ -11,17 +11,43 @@ import numpy as np
 from coupling import ScenarioError
 
 
-def _write_gif(path: Path, images, fps: int, sample: np.ndarray) -> None:
+def _gif_palette(images):
+    """The movie's palette: 255 colours of a few frames ``images`` stacked (Pillow's fast
+    octree), as a 1 x 1 image carrying it.
+
+    The frames are pasted into the stack as they come and the quantized stack is dropped
+    at once: the palette costs the stack and Pillow's two working copies of it, not
+    also a list of the frames and their numpy stack (~12 MB of a render's peak at
+    800 x 600).
+    """
+    from PIL import Image
+
+    stack = None
+    for k, a in enumerate(images):
+        if stack is None:
+            h, w = a.shape[:2]
+            stack = Image.new("RGB", (w, 4 * h))
+        stack.paste(Image.fromarray(a), (0, k * h))
+        n = k + 1
+    if n < 4:  # fewer frames than 4: the stack of those only
+        stack = stack.crop((0, 0, w, n * h))
+    colours = stack.quantize(255, method=Image.Quantize.FASTOCTREE).getpalette()
+    del stack
+    palette = Image.new("P", (1, 1))
+    palette.putpalette(colours)
+    return palette
+
+
+def _write_gif(path: Path, images, fps: int, palette) -> None:
     """Write the frames to a looping GIF as they come.
 
-    Every frame is mapped onto one palette (255 colours of ``sample``, a few frames
-    stacked: an adaptive palette per frame costs ~60 ms a frame, the mapping ~4 ms) and
-    only the rectangle that changed since the previous frame is written (Pillow's
+    Every frame is mapped onto one ``palette`` (:func:`_gif_palette`: an adaptive
+    palette per frame costs ~60 ms a frame, the mapping ~4 ms) and only the rectangle
+    that changed since the previous frame is written (Pillow's
     ``GifImagePlugin.getheader`` / ``getdata``), so memory stays at two frames.
     """
     from PIL import GifImagePlugin, Image
 
-    palette = Image.fromarray(sample).quantize(255, method=Image.Quantize.FASTOCTREE)
     ms = int(round(1000 / fps))
     prev = None
     with open(path, "wb") as fh:

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._movie import _write_gif, _write_mp4
+from ._movie import _gif_palette, _write_gif, _write_mp4
 from ._render_scene import ROD_ARRAYS as ROD_ARRAYS
 from ._render_scene import TISSUE_ARRAYS as TISSUE_ARRAYS
 from ._render_scene import Scene
@@ -136,9 +136,10 @@ def _movie(scene: Scene, path: Path, fps: int, max_frames: int) -> Path:
     if path.suffix.lower() == ".mp4":
         _write_mp4(path, images(), fps)
     else:
-        probe = []
-        for k in np.unique(np.linspace(0, len(fr) - 1, 4).astype(int)):
-            scene.show(int(fr[k]))
-            probe.append(scene.image())
-        _write_gif(path, images(), fps, np.vstack(probe))
+        def probe():
+            for k in np.unique(np.linspace(0, len(fr) - 1, 4).astype(int)):
+                scene.show(int(fr[k]))
+                yield scene.image()
+
+        _write_gif(path, images(), fps, _gif_palette(probe()))
     return path
