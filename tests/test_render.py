@@ -85,28 +85,6 @@ def test_movie_frames_move(light_run, tmp_path):
     assert np.abs(first.astype(int) - last).max() > 50
 
 
-def test_movie_palette_is_pillows_fast_octree():
-    """The GIF palette, built from the frames' colour histogram a frame at a time, is the
-    palette Pillow's fast octree makes of the frames stacked (the movies stay the same)."""
-    from PIL import Image
-
-    from tropism._movie import _gif_palette
-
-    rng = np.random.default_rng(3)
-    for k in range(12):
-        n, (h, w) = int(rng.integers(1, 5)), rng.integers(1, 70, 2)
-        if k % 3 == 0:  # every colour
-            frames = [rng.integers(0, 256, (h, w, 3), dtype=np.uint8) for _ in range(n)]
-        elif k % 3 == 1:  # few colours: coarse buckets emptied by the fine ones
-            frames = [(rng.integers(0, 4, (h, w, 3)) * 60).astype(np.uint8) for _ in range(n)]
-        else:  # a cloud of colours, like a shaded stem
-            frames = [np.clip(rng.normal(128, 30, (h, w, 3)), 0, 255).astype(np.uint8)
-                      for _ in range(n)]
-        want = Image.fromarray(np.vstack(frames)).quantize(
-            255, method=Image.Quantize.FASTOCTREE).getpalette()
-        assert _gif_palette(iter(frames)).getpalette() == want, k
-
-
 def test_clipped_fem_render_shows_the_field_inside(fem_run, tmp_path):
     """The light's auxin is a gradient across the stem (SI Eq. 37): the cut face shows
     both ends of the colour map, the whole stem's surface as well, in fewer pixels."""

@@ -11,64 +11,31 @@ import numpy as np
 from coupling import ScenarioError
 
 
-def _gif_palette(images, colours: int = 255):
-    """The movie's palette: ``colours`` colours of a few frames ``images`` (``(h, w, 3)``
-    uint8), as a 1 x 1 image carrying it.
+def _gif_palette(images):
+    """The movie's palette: 255 colours of a few frames ``images`` stacked (Pillow's fast
+    octree), as a 1 x 1 image carrying it.
 
-    Pillow's fast octree (``Image.quantize(method=FASTOCTREE)`` of the frames stacked,
-    ``QuantOctree.c``) computed from the frames' colour histogram, which is all it reads:
-    the same palette (checked against Pillow's in the tests), with a frame at a time in
-    memory instead of the stack and Pillow's two copies of it (~25 MB at peak for four
-    800 x 600 frames, a render's peak RSS). Colours fall into 16^3 fine and 4^3 coarse
-    buckets; the palette is every coarse bucket still used once the most used fine
-    buckets are taken out of it, then those fine buckets, each the mean of its colours.
+    The frames are pasted into the stack as they come and the quantized stack is dropped
+    at once: the palette costs the stack and Pillow's two working copies of it, not
+    also a list of the frames and their numpy stack (~12 MB of a render's peak at
+    800 x 600).
     """
     from PIL import Image
 
-    count = np.zeros(4096, np.int64)
-    sums = np.zeros((4096, 3), np.int64)
-    for a in images:
-        c = np.asarray(a).reshape(-1, 3)
-        fine = ((c[:, 0] >> 4).astype(np.intp) << 8) | ((c[:, 1] >> 4).astype(np.intp) << 4) \
-            | (c[:, 2] >> 4)
-        count += np.bincount(fine, minlength=4096)
-        for j in range(3):  # float64 weights: integer sums exact far beyond a movie's
-            sums[:, j] += np.bincount(fine, weights=c[:, j], minlength=4096).astype(np.int64)
-    f = np.arange(4096)
-    coarse_of = ((f >> 10) << 4) | (((f >> 6) & 3) << 2) | ((f >> 2) & 3)
-    ccount = np.bincount(coarse_of, weights=count, minlength=64).astype(np.int64)
-    csums = np.stack([np.bincount(coarse_of, weights=sums[:, j], minlength=64)
-                      for j in range(3)], 1).astype(np.int64)
-    n_coarse = min(int(np.count_nonzero(ccount)), colours)
-    n_fine = colours - n_coarse
-    order = np.argsort(-count, kind="stable")  # glibc's qsort is a (stable) merge sort
-    fcount, fsums = count[order], sums[order]
-    fmean = _bucket_means(fcount, fsums)
-    home = ((fmean[:, 0] >> 6) << 4) | ((fmean[:, 1] >> 6) << 2) | (fmean[:, 2] >> 6)
-
-    def take_out(lo: int, hi: int) -> None:  # fine buckets lo..hi-1 leave their coarse one
-        np.subtract.at(ccount, home[lo:hi], fcount[lo:hi])
-        np.subtract.at(csums, home[lo:hi], fsums[lo:hi])
-
-    take_out(0, n_fine)
-    while n_coarse > np.count_nonzero(ccount):  # coarse buckets emptied: more fine ones
-        done, n_coarse = n_fine, int(np.count_nonzero(ccount))
-        n_fine = colours - n_coarse
-        take_out(done, n_fine)
-    corder = np.argsort(-ccount, kind="stable")
-    table = np.vstack([_bucket_means(ccount[corder], csums[corder])[:n_coarse],
-                       fmean[:n_fine]])
+    stack = None
+    for k, a in enumerate(images):
+        if stack is None:
+            h, w = a.shape[:2]
+            stack = Image.new("RGB", (w, 4 * h))
+        stack.paste(Image.fromarray(a), (0, k * h))
+        n = k + 1
+    if n < 4:  # fewer frames than 4: the stack of those only
+        stack = stack.crop((0, 0, w, n * h))
+    colours = stack.quantize(255, method=Image.Quantize.FASTOCTREE).getpalette()
+    del stack
     palette = Image.new("P", (1, 1))
-    palette.putpalette(table.astype(np.uint8).reshape(-1).tolist())
+    palette.putpalette(colours)
     return palette
-
-
-def _bucket_means(count: np.ndarray, sums: np.ndarray) -> np.ndarray:
-    """Mean colour of each bucket as Pillow takes it: the sum over the count in single
-    precision, truncated (0 for an empty bucket, which is never drawn)."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        q = sums.astype(np.float32) / count.astype(np.float32)[:, None]
-    return np.where(count[:, None] > 0, q, 0).astype(np.int64)
 
 
 def _write_gif(path: Path, images, fps: int, palette) -> None:
