@@ -2,6 +2,7 @@
 against NGSolve 6.2 (curved P2), at equal accuracy of the moment ratio M2/M0.
 
     python benchmarks/bench_section_ngsolve.py [--repeat 7] [--tol 6e-5 1e-6] [--quick]
+        [--ngsolve-python /path/to/venv/bin/python]
 
 The case is ``tropism section`` on the Boltzmann case: unit disk, ring r0 = 0.5 (C_in = 1),
 central sink C_out = 0.5, k = 1, D = 0.1, Q = 1e-4, f = (0, -1). As Q -> 0 the steady
@@ -21,11 +22,14 @@ Timing. Each run is a fresh ``python -c`` process (interpreter start, imports, m
 assembly, solve, moments, output), spawned by this script and timed from spawn to exit;
 runs of the solvers are interleaved so they share the machine's load; medians over
 ``--repeat``; the children's CPU time (user + system, ``getrusage``) is printed too, since
-on a shared machine the wall time includes waiting for a core. Every child runs under
-``threadpoolctl.threadpool_limits(1)`` (one BLAS thread) with
-``OMP_NUM_THREADS=OPENBLAS_NUM_THREADS=1``; NGSolve's own task manager is not started
-(serial assembly). NGSolve is optional (``pip install ngsolve``, not a project
-dependency): without it its rows are skipped with a message.
+on a shared machine the wall time includes waiting for a core. Every child runs with one
+BLAS thread, set by ``OMP_NUM_THREADS=OPENBLAS_NUM_THREADS=MKL_NUM_THREADS=1`` in its
+environment (read when the BLAS library loads; a ``threadpoolctl.threadpool_limits(1)``
+at the top of the child, before numpy or NGSolve is imported, would find no library to
+limit); NGSolve's own task manager is not started (serial assembly). NGSolve is optional
+(``pip install ngsolve``, not a project dependency) and may live in another environment:
+``--ngsolve-python`` names the interpreter for its children (default: this one); without
+NGSolve its rows are skipped with a message.
 """
 
 from __future__ import annotations
@@ -48,8 +52,6 @@ CASE = dict(a=1.0, r0=0.5, k=1.0, D=0.1, Q=1e-4, C_in=1.0, C_out=0.5, f=(0.0, -1
 
 _PRELUDE = """
 import json, sys
-from threadpoolctl import threadpool_limits
-threadpool_limits(1)
 """
 
 OURS = _PRELUDE + """
@@ -94,7 +96,7 @@ M2 = Integrate(y * A, mesh, order=2 * order + 2)
 print(json.dumps({"M0": M0, "M2": M2, "dofs": fes.ndof}))
 """
 
-LADDERS = {
+LADDERS = {  # name: (child script, order, mesh sizes coarse to fine)
     "tissue P1": (OURS, 1, [0.05, 0.03, 0.02, 0.015, 0.012, 0.01, 0.008, 0.006]),
     "tissue P2": (OURS, 2, [0.4, 0.3, 0.25, 0.2, 0.15, 0.12, 0.1, 0.08, 0.06, 0.05, 0.04,
                             0.03]),
@@ -103,12 +105,18 @@ LADDERS = {
 }
 
 
-def run(script: str, size: float, order: int) -> tuple[dict, float, float]:
-    """One child process: its output, wall time and CPU time (user + system)."""
-    env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+PYTHON = {"tissue P1": sys.executable, "tissue P2": sys.executable,
+          "NGSolve P2": sys.executable}  # the interpreter of each solver's children
+
+
+def run(name: str, size: float) -> tuple[dict, float, float]:
+    """One child process of solver ``name``: its output, wall time and CPU time."""
+    script, order, _ = LADDERS[name]
+    env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1",
+               MKL_NUM_THREADS="1")
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    out = subprocess.run([sys.executable, "-c", script, json.dumps(CASE), repr(size),
+    out = subprocess.run([PYTHON[name], "-c", script, json.dumps(CASE), repr(size),
                           str(order)], capture_output=True, text=True, env=env, check=True)
     wall = time.perf_counter() - t0
     r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -118,10 +126,9 @@ def run(script: str, size: float, order: int) -> tuple[dict, float, float]:
 
 def calibrate(name: str, tols: list[float]) -> dict:
     """Errors along the ladder and, per tolerance, the coarsest safe mesh."""
-    script, order, ladder = LADDERS[name]
     rows = []
-    for size in ladder:
-        res, _, _ = run(script, size, order)
+    for size in LADDERS[name][2]:
+        res, _, _ = run(name, size)
         ratio = res["M2"] / res["M0"]
         rows.append((size, res["dofs"], abs(ratio - REF_Q1E4), abs(ratio - BOLTZMANN)))
     pick = {}
@@ -131,12 +138,13 @@ def calibrate(name: str, tols: list[float]) -> dict:
     return {"rows": rows, "pick": pick}
 
 
-def has_ngsolve() -> bool:
+def has_ngsolve(python: str) -> bool:
+    """Whether ``python`` can import NGSolve."""
     try:
-        import ngsolve  # noqa: F401
-    except ImportError:
+        r = subprocess.run([python, "-c", "import ngsolve"], capture_output=True)
+    except OSError:
         return False
-    return True
+    return r.returncode == 0
 
 
 def main(argv=None) -> int:
@@ -144,16 +152,20 @@ def main(argv=None) -> int:
     p.add_argument("--repeat", type=int, default=7)
     p.add_argument("--tol", type=float, nargs="+", default=[6e-5, 1e-6])
     p.add_argument("--quick", action="store_true", help="3 repeats, first tolerance only")
+    p.add_argument("--ngsolve-python", default=sys.executable, metavar="PATH",
+                   help="interpreter for the NGSolve children (default: this one)")
     args = p.parse_args(argv)
+    PYTHON["NGSolve P2"] = args.ngsolve_python
     if args.quick:
         args.repeat, args.tol = 3, args.tol[:1]
     names = ["tissue P1", "tissue P2"]
-    if has_ngsolve():
+    if has_ngsolve(args.ngsolve_python):
         names.append("NGSolve P2")
     else:
-        print("NGSolve is not installed (pip install ngsolve): its rows are skipped")
+        print(f"NGSolve is not importable by {args.ngsolve_python} (pip install ngsolve, "
+              "or --ngsolve-python PATH): its rows are skipped")
     print(f"case {CASE}; reference M2/M0 at Q = 1e-4: {REF_Q1E4:.10f} (Boltzmann limit "
-          f"{BOLTZMANN:.10f}); one BLAS thread (threadpoolctl), whole processes, median "
+          f"{BOLTZMANN:.10f}); one BLAS thread, whole processes, median "
           f"of {args.repeat}; load average at start {os.getloadavg()[0]:.2f}")
     cal = {}
     for name in names:
@@ -167,8 +179,7 @@ def main(argv=None) -> int:
         cpus = {n: [] for n in chosen}
         for _ in range(args.repeat):  # interleaved
             for n, row in chosen.items():
-                script, order, _ = LADDERS[n]
-                _, wall, cpu = run(script, row[0], order)
+                _, wall, cpu = run(n, row[0])
                 times[n].append(wall)
                 cpus[n].append(cpu)
         print(f"\nerror <= {tol:g} against the converged Q = 1e-4 value "
