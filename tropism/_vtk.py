@@ -1,5 +1,5 @@
-"""VTK XML files: a minimal PolyData ``.vtp`` and collection ``.pvd`` writer, and the
-UnstructuredGrid ``.vtu`` through meshio.
+"""VTK XML files: minimal PolyData ``.vtp``, UnstructuredGrid ``.vtu`` (zlib-compressed)
+and collection ``.pvd`` writers.
 
 The ``.vtp`` is binary inline data (base64, UInt64 headers): compact, read by ParaView,
 VTK and pyvista, and needs no VTK installation to write. Every file is written
@@ -10,7 +10,9 @@ file behind.
 from __future__ import annotations
 
 import base64
+import functools
 import os
+import zlib
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -93,47 +95,81 @@ def write_vtp_polyline(path, points: np.ndarray, point_data: Mapping[str, np.nda
     atomic_write_text(path, text)
 
 
+_ZLIB_BLOCK = 32768  # bytes per compressed block, as meshio and VTK write them
+_VTK_CELLS = {"vertex": 1, "line": 3, "triangle": 5, "quad": 9, "tetra": 10,
+              "hexahedron": 12, "wedge": 13, "pyramid": 14}
+
+
+@functools.lru_cache(maxsize=16)
+def _zlib_base64(raw: bytes) -> str:
+    """``raw`` as a compressed binary ``DataArray``'s text: the base64 UInt32 header
+    (blocks, block size, last block's size, compressed sizes), then the base64 blocks.
+
+    Cached: a run's tissue frames repeat their cells and section coordinates, most of
+    each file's bytes and ~90% of the compression time (zlib's output is a function of
+    its input, so a hit writes the same bytes)."""
+    blocks = [zlib.compress(raw[i:i + _ZLIB_BLOCK]) for i in range(0, len(raw), _ZLIB_BLOCK)]
+    last = len(raw) - (len(blocks) - 1) * _ZLIB_BLOCK
+    header = np.array([len(blocks), _ZLIB_BLOCK, last, *map(len, blocks)], dtype=np.uint32)
+    return (base64.b64encode(header.tobytes()).decode()
+            + base64.b64encode(b"".join(blocks)).decode())
+
+
+def _zlib_array(name: str, values: np.ndarray) -> str:
+    a = np.ascontiguousarray(values)
+    comp = f' NumberOfComponents="{a.shape[1]}"' if a.ndim == 2 else ""
+    return (f'<DataArray type="{_VTK_TYPES[a.dtype]}" Name="{name}"{comp} format="binary">\n'
+            f"{_zlib_base64(a.tobytes())}\n</DataArray>\n")
+
+
 def write_vtu(path, points: np.ndarray, cells: np.ndarray, cell_type: str,
               point_data: Mapping[str, np.ndarray], field_data: Mapping[str, float] | None = None,
               compact: bool = False) -> None:
-    """An unstructured grid of one cell type (meshio's writer, zlib-compressed),
-    ``cells`` ``(m, k)`` point indices in VTK's node order, written atomically.
+    """An unstructured grid of one cell type, zlib-compressed binary data (VTK's
+    ``vtkZLibDataCompressor``), ``cells`` ``(m, k)`` point indices in VTK's node order,
+    written atomically.
 
     ``compact``: single precision point data and coordinates and 32-bit indices (for
     large 3D fields written many times). ``field_data``: numbers or short arrays of the
     whole dataset, e.g. ``{"TimeValue": t}`` (the time ParaView and pyvista read).
-    """
-    import meshio
 
+    The layout is the one meshio 5.3 writes (the file read back by meshio, VTK, pyvista):
+    UInt32 block headers, blocks of 32 KiB compressed at zlib's default level, the field
+    data as ASCII before the piece. Arrays that recur from frame to frame (the cells, the
+    section coordinates) are compressed once (:func:`_zlib_base64`).
+    """
     fdt = np.float32 if compact else np.float64
     idt = np.int32 if compact else np.int64
-    cells = np.asarray(cells, dtype=idt)
-    if cell_type == "wedge":
-        # meshio orders a wedge as gmsh does (first triangle turned the other way) and
-        # permutes it into VTK's order on writing: hand it gmsh's order
-        cells = cells[:, [0, 2, 1, 3, 5, 4]]
-    mesh = meshio.Mesh(
-        np.asarray(points, dtype=fdt),
-        [(cell_type, cells)],
-        point_data={n: np.asarray(v, dtype=fdt) for n, v in point_data.items()},
-    )
-    path = Path(path)
-    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}.vtu")
-    meshio.write(tmp, mesh, file_format="vtu", compression="zlib")
+    cells = np.ascontiguousarray(cells, dtype=idt)
+    points = np.ascontiguousarray(points, dtype=fdt)
+    n, m = cells.shape
+    out = ['<?xml version="1.0"?>\n<VTKFile type="UnstructuredGrid" version="0.1" '
+           'byte_order="LittleEndian" compressor="vtkZLibDataCompressor">\n'
+           "<!--This file was written by tropism-->\n<UnstructuredGrid>\n"]
     if field_data:
-        # meshio's VTU writer leaves field data out: add it as a FieldData block of ASCII
-        # arrays (allowed beside compressed binary ones) before the first Piece
-        block = "<FieldData>\n"
+        out.append("<FieldData>\n")
         for k, v in field_data.items():
             a = np.atleast_1d(np.asarray(v, dtype=np.float64))
             vals = " ".join(f"{x:.17g}" for x in a)
-            block += (f'<DataArray type="Float64" Name="{k}" NumberOfTuples="{a.size}" '
-                      f'format="ascii">{vals}</DataArray>\n')
-        block += "</FieldData>\n"
-        text = tmp.read_text()
-        tag = "<UnstructuredGrid>\n"
-        k = text.index(tag) + len(tag)
-        tmp.write_text(text[:k] + block + text[k:])
+            out.append(f'<DataArray type="Float64" Name="{k}" NumberOfTuples="{a.size}" '
+                       f'format="ascii">{vals}</DataArray>\n')
+        out.append("</FieldData>\n")
+    out.append(f'<Piece NumberOfPoints="{len(points)}" NumberOfCells="{n}">\n<Points>\n')
+    out.append(_zlib_array("Points", points))
+    out.append("</Points>\n<Cells>\n")
+    out.append(_zlib_array("connectivity", cells.reshape(-1)))
+    out.append(_zlib_array("offsets", m * np.arange(1, n + 1, dtype=idt)))
+    out.append(_zlib_array("types", np.full(n, _VTK_CELLS[cell_type], dtype=np.int64)))
+    out.append("</Cells>\n")
+    if point_data:
+        out.append("<PointData>\n")
+        for name, v in point_data.items():
+            out.append(_zlib_array(name, np.asarray(v, dtype=fdt)))
+        out.append("</PointData>\n")
+    out.append("</Piece>\n</UnstructuredGrid>\n</VTKFile>\n")
+    path = Path(path)
+    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}.vtu")
+    tmp.write_text("".join(out))
     os.replace(tmp, path)
 
 
