@@ -15,7 +15,10 @@ in every child (``OMP_NUM_THREADS=1``, ``OPENBLAS_NUM_THREADS=1``, ``MKL_NUM_THR
 the ``threadpoolctl`` limit of one thread). Each ``--tree`` (another source tree, e.g. the
 main checkout) runs the same two commands from its own sources (``PYTHONPATH``),
 interleaved with this tree's, so that a before/after comparison shares the load. The
-load average (``os.getloadavg``) is printed before and after.
+load average (``os.getloadavg``) is printed before and after. Each tree's bytecode is
+compiled first (``compileall``, as a wheel install does; with ``PYTHONDONTWRITEBYTECODE``
+set, as on the machine these numbers were taken on, every start would otherwise compile
+the project's modules again, ~50 modules in a closed-form run and ~65 in a fem one).
 """
 
 from __future__ import annotations
@@ -70,6 +73,9 @@ def main(argv=None) -> int:
     tmp = Path(tempfile.mkdtemp(prefix="bench-fem-run-"))
     jobs = {}
     for label, tree in trees.items():
+        subprocess.run([PY, "-m", "compileall", "-q",
+                        *(str(tree / p) for p in ("coupling", "rod", "tissue", "tropism"))],
+                       check=True)
         env = {**os.environ, **ONE_THREAD, "PYTHONPATH": str(tree)}
         for kind, sets in RUNS.items():
             out = tmp / f"{len(jobs)}"
