@@ -54,19 +54,6 @@ def pole_limit(sc: Scenario, specs) -> float | None:
     return min(k, default=None)
 
 
-def held_below(S: np.ndarray, S_c: float, order: int) -> np.ndarray:
-    """``(n,)`` bool: the nodes to hold so that the stem up to ``S_c`` keeps its shape and
-    length (SI Sec. 8G): those below ``S_c`` and the rest of the stencil of the segment
-    holding it. Its Magnus step (SI Eqs. 3-4) weighs the curvature at the nodes
-    ``k - 1 .. k + 2`` (order 4; ``k, k + 1`` for order 2), so holding only the nodes below
-    ``S_c`` lets the evolving ones above turn the touch point off the pole; the held part
-    reaches at most two nodes above ``S_c``."""
-    n = S.size
-    k = int(np.clip(np.searchsorted(S, S_c) - 1, 0, n - 2))  # S_k < S_c <= S_{k+1}
-    top = min(max(k - 1, 0), n - 4) + 3 if order == 4 else k + 1
-    return np.arange(n) <= top
-
-
 class ContactEvents:
     """Watches for the first pole contact and switches the stimuli when it happens.
 
@@ -89,8 +76,7 @@ class ContactEvents:
         ``(n,)`` bool: nodes whose curvature no longer evolves (below ``S_c``, or at the
         pole-limited ``khat``).
     held
-        ``(n,)`` bool: after the event, the nodes that fix the stem up to ``S_c``
-        (:func:`held_below`), whose length is held too.
+        ``(n,)`` bool: nodes below ``S_c`` after the event, whose length is held too.
     khat
         The pole-limited curvature in force, or ``None``.
     """
@@ -152,7 +138,7 @@ class ContactEvents:
         for src in sources:
             src.on_contact(float(S_c), float(psi), t, ctx)
         self.khat = pole_limit(self.sc, self.sc.stimulus)
-        self.held = held_below(self.S, S_c, self.sc.rod.magnus_order)
+        self.held = self.S < S_c
         self.held_gamma = np.array(ctx.gamma[self.held], dtype=float)
         self.frozen |= self.held
         return laws

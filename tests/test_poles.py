@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from coupling import ONSET_TOL, Simulation
-from rod import Pole, clearance
+from rod import clearance
 from tropism import load_scenario, simulate
 
 # A converged contact leaves no node deeper than the equilibrium's gap tolerance (1e-9)
@@ -28,39 +28,17 @@ def dance():
     return simulate(load_scenario("pole-dance", {"time.end": 3.4}))
 
 
-def _resting_clearance(res):
-    """At every output after the first contact where the pole exerts no force: the
-    clearance of the stem's point closest to the axis (its Hermite interpolant), over
-    (a + c). (Where it presses, the contact set says the stem is on the pole; the point
-    closest to the axis may then be another, lifted, local minimum.)"""
-    sc = res.scenario
-    ob = sc.obstacle[0]
-    reach = ob.radius + sc.rod.radius
-    pole = Pole(point=tuple(ob.point), radius=ob.radius, axis=tuple(ob.axis))
-    log = res.equilibrium
-    late = np.flatnonzero(res.t > res.events[0]["t"] + 1e-9)
-    count = np.array([log["contact_count"][np.argmin(np.abs(log["t"] - res.t[i]))]
-                      for i in late])
-    return np.array([pole.proximity(res.shape(i), res.gamma[i], sc.rod.radius).gap
-                     for i in late[count == 0]]) / reach
-
-
 def test_the_pole_dance_stays_outside_and_on_the_pole(dance):
     """Before: the centreline came within 0.060 of the axis with a + c = 0.075. Now it
-    keeps a + c at every output time, and once it touches it stays on the pole: the stem
-    up to S_c is held whole (coupling._events.held_below), so where the pole exerts no
-    force the touch point stays where the onset put it, within ONSET_TOL (a + c) of the
-    surface. (It rests there without force until the curvature above S_c exceeds the
-    pole's, t ~ 4.7: a stem tangent to the pole and curving less does not press on it.
-    When only the nodes below S_c were held, the evolving nodes of the touch segment's
-    Magnus stencil pressed it in at 101 nodes, and lifted it off by up to 5.8e-4 (a + c)
-    at 161.)"""
+    keeps a + c at every output time, and once it touches it stays in contact."""
     ob = dance.scenario.obstacle[0]
     reach = ob.radius + dance.scenario.rod.radius
     closest = np.array([_axis_distance(dance, i).min() for i in range(len(dance.t))])
     assert closest.min() > reach - PENETRATION
-    clear = _resting_clearance(dance)
-    assert clear.size and clear.max() <= ONSET_TOL and clear.min() > -PENETRATION / reach
+    t_c = dance.events[0]["t"]
+    log = dance.equilibrium
+    after = log["t"] > t_c + 1e-9
+    assert (log["contact_count"][after] > 0).all()
 
 
 def test_contact_onset_is_located_in_time(dance):
@@ -92,14 +70,9 @@ def test_contact_onset_is_located_in_time(dance):
 
 def test_below_the_contact_the_stem_holds_its_shape_and_length(dance):
     """SI Sec. 8G evolves only S > S_c after contact: below it uhat and gamma stay as
-    they were at the contact (exactly), and at the nodes of the Magnus stencil of the
-    segment holding S_c (two at most above it: coupling._events.held_below); above them
-    the stem keeps growing."""
-    from coupling._events import held_below
-
+    they were at the contact (exactly), above it the stem keeps growing."""
     t_c, S_c = dance.events[0]["t"], dance.events[0]["S"]
-    below = held_below(dance.S, S_c, dance.scenario.rod.magnus_order)
-    assert below[dance.S < S_c].all() and below.sum() <= (dance.S < S_c).sum() + 2
+    below = dance.S < S_c
     k0 = int(np.searchsorted(dance.t, t_c))  # first output after the contact
     assert np.array_equal(dance.gamma[k0:, below], np.broadcast_to(dance.gamma[k0, below],
                                                                    dance.gamma[k0:, below].shape))
@@ -109,9 +82,7 @@ def test_below_the_contact_the_stem_holds_its_shape_and_length(dance):
 
 
 def test_mechanics_csv_reports_the_contact_set(tmp_path):
-    # t = 4.9: the wrap has begun (pressing from t ~ 4.73; before it the stem rests on
-    # the pole at S_c without force, and the contact set is empty)
-    simulate(load_scenario("pole-dance", {"time.end": 4.9}), tmp_path)
+    simulate(load_scenario("pole-dance", {"time.end": 3.0}), tmp_path)
     import csv
 
     rows = list(csv.DictReader(open(tmp_path / "mechanics.csv")))
@@ -156,30 +127,11 @@ def test_the_wound_pole_dance_runs_past_the_pulling_end_node():
     anti-cycling rule (rod._active_set._unseen: another change, the pulling node's touch
     as a sliding contact) and the return to the last converged iterate when Newton fails
     get past it. To t = 5.98 (it fails at ~6.0, see README): no node inside the pole,
-    on the pole throughout, pressing on it once wound, the winding past pi."""
+    always in contact, the winding past pi."""
     res = simulate(load_scenario("pole-dance", {"time.end": 5.98}))
     reach = res.scenario.obstacle[0].radius + res.scenario.rod.radius
     closest = min(_axis_distance(res, i).min() for i in range(len(res.t)))
     assert closest > reach - PENETRATION
-    assert _resting_clearance(res).max() <= ONSET_TOL  # resting on the pole, or pressing
     log = res.equilibrium
-    assert (log["contact_count"][log["t"] > 5.0] > 0).all()  # pressing once wound
+    assert (log["contact_count"][log["t"] > res.events[0]["t"] + 1e-9] > 0).all()
     assert log["winding"][-1] > np.pi
-
-
-@pytest.mark.parametrize("order", [2, 4])
-def test_held_below_covers_the_stencil_of_the_touch_segment(order):
-    """The held nodes fix every Magnus step up to the one holding S_c: those of segments
-    0..k use the nodes of their stencils (rod's Kinematics.index), and nothing above."""
-    from coupling._events import held_below
-    from rod._kinematics import Kinematics
-
-    n = 21
-    S = np.linspace(0.0, 1.0, n)
-    kin = Kinematics(n, S[1], order)
-    for S_c in (0.0, 0.01, 0.05, 0.5, 0.52, 0.97, 1.0):
-        held = held_below(S, S_c, order)
-        k = int(np.clip(np.searchsorted(S, S_c) - 1, 0, n - 2))
-        needed = np.unique(kin.index[: k + 1, : (4 if order == 4 else 2)])
-        assert held[needed].all() and held.sum() == needed.max() + 1
-        assert held[S < S_c].all()
