@@ -97,6 +97,10 @@ def cases(n: int, jit: bool | None = None):
     return out
 
 
+def _ratio(cpu: float, free: float | None) -> str:
+    return "-" if free is None else f"{cpu / free:.2f}"
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--repeat", type=int, default=100)
@@ -114,12 +118,13 @@ def main(argv=None) -> int:
             for name, f in cases(n, jit).items():
                 wall, cpu = _median(f, args.repeat)
                 free_cpu = cpu if free_cpu is None else free_cpu
-                numpy_free = cpu if numpy_free is None else numpy_free
+                if numpy_free is None and jit is False:
+                    numpy_free = cpu
                 st = f()
                 k = sum(cs.count for cs in st.contacts)
                 path = "compiled" if jit else "numpy"
                 print(f"{n:5d} {path:<8} {name:<12} {1e3 * wall:9.3f} {1e3 * cpu:9.3f} "
-                      f"{cpu / free_cpu:8.2f} {cpu / numpy_free:11.2f} {st.iterations:10d} "
+                      f"{cpu / free_cpu:8.2f} {_ratio(cpu, numpy_free):>11} {st.iterations:10d} "
                       f"{k:8d}", flush=True)
     return 0
 

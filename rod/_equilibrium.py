@@ -180,13 +180,21 @@ class Equilibrium:
         self.kinematics = Kinematics(self.n, self.h, self.frames.order)
         self.length = float(S[-1] - S[0])
 
+    def __getstate__(self) -> dict:
+        # a module does not pickle (dask ships solvers between processes): the receiving
+        # process looks the kernel up again at its next contact tangent
+        state = self.__dict__.copy()
+        state["_contact_kernels"] = None
+        return state
+
     def contact_kernel(self, steps: int):
         """The compiled contact-tangent module for a tangent of ``steps`` breakpoint
         steps, or ``None`` for the numpy path (see ``jit``)."""
         if self.jit is False or not _jit.ENABLED:
             return None
         if self._contact_kernels is None:
-            if self.jit is None and self._contact_work < _jit.CONTACT_THRESHOLD:
+            if self.jit is None and (self._contact_work < _jit.CONTACT_THRESHOLD
+                                     or self._contact_work < _jit.contact_threshold()):
                 self._contact_work += steps
                 return None
             self._contact_kernels = _jit.contact() or False

@@ -28,7 +28,9 @@ from __future__ import annotations
 
 import os
 
-__all__ = ["ENABLED", "THRESHOLD", "THRESHOLD_UNCACHED", "kernels", "available"]
+__all__ = ["ENABLED", "THRESHOLD", "THRESHOLD_UNCACHED", "CONTACT_THRESHOLD",
+           "CONTACT_THRESHOLD_UNCACHED", "kernels", "available", "contact",
+           "contact_threshold"]
 
 ENABLED: bool = os.environ.get("TROPISM_NO_JIT", "").strip().lower() not in (
     "1", "true", "yes", "on")
@@ -80,15 +82,20 @@ def threshold() -> int:
 # benchmarks/bench_contact.py) after which an auto solver loads the compiled one: ~0.35 s
 # of numpy work, numba's warm start-up (the ski-rental rule above).
 CONTACT_THRESHOLD: int = 30_000
+# The same rule when every process compiles them (~3.8 s measured with an empty cache).
+CONTACT_THRESHOLD_UNCACHED: int = 330_000
 
 _contact = None
 _contact_tried = False
+contact_reason: str | None = None
 
 
 def contact():
     """The compiled contact-tangent kernel module :mod:`rod._contact_kernel`, imported on
-    first use; ``None`` when disabled or when numba cannot be imported."""
-    global _contact, _contact_tried, reason
+    first use (which compiles nothing: numba compiles or loads at the first call);
+    ``None`` when disabled or when numba cannot be imported (``contact_reason`` says
+    why)."""
+    global _contact, _contact_tried, contact_reason
     if not ENABLED:
         return None
     if not _contact_tried:
@@ -96,7 +103,16 @@ def contact():
         try:
             from . import _contact_kernel as k
         except Exception as err:  # noqa: BLE001 - numba missing or broken: fall back
-            reason = f"{type(err).__name__}: {err}"
+            contact_reason = f"{type(err).__name__}: {err}"
         else:
             _contact = k
     return _contact
+
+
+def contact_threshold() -> int:
+    """Breakpoint steps after which an auto solver switches to the compiled contact
+    tangent, given the cache (imports numba: call it only past ``CONTACT_THRESHOLD``)."""
+    k = contact()
+    if k is None:
+        return CONTACT_THRESHOLD
+    return CONTACT_THRESHOLD if k.CACHED else CONTACT_THRESHOLD_UNCACHED

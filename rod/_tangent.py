@@ -349,7 +349,8 @@ def _contact(eq, p: Problem, ev: Eval, F: np.ndarray, g_A: np.ndarray, c_rhs):
     for lo, hi, s0 in spans:  # (dpsi, dr) of the exact kinematics at the nodes `exact`
         if kern is None:
             G = eq.kinematics.sensitivities(ev.shape, ev.u, g, np.arange(s0, exact.max()))
-        else:
+        else:  # (from the base: _spans always starts there)
+            assert s0 == 0
             G = eq.kinematics.compiled_sensitivities(kern, ev.shape, ev.u, g,
                                                      int(exact.max()))
         if kern is None:

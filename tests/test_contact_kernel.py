@@ -4,13 +4,14 @@
 exact kinematics and curvature maps in loops instead of numpy's batched products: the
 same operations, summed in another order, so the maps differ by a few ulps. The dense
 contact solve multiplies that by the condition number of the contact system, which for
-a wrap grows like ``n^4`` (its gap rows respond to the nodal forces through the rod's
-fourth-order bending operator; measured ``cond`` 1.9e9 at 41 nodes, 8.2e10 at 101, the
-differences ~1e-3 ``eps cond``). Hence the named tolerance ``PATHS = n^4 eps``, relative
-to the size of the Newton step (its largest entry, of ``du``, ``dlambda`` or a sliding
-contact's ``(dS_c, df_c)``: a late step's ``du`` is a cancellation of contact-force
-responses of the size of ``dlambda``). Measured: 7.2e-11 and 2.5e-9 of that scale for
-the wrap at 41 and 101 nodes (``PATHS`` 6.2e-10 and 2.3e-8), 4e-15 for the others.
+a wrap is large (its gap rows respond to the nodal forces through the rod's fourth-order
+bending operator: measured ``cond`` 1.9e9 at 41 nodes and 8.2e10 at 101 with Magnus
+order 4, 3.5e11 at 41 with order 2). Hence the named tolerance ``PATHS = 8 eps cond(M)``
+(a few ulps of the maps, times the condition of the reference path's contact matrix
+``M``), relative to the size of the Newton step (its largest entry, of ``du``,
+``dlambda`` or a sliding contact's ``(dS_c, df_c)``: a late step's ``du`` is a
+cancellation of contact-force responses of the size of ``dlambda``). Measured: the
+differences are 4e-4 to 8e-4 of ``eps cond(M)`` for the wraps.
 """
 
 import numpy as np
@@ -29,8 +30,8 @@ UP = np.column_stack([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
 WRAP_BASE = np.column_stack([[-1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]])
 
 
-def PATHS(n):  # noqa: N802 - a named tolerance
-    return n ** 4 * EPS
+def PATHS(cond):  # noqa: N802 - a named tolerance
+    return 8 * EPS * cond
 
 
 CONTACT = tangent_module._contact
@@ -50,13 +51,13 @@ def _solve_recording(monkeypatch, solve):
     return calls
 
 
-def _cases(n):
+def _cases(n, order=4):
     S = np.linspace(0.0, 1.0, n)
     g = (0.0, 0.0, -1.0)
     step = 1e-3 * np.stack([np.sin(3 * S), np.cos(2 * S), S], axis=1)
 
     def point():
-        eq = Equilibrium(S, radius=0.02, jit=True)
+        eq = Equilibrium(S, radius=0.02, jit=True, order=order)
         pole = [Pole((0.7, -0.065, 0.0), 0.05)]
         prev = eq.solve(np.zeros((n, 3)), 1.0, 0.0, g, ALONG_X, obstacles=pole)
         eq.solve(step, 1.0, 0.0, g, ALONG_X, obstacles=pole, guess=prev)
@@ -64,7 +65,7 @@ def _cases(n):
     def wrap():  # the planar wrap of test_wrap.py: a contact arc of ~half the nodes
         L, c, a = 0.25, 0.05, 0.02
         Sw = np.linspace(0.0, L, n)
-        eq = Equilibrium(Sw, radius=a, jit=True)
+        eq = Equilibrium(Sw, radius=a, jit=True, order=order)
         st = None
         for beta in np.linspace(2.0, 20.0, 10):  # the loading of bench_contact.py
             uw = np.zeros((n, 3))
@@ -73,7 +74,7 @@ def _cases(n):
                           [Pole((0.0, 0.0, 0.0), c)], guess=st)
 
     def corner():
-        eq = Equilibrium(S, radius=0.02, jit=True)
+        eq = Equilibrium(S, radius=0.02, jit=True, order=order)
         gy = (0.0, -1.0, 0.0)
         cn = [Corner((0.02, 0.6, 0.0))]
         prev = eq.solve(np.zeros((n, 3)), 1.0, 0.1, gy, UP, obstacles=cn)
@@ -83,26 +84,52 @@ def _cases(n):
 
 
 @needs_numba
+@pytest.mark.parametrize("order", [2, 4])
 @pytest.mark.parametrize("n", [41, 101])
 @pytest.mark.parametrize("case", ["point", "wrap", "corner"])
-def test_compiled_contact_tangent_matches_the_numpy_path(monkeypatch, case, n):
-    calls = _solve_recording(monkeypatch, _cases(n)[case])
+def test_compiled_contact_tangent_matches_the_numpy_path(monkeypatch, case, n, order):
+    calls = _solve_recording(monkeypatch, _cases(n, order)[case])
     kinds = {(ev.active.n_nodal > 0, len(ev.sliding) > 0) for _, _, ev, _ in calls}
     assert calls, "the case made no contact"
+    solve = np.linalg.solve
     for eq, p, ev, rhs in calls:
         assert eq.contact_kernel(1) is not None
         fast = CONTACT(eq, p, ev, *rhs)
+        conds = []
+
+        def spy(M, b, conds=conds):
+            conds.append(np.linalg.cond(M))
+            return solve(M, b)
+
         eq.jit = False
+        monkeypatch.setattr(np.linalg, "solve", spy)
         try:
             ref = CONTACT(eq, p, ev, *rhs)
         finally:
+            monkeypatch.setattr(np.linalg, "solve", solve)
             eq.jit = True
-        # the step's size, in units where the stiffness is O(1) (a late Newton step's du
-        # is a cancellation of contact-force responses of the size of dlambda)
         scale = max(float(np.abs(b).max(initial=0.0)) for b in ref)
         for a, b in zip(fast, ref, strict=True):
-            assert np.abs(np.asarray(a) - np.asarray(b)).max(initial=0.0) <= PATHS(n) * scale
+            diff = np.abs(np.asarray(a) - np.asarray(b)).max(initial=0.0)
+            assert diff <= PATHS(conds[-1]) * scale
     if case == "wrap":  # nodal contacts, the recursion the kernel exists for
         assert any(nodal for nodal, _ in kinds)
     else:
         assert any(sliding for _, sliding in kinds)
+
+
+@needs_numba
+def test_a_solver_pickles_after_it_switched_to_the_compiled_tangent():
+    """Dask ships solvers between processes: the kernel module is dropped and looked up
+    again by the receiver."""
+    import pickle
+
+    n = 41
+    S = np.linspace(0.0, 1.0, n)
+    eq = Equilibrium(S, radius=0.02, jit=True)
+    pole = [Pole((0.7, -0.065, 0.0), 0.05)]
+    st = eq.solve(np.zeros((n, 3)), 1.0, 0.0, (0.0, 0.0, -1.0), ALONG_X, obstacles=pole)
+    assert eq._contact_kernels  # it switched
+    again = pickle.loads(pickle.dumps(eq))
+    st2 = again.solve(np.zeros((n, 3)), 1.0, 0.0, (0.0, 0.0, -1.0), ALONG_X, obstacles=pole)
+    assert np.array_equal(st.shape.r, st2.shape.r)
