@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from coupling import ONSET_TOL, Simulation
-from rod import clearance
+from rod import Pole, clearance
 from tropism import load_scenario, simulate
 
 # A converged contact leaves no node deeper than the equilibrium's gap tolerance (1e-9)
@@ -28,17 +28,41 @@ def dance():
     return simulate(load_scenario("pole-dance", {"time.end": 3.4}))
 
 
+def _resting_clearance(res):
+    """Where the pole exerts no force after the first contact: the clearance of the
+    stem's point closest to the axis (its Hermite interpolant) over (a + c), per output.
+    (Where it presses, the contact set says the stem is on the pole.)"""
+    sc = res.scenario
+    ob = sc.obstacle[0]
+    pole = Pole(point=tuple(ob.point), radius=ob.radius, axis=tuple(ob.axis))
+    log = res.equilibrium
+    late = np.flatnonzero(res.t > res.events[0]["t"] + 1e-9)
+    count = np.array([log["contact_count"][np.argmin(np.abs(log["t"] - res.t[i]))]
+                      for i in late])
+    return np.array([pole.proximity(res.shape(i), res.gamma[i], sc.rod.radius).gap
+                     for i in late[count == 0]]) / (ob.radius + sc.rod.radius)
+
+
 def test_the_pole_dance_stays_outside_and_on_the_pole(dance):
     """Before: the centreline came within 0.060 of the axis with a + c = 0.075. Now it
-    keeps a + c at every output time, and once it touches it stays in contact."""
+    keeps a + c at every output time, and once it touches it stays on the pole: pressing
+    on it, or resting on it without force within ONSET_TOL (a + c). (At 101 nodes it
+    presses throughout; validation/mechanics.py finds the lift-off at 161.)"""
     ob = dance.scenario.obstacle[0]
     reach = ob.radius + dance.scenario.rod.radius
     closest = np.array([_axis_distance(dance, i).min() for i in range(len(dance.t))])
     assert closest.min() > reach - PENETRATION
-    t_c = dance.events[0]["t"]
-    log = dance.equilibrium
-    after = log["t"] > t_c + 1e-9
-    assert (log["contact_count"][after] > 0).all()
+    assert _resting_clearance(dance).max(initial=0.0) <= ONSET_TOL
+
+
+@pytest.mark.xfail(strict=True, reason="a finding (validation/README.md): at 161 nodes the "
+                   "segment holding S_c lifts the touch point off by 5.8e-4 (a + c), O(h^2)")
+def test_the_pole_dance_at_161_nodes_stays_on_the_pole():
+    """The known lift-off: with no force from the pole (t = 2.92 to 3.86) the evolving
+    nodes of the Magnus stencil of the segment holding S_c turn it off the pole. Strict:
+    a change that removes it makes this test fail, to be turned into a plain test."""
+    res = simulate(load_scenario("pole-dance", {"time.end": 3.9, "rod.nodes": 161}))
+    assert _resting_clearance(res).max(initial=0.0) <= ONSET_TOL
 
 
 def test_contact_onset_is_located_in_time(dance):

@@ -29,6 +29,7 @@ import numpy as np
 from _common import Check, fitted_order, parser, report
 from scipy.optimize import brentq
 
+from coupling import ONSET_TOL
 from rod import Corner, Equilibrium, Pole, rotation_about
 from tropism.analytical.rod import (
     cantilever_tip_deflection,
@@ -435,10 +436,12 @@ def check_pole_presets(quick: bool) -> list[Check]:
     t = 4.5, and fig8d-pole to t = 2, past its first freezes; else all to their ends,
     pole-dance-wrap to t = 5.5, where the stem winds round the pole):
     the closest approach of the centreline to each pole's axis over all output frames,
-    relative to c + a (no interpenetration); for the pole dance, that the stem stays in
-    contact once it touches, and against the SI its first contact (t, S_c, psi_c; findings:
-    the pole sits where the SI's contact at t = 3 puts it, and the nutating stem reaches
-    it earlier) and the winding angle about the pole reached by t = 4.5 (a finding)."""
+    relative to c + a (no interpenetration); for the pole dance, that the stem stays on
+    the pole once it touches (pressing on it, or resting on it without force within the
+    onset tolerance ONSET_TOL (a + c)), and against the SI its first contact (t, S_c,
+    psi_c; findings: the pole sits where the SI's contact at t = 3 puts it, and the
+    nutating stem reaches it earlier) and the winding angle about the pole reached by
+    t = 4.5 (a finding)."""
     from tropism import load_scenario, preset_names, simulate
 
     names = [n for n in preset_names()
@@ -461,19 +464,21 @@ def check_pole_presets(quick: bool) -> list[Check]:
         if not name.startswith("pole-dance"):
             continue
         e, log = res.events[0], res.equilibrium
-        after = log["t"] > e["t"] + 1e-9
-        checks.append(Check(f"{name}: output times after the first contact with none",
-                            float((log["contact_count"][after] == 0).sum()), 0.0,
-                            f"of {int(after.sum())}"))
         ob = sc.obstacle[0]
         reach = ob.radius + sc.rod.radius
         pole = Pole(point=tuple(ob.point), radius=ob.radius, axis=tuple(ob.axis))
         late = np.flatnonzero(res.t > e["t"] + 1e-9)
         clear = np.array([pole.proximity(res.shape(i), res.gamma[i], sc.rod.radius).gap
                           for i in late]) / reach  # the interpolated centreline's clearance
-        checks.append(Check(f"{name}: after first contact, largest clearance of the "
-                            "interpolated centreline / (c + a)", float(clear.max()), np.inf,
-                            f"a finding: at t = {res.t[late[np.argmax(clear)]]:g}"))
+        count = np.array([log["contact_count"][np.argmin(np.abs(log["t"] - res.t[i]))]
+                          for i in late])
+        rest = clear[count == 0]  # where the pole presses, the contact set says it is on
+        checks.append(Check(f"{name}: after first contact, where the pole exerts no force, "
+                            "largest clearance / (c + a) (stays on the pole)",
+                            float(rest.max(initial=0.0)), ONSET_TOL,
+                            f"{rest.size} of {late.size} outputs without force"
+                            + (f", the largest at t = {res.t[late[count == 0]][np.argmax(rest)]:g}"
+                               if rest.size else "")))
         checks.append(Check(f"{name}: after first contact, deepest dip of the interpolated "
                             "centreline between nodes / (c + a)", float(max(-clear.min(), 0)),
                             np.inf, "a finding: contact holds the nodes; between them the "
