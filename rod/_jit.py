@@ -26,6 +26,7 @@ Switches
 
 from __future__ import annotations
 
+import importlib
 import os
 
 __all__ = ["ENABLED", "THRESHOLD", "THRESHOLD_UNCACHED", "CONTACT_THRESHOLD",
@@ -47,6 +48,15 @@ _tried = False
 reason: str | None = None
 
 
+def _import(name: str):
+    """``(module, None)``: the kernel module ``rod.<name>`` imported, or ``(None, why)``
+    when numba is missing or broken."""
+    try:
+        return importlib.import_module(f"{__package__}.{name}"), None
+    except Exception as err:  # noqa: BLE001 - numba missing or broken: fall back
+        return None, f"{type(err).__name__}: {err}"
+
+
 def kernels():
     """The compiled kernel module :mod:`rod._kernels`, imported on first use; ``None`` when
     disabled (``ENABLED`` false) or when numba cannot be imported."""
@@ -55,12 +65,7 @@ def kernels():
         return None
     if not _tried:
         _tried = True
-        try:
-            from . import _kernels as k
-        except Exception as err:  # noqa: BLE001 - numba missing or broken: fall back
-            reason = f"{type(err).__name__}: {err}"
-        else:
-            _kernels = k
+        _kernels, reason = _import("_kernels")
     return _kernels
 
 
@@ -100,12 +105,7 @@ def contact():
         return None
     if not _contact_tried:
         _contact_tried = True
-        try:
-            from . import _contact_kernel as k
-        except Exception as err:  # noqa: BLE001 - numba missing or broken: fall back
-            contact_reason = f"{type(err).__name__}: {err}"
-        else:
-            _contact = k
+        _contact, contact_reason = _import("_contact_kernel")
     return _contact
 
 

@@ -14,6 +14,10 @@ cancellation of contact-force responses of the size of ``dlambda``). Measured: t
 differences are 4e-4 to 8e-4 of ``eps cond(M)`` for the wraps.
 """
 
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -133,3 +137,21 @@ def test_a_solver_pickles_after_it_switched_to_the_compiled_tangent():
     again = pickle.loads(pickle.dumps(eq))
     st2 = again.solve(np.zeros((n, 3)), 1.0, 0.0, (0.0, 0.0, -1.0), ALONG_X, obstacles=pole)
     assert np.array_equal(st.shape.r, st2.shape.r)
+
+
+def test_without_numba_the_contact_tangent_stays_on_numpy():
+    """numba missing (an import that fails): jit=True solves on the numpy path, silently,
+    and says why."""
+    code = ("import sys; sys.modules['numba'] = None\n"
+            "import numpy as np\n"
+            "from rod import Equilibrium, Pole, _jit\n"
+            "S = np.linspace(0, 1, 41)\n"
+            "eq = Equilibrium(S, radius=0.02, jit=True)\n"
+            "R = np.column_stack([[0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]])\n"
+            "st = eq.solve(np.zeros((41, 3)), 1.0, 0.0, (0, 0, -1), R,\n"
+            "              obstacles=[Pole((0.7, -0.065, 0.0), 0.05)])\n"
+            "print(sum(c.count for c in st.contacts), eq.contact_kernel(1) is None,\n"
+            "      _jit.contact_reason is not None)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, env={**os.environ, "TROPISM_NO_JIT": ""})
+    assert out.stdout.split() == ["1", "True", "True"]
