@@ -81,6 +81,8 @@ def _gmres(apply, b: np.ndarray, tol: float, maxiter: int) -> np.ndarray:
             H[i, j] = Q[i] @ w
             w = w - H[i, j] * Q[i]
         H[j + 1, j] = np.linalg.norm(w)
+        if not np.isfinite(H[:j + 2, j]).all():  # overflow: LAPACK would print and fail
+            break
         e1 = np.zeros(j + 2)
         e1[0] = beta
         y = np.linalg.lstsq(H[:j + 2, :j + 1], e1, rcond=None)[0]

@@ -497,3 +497,18 @@ def test_random_poles_and_loads_fail_cleanly_or_not_at_all():
         assert st.gap >= -eq.gap_tol and st.contacts[0].force.min(initial=0.0) >= 0
         ok += 1
     assert ok >= 20
+
+
+def test_gmres_stops_before_an_overflowing_column_reaches_lapack(capfd):
+    """A product so large that the Hessenberg column overflows (a diverging iterate):
+    GMRES keeps the last finite least-squares solution; LAPACK's least squares used to
+    print 'On entry to DLASCL parameter number 4 had an illegal value' to stderr and
+    raise."""
+    from rod._krylov import _gmres
+
+    rng = np.random.default_rng(0)
+    A = rng.normal(size=(20, 20))
+    with np.errstate(all="ignore"):
+        y = _gmres(lambda v: 1e160 * (A @ v), rng.normal(size=20), 1e-8, 10)
+    assert np.isfinite(y).all()
+    assert "DLASCL" not in capfd.readouterr().err

@@ -155,3 +155,4 @@ def test_without_numba_the_contact_tangent_stays_on_numpy():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, env={**os.environ, "TROPISM_NO_JIT": ""})
     assert out.stdout.split() == ["1", "True", "True"]
+
