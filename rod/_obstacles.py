@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -221,15 +222,24 @@ class Pole:
         if self.length is not None and not self.length > 0:
             raise ValueError(f"pole length must be > 0 or None, got {self.length!r}")
 
-    @property
+    @cached_property
     def unit_axis(self) -> np.ndarray:
+        """The axis scaled to unit length (computed once: a contact solve asks ~15 times)."""
         a = np.asarray(self.axis, float)
         a = a / np.max(np.abs(a))  # first: 1e-300 entries would underflow in the norm
-        return a / np.linalg.norm(a)
+        a = a / np.linalg.norm(a)
+        a.flags.writeable = False
+        return a
+
+    @cached_property
+    def _projection(self) -> np.ndarray:
+        a = self.unit_axis
+        P = _I3 - np.outer(a, a)
+        P.flags.writeable = False
+        return P
 
     def _projector(self) -> np.ndarray:
-        a = self.unit_axis
-        return _I3 - np.outer(a, a)
+        return self._projection
 
     def basis(self):
         """``(e1, e2, a)``: right-handed, ``a`` the unit axis (for winding angles)."""
