@@ -441,34 +441,39 @@ def contact_sets(eq, ev, obstacles) -> tuple[ContactSet, ...]:
         k = a.node[mine] if a is not None else mine
         v = -ev.nodal_nu[mine] if a is not None else np.zeros((0, 3))
         R = shape.R[k]
-        S, nodes = list(shape.S[k]), list(k)
-        f = list(a.lam[mine]) if a is not None else []
-        nu, pts = list(-v), list(shape.r[k])
-        feat = list(a.feature[mine]) if a is not None else []
-        psi = list(np.arctan2(np.einsum("ia,ia->i", v, R[:, :, 1]),
-                              np.einsum("ia,ia->i", v, R[:, :, 0])))
-        trib = list(gamma[k] * eq.h * np.where(k == eq.n - 1, 0.5, 1.0))
+        S, nodes = [shape.S[k]], [k]
+        f = [a.lam[mine] if a is not None else np.zeros(0)]
+        nu, pts = [-v], [shape.r[k]]
+        feat = [a.feature[mine] if a is not None else np.zeros(0, dtype=int)]
+        psi = [np.arctan2(np.einsum("ia,ia->i", v, R[:, :, 1]),
+                          np.einsum("ia,ia->i", v, R[:, :, 0]))]
+        trib = [gamma[k] * eq.h * np.where(k == eq.n - 1, 0.5, 1.0)]
         for s in ev.sliding if a is not None else ():
             if s.index != j:
                 continue
             d1, d2 = frame_at(shape, s.k, s.x, s.d3)
-            S.append(s.S)
-            nodes.append(-1)
-            f.append(s.f)
-            nu.append(s.nu)
-            pts.append(s.r)
-            feat.append(s.feature)
-            psi.append(math.atan2(-s.nu @ d2, -s.nu @ d1))
-            trib.append(np.nan)
-        order = np.argsort(S, kind="stable")
+            S.append([s.S])
+            nodes.append([-1])
+            f.append([s.f])
+            nu.append([s.nu])
+            pts.append([s.r])
+            feat.append([s.feature])
+            psi.append([math.atan2(-s.nu @ d2, -s.nu @ d1)])
+            trib.append([np.nan])
+        Sa = np.concatenate(S).astype(float)
+        order = np.argsort(Sa, kind="stable")
 
-        def arr(x, shape_=(0,), dtype=float, order=order):
-            return np.asarray(x, dtype=dtype)[order] if x else np.zeros(shape_, dtype=dtype)
+        def arr(x, dtype=float, order=order):
+            return np.concatenate([np.asarray(p_, dtype=dtype) for p_ in x])[order]
 
-        Sa = arr(S)
+        def rows(x, order=order):  # (m, 3), also when empty
+            return np.concatenate([np.asarray(p_, dtype=float).reshape(-1, 3)
+                                   for p_ in x])[order]
+
+        Sa = Sa[order]
         wind = _winding(ob, shape, gamma, Sa) if Sa.size > 1 and ob.wraps else 0.0
-        out.append(ContactSet(obstacle=j, S=Sa, nodes=arr(nodes, dtype=int),
-                              force=arr(f), direction=arr(nu, (0, 3)), point=arr(pts, (0, 3)),
+        out.append(ContactSet(obstacle=j, S=Sa, nodes=arr(nodes, dtype=int), force=arr(f),
+                              direction=rows(nu), point=rows(pts),
                               feature=arr(feat, dtype=int), psi=arr(psi), winding=wind,
                               tributary=arr(trib)))
     return tuple(out)
