@@ -167,9 +167,8 @@ class Equilibrium:
         if S.size < 4:
             raise ValueError("the equilibrium solver needs at least 4 nodes")
         self.frames = FrameIntegrator(S, order, jit=jit)
-        self.jit = jit
-        self._contact_work = 0  # breakpoint steps of the numpy contact tangent (jit=None)
-        self._contact_kernels = None
+        # the contact tangent's kernels: counts breakpoint steps of the numpy tangent
+        self._contact_switch = _jit.Switch(_jit.contact, "CONTACT_THRESHOLD", jit)
         self.S, self.h, self.n = S, self.frames.h, S.size
         self.K = np.asarray(K, dtype=float)
         if self.K.shape != (3,) or np.any(self.K <= 0):
@@ -180,25 +179,19 @@ class Equilibrium:
         self.kinematics = Kinematics(self.n, self.h, self.frames.order)
         self.length = float(S[-1] - S[0])
 
-    def __getstate__(self) -> dict:
-        # a module does not pickle (dask ships solvers between processes): the receiving
-        # process looks the kernel up again at its next contact tangent
-        state = self.__dict__.copy()
-        state["_contact_kernels"] = None
-        return state
+    @property
+    def jit(self) -> bool | None:
+        """The contact tangent's ``jit`` (the frames keep their own, ``frames.jit``)."""
+        return self._contact_switch.jit
+
+    @jit.setter
+    def jit(self, value: bool | None) -> None:
+        self._contact_switch.jit = value
 
     def contact_kernel(self, steps: int):
         """The compiled contact-tangent module for a tangent of ``steps`` breakpoint
         steps, or ``None`` for the numpy path (see ``jit``)."""
-        if self.jit is False or not _jit.ENABLED:
-            return None
-        if self._contact_kernels is None:
-            if self.jit is None and (self._contact_work < _jit.CONTACT_THRESHOLD
-                                     or self._contact_work < _jit.contact_threshold()):
-                self._contact_work += steps
-                return None
-            self._contact_kernels = _jit.contact() or False
-        return self._contact_kernels or None
+        return self._contact_switch(steps)
 
     def _problem(self, uhat, gamma, G, g_dir, base_R, base_r, tip_force=None) -> Problem:
         uhat = np.asarray(uhat, dtype=float)

@@ -155,21 +155,21 @@ class FrameIntegrator:
         self.h = float(h[0])
         self.order = order
         self.n = n
-        self.jit = jit
-        self._work = 0  # node-calls of the numpy path so far (jit=None)
-        self._kernels = None
+        self._switch = _jit.Switch(_jit.kernels, "THRESHOLD", jit)  # counts node-calls
         if order == 4:
             self._first, self._wts = self._gauss_stencil(n)
             self._gauss = self._gauss_matrix(n)
         else:  # unused by the order-2 kernel; same types, so one compiled specialisation
             self._first, self._wts = np.zeros(0, dtype=np.int64), np.zeros((0, 2, 4))
 
-    def __getstate__(self) -> dict:
-        # a module does not pickle (dask ships integrators between processes): the
-        # receiving process looks the kernel up again at its next call
-        state = self.__dict__.copy()
-        state["_kernels"] = None
-        return state
+    @property
+    def jit(self) -> bool | None:
+        """``None``, ``True`` or ``False``: see the class docstring."""
+        return self._switch.jit
+
+    @jit.setter
+    def jit(self, value: bool | None) -> None:
+        self._switch.jit = value
 
     @staticmethod
     def _gauss_stencil(n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -256,15 +256,7 @@ class FrameIntegrator:
 
     def _kernel(self):
         """The compiled kernel module if this call should use it, else ``None``."""
-        if self.jit is False or not _jit.ENABLED:
-            return None
-        if self._kernels is None:
-            if self.jit is None and (self._work < _jit.THRESHOLD
-                                     or self._work < _jit.threshold()):
-                self._work += self.n
-                return None
-            self._kernels = _jit.kernels() or False
-        return self._kernels or None
+        return self._switch(self.n)
 
     def __call__(
         self,

@@ -30,8 +30,7 @@ import importlib
 import os
 
 __all__ = ["ENABLED", "THRESHOLD", "THRESHOLD_UNCACHED", "CONTACT_THRESHOLD",
-           "CONTACT_THRESHOLD_UNCACHED", "kernels", "available", "contact",
-           "contact_threshold"]
+           "CONTACT_THRESHOLD_UNCACHED", "kernels", "available", "contact", "Switch"]
 
 ENABLED: bool = os.environ.get("TROPISM_NO_JIT", "").strip().lower() not in (
     "1", "true", "yes", "on")
@@ -43,44 +42,35 @@ THRESHOLD: int = 400_000
 # The same rule when every process compiles (~6 s over ~1.3 us saved per node-call).
 THRESHOLD_UNCACHED: int = 5_000_000
 
-_kernels = None
-_tried = False
-reason: str | None = None
+reason: str | None = None  # why the frame kernels could not be imported
+contact_reason: str | None = None  # the same for the contact tangent's
+_loaded: dict[str, object] = {}  # kernel module name -> the module, or None
 
 
-def _import(name: str):
-    """``(module, None)``: the kernel module ``rod.<name>`` imported, or ``(None, why)``
-    when numba is missing or broken."""
-    try:
-        return importlib.import_module(f"{__package__}.{name}"), None
-    except Exception as err:  # noqa: BLE001 - numba missing or broken: fall back
-        return None, f"{type(err).__name__}: {err}"
+def _load(name: str):
+    """The kernel module ``rod.<name>``, imported once; ``None`` when disabled or when
+    numba is missing or broken (then ``(None, why)`` is remembered)."""
+    if not ENABLED:
+        return None
+    if name not in _loaded:
+        try:
+            _loaded[name] = importlib.import_module(f"{__package__}.{name}")
+        except Exception as err:  # noqa: BLE001 - numba missing or broken: fall back
+            _loaded[name] = None
+            globals()["reason" if name == "_kernels" else "contact_reason"] = (
+                f"{type(err).__name__}: {err}")
+    return _loaded[name]
 
 
 def kernels():
     """The compiled kernel module :mod:`rod._kernels`, imported on first use; ``None`` when
-    disabled (``ENABLED`` false) or when numba cannot be imported."""
-    global _kernels, _tried, reason
-    if not ENABLED:
-        return None
-    if not _tried:
-        _tried = True
-        _kernels, reason = _import("_kernels")
-    return _kernels
+    disabled (``ENABLED`` false) or when numba cannot be imported (``reason`` says why)."""
+    return _load("_kernels")
 
 
 def available() -> bool:
     """Whether the compiled kernel can be used (imports numba if not done yet)."""
     return kernels() is not None
-
-
-def threshold() -> int:
-    """Node-calls after which an auto integrator switches, given the cache (imports
-    numba: call it only once the numpy path has done ``THRESHOLD`` node-calls)."""
-    k = kernels()
-    if k is None:
-        return THRESHOLD
-    return THRESHOLD if k.CACHED else THRESHOLD_UNCACHED
 
 
 # Breakpoint steps of the contact tangent's numpy recursion (~12 us each at 201 nodes,
@@ -90,29 +80,46 @@ CONTACT_THRESHOLD: int = 30_000
 # The same rule when every process compiles them (~3.8 s measured with an empty cache).
 CONTACT_THRESHOLD_UNCACHED: int = 330_000
 
-_contact = None
-_contact_tried = False
-contact_reason: str | None = None
-
-
 def contact():
     """The compiled contact-tangent kernel module :mod:`rod._contact_kernel`, imported on
     first use (which compiles nothing: numba compiles or loads at the first call);
     ``None`` when disabled or when numba cannot be imported (``contact_reason`` says
     why)."""
-    global _contact, _contact_tried, contact_reason
-    if not ENABLED:
-        return None
-    if not _contact_tried:
-        _contact_tried = True
-        _contact, contact_reason = _import("_contact_kernel")
-    return _contact
+    return _load("_contact_kernel")
 
 
-def contact_threshold() -> int:
-    """Breakpoint steps after which an auto solver switches to the compiled contact
-    tangent, given the cache (imports numba: call it only past ``CONTACT_THRESHOLD``)."""
-    k = contact()
-    if k is None:
-        return CONTACT_THRESHOLD
-    return CONTACT_THRESHOLD if k.CACHED else CONTACT_THRESHOLD_UNCACHED
+class Switch:
+    """When one user of a compiled kernel module (a frame integrator, a contact solver)
+    loads it: ``jit`` ``True`` at the first call, ``False`` never, ``None`` once the numpy
+    path has done ``threshold`` units of work (the module attribute named, read at every
+    call; its ``_UNCACHED`` twin where numba has no writable cache). Calling it with the
+    work a call would do returns the module, or ``None`` for the numpy path. The module
+    is not pickled (dask ships its users between processes): the receiver looks it up
+    again at its next call."""
+
+    def __init__(self, load, threshold: str, jit: bool | None = None):
+        self.load, self.threshold, self.jit = load, threshold, jit
+        self.work = 0  # units of numpy work so far (jit=None)
+        self.module = None  # None: not decided yet; False: unavailable
+
+    def _limit(self) -> int:
+        base = globals()[self.threshold]
+        if self.work < base:
+            return base
+        k = self.load()  # imports numba: only once the numpy path has done `base`
+        return base if k is None or k.CACHED else globals()[self.threshold + "_UNCACHED"]
+
+    def __call__(self, work: int):
+        if self.jit is False or not ENABLED:
+            return None
+        if self.module is None:
+            if self.jit is None and self.work < self._limit():
+                self.work += work
+                return None
+            self.module = self.load() or False
+        return self.module or None
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        state["module"] = None
+        return state

@@ -133,7 +133,7 @@ def test_a_solver_pickles_after_it_switched_to_the_compiled_tangent():
     eq = Equilibrium(S, radius=0.02, jit=True)
     pole = [Pole((0.7, -0.065, 0.0), 0.05)]
     st = eq.solve(np.zeros((n, 3)), 1.0, 0.0, (0.0, 0.0, -1.0), ALONG_X, obstacles=pole)
-    assert eq._contact_kernels  # it switched
+    assert eq._contact_switch.module  # it switched
     again = pickle.loads(pickle.dumps(eq))
     st2 = again.solve(np.zeros((n, 3)), 1.0, 0.0, (0.0, 0.0, -1.0), ALONG_X, obstacles=pole)
     assert np.array_equal(st.shape.r, st2.shape.r)

@@ -108,9 +108,9 @@ def test_auto_integrator_switches_after_the_threshold(monkeypatch):
     u = np.zeros((n, 3))
     for _ in range(3):
         fi(u)
-        assert fi._kernels is None
+        assert fi._switch.module is None
     fi(u)
-    assert (fi._kernels is not False) == _jit.available()
+    assert (fi._switch.module is not False) == _jit.available()
 
 
 def test_module_switch_forces_the_numpy_path(monkeypatch, rng):
@@ -164,7 +164,7 @@ def test_without_a_cache_the_auto_integrator_waits_longer(monkeypatch):
     import types
 
     real = _jit.kernels()
-    monkeypatch.setattr(_jit, "_kernels", types.SimpleNamespace(
+    monkeypatch.setitem(_jit._loaded, "_kernels", types.SimpleNamespace(
         CACHED=False, shape_into=real.shape_into, shapes_into=real.shapes_into))
     n = 11
     monkeypatch.setattr(_jit, "THRESHOLD", 2 * n)
@@ -173,9 +173,9 @@ def test_without_a_cache_the_auto_integrator_waits_longer(monkeypatch):
     u = np.zeros((n, 3))
     for _ in range(5):
         fi(u)
-        assert fi._kernels is None
+        assert fi._switch.module is None
     fi(u)
-    assert fi._kernels is not None
+    assert fi._switch.module is not None
 
 
 def test_warm_reports_the_cache():
