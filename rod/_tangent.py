@@ -300,33 +300,33 @@ def _contact(eq, p: Problem, ev: Eval, F: np.ndarray, g_A: np.ndarray, c_rhs):
             XT, YT, nodes_b, jump_lo, jump_hi, a.lam, ev.nodal_N, ev.nodal_nu, ns, c_sl,
             c_lam, VM, VN)
 
+    def sliding_moments(nodes):
+        """``(h, ex)`` per sliding contact touching ``nodes``: the nodes ``h`` below its
+        ``S_c`` and the change of their moment, ``(dr_c - dr) x F_c + (r_c - r) x dF_c``,
+        as affine maps ``(|h|, 3, nx + 1)``."""
+        for k, s in enumerate(sl):
+            h_ = s.H[nodes]
+            if h_.any():
+                cr, cF = c_sl + 8 * k, c_sl + 8 * k + 3
+                Fc = hat(s.f * s.nu)
+                ex = Fc @ VM[pos[nodes[h_]], 3:6]  # (dr_c - dr) x F = F x dr - F x dr_c
+                ex[:, :, cr:cr + 3] -= Fc
+                ex[:, :, cF:cF + 3] += hat(s.r[None, :] - r[nodes[h_]])
+                yield h_, ex
+
     def du_map(nodes, ncol=None):
         """``du`` at ``nodes`` as affine maps ``(m, 3, nx + 1)`` of ``x~`` (compiled:
         ``ncol`` the number of leading columns that can be nonzero at each node)."""
         if kern is not None:
             D = np.empty((nodes.size, 3, nx + 1))
             kern.du_maps(VM, pos[nodes], nodes, R, m, F, Kinv, ncol, D)
-            for k, s in enumerate(sl):  # the sliding contacts' moments before S_c
-                h_ = s.H[nodes]
-                if h_.any():
-                    cr, cF = c_sl + 8 * k, c_sl + 8 * k + 3
-                    Fc = hat(s.f * s.nu)
-                    ex = Fc @ VM[pos[nodes[h_]], 3:6]
-                    ex[:, :, cr:cr + 3] -= Fc
-                    ex[:, :, cF:cF + 3] += hat(s.r[None, :] - r[nodes[h_]])
-                    D[h_] += (R[nodes[h_]].transpose(0, 2, 1) @ ex) * Kinv[None, :, None]
+            for h_, ex in sliding_moments(nodes):
+                D[h_] += (R[nodes[h_]].transpose(0, 2, 1) @ ex) * Kinv[None, :, None]
             return D
         Z = VM[pos[nodes]]
         dm = Z[:, 6:9].copy()
-        for k, s in enumerate(sl):  # the sliding contacts' moments before S_c
-            h_ = s.H[nodes]
-            if h_.any():
-                cr, cF = c_sl + 8 * k, c_sl + 8 * k + 3
-                Fc = hat(s.f * s.nu)
-                ex = Fc @ Z[h_, 3:6]  # (dr_c - dr) x F = F x dr - F x dr_c
-                ex[:, :, cr:cr + 3] -= Fc
-                ex[:, :, cF:cF + 3] += hat(s.r[None, :] - r[nodes[h_]])
-                dm[h_] += ex
+        for h_, ex in sliding_moments(nodes):
+            dm[h_] += ex
         D = R[nodes].transpose(0, 2, 1) @ (dm + hat(m[nodes]) @ Z[:, 0:3])
         D[:, :, nx] -= F[nodes]
         return D * Kinv[None, :, None]
