@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 import os
 
-import numpy as np
+from rod._lie import unit as unit  # the one normalisation, shared with rod.Pole
 
 __all__ = [
     "MAX_MAGNITUDE",
@@ -67,16 +67,6 @@ STABILITY_XI_DT = 2.0
 _FRAME_BYTES = 22 * 8
 _WORK_BYTES = 2048
 _LOADED_BYTES = (9 + 2) * 8
-
-
-def unit(v) -> np.ndarray:
-    """``v / |v|`` for any finite nonzero ``v`` ``(3,)``: scaled by its largest entry
-    first, so that neither ``1e300`` (whose square overflows) nor ``1e-300`` (whose
-    square underflows) loses the direction."""
-    v = np.asarray(v, dtype=float)
-    m = np.max(np.abs(v))
-    w = v / m
-    return w / np.linalg.norm(w)
 
 
 def physical_memory() -> int | None:

@@ -27,6 +27,13 @@ __all__ = [
 ]
 
 
+def _latency():
+    """The ``latency`` field every stimulus carries (one ``Field`` per class)."""
+    return spec_field(0.0, check=nonnegative, doc="lag before the response starts: none "
+                      "before t = latency (counted from the stimulus' start), then the "
+                      "response to the stimulus as it was latency earlier")
+
+
 @dataclass(frozen=True)
 class Light:
     """A light: a point ``position``, a plane wave from ``direction`` (unit vector towards
@@ -92,9 +99,7 @@ class Gravitropism:
     A_star: float | None = spec_field(None, doc="fem: growth threshold (default mean auxin)",
                                       si="Eqs. 18, 35",
                                       computed="the mean auxin")
-    latency: float = spec_field(0.0, check=nonnegative, doc="lag before the response starts: "
-                                "none before t = latency (counted from the stimulus' start), "
-                                "then the response to the stimulus as it was latency earlier")
+    latency: float = _latency()
     type: str = spec_field("gravitropism", doc="'gravitropism'")
 
     def __post_init__(self):
@@ -114,9 +119,7 @@ class Phototropism:
     intensity: str = spec_field("constant", check=one_of("constant", "day-night"),
                                 doc="'constant' or 'day-night': I = max(0, sin omega t)",
                                 si="Sec. 8C")
-    latency: float = spec_field(0.0, check=nonnegative, doc="lag before the response starts: "
-                                "none before t = latency (counted from the stimulus' start), "
-                                "then the response to the stimulus as it was latency earlier")
+    latency: float = _latency()
     type: str = spec_field("phototropism", doc="'phototropism'")
 
     def __post_init__(self):
@@ -145,9 +148,7 @@ class Nutation:
     until: str | None = spec_field(None, check=one_of("contact"),
                                    doc="'contact': switched off at the first pole contact",
                                    si="Sec. 8G")
-    latency: float = spec_field(0.0, check=nonnegative, doc="lag before the response starts: "
-                                "none before t = latency (counted from the stimulus' start), "
-                                "then the response to the stimulus as it was latency earlier")
+    latency: float = _latency()
     type: str = spec_field("nutation", doc="'nutation'")
 
 
@@ -179,9 +180,7 @@ class Thigmotropism:
     wrap: str | None = spec_field(None, check=one_of("contact", "freeze"),
                                   doc="'contact': a solid pole limits the wrap; 'freeze': "
                                       "the curvature freezes at khat (SI Sec. 8F)")
-    latency: float = spec_field(0.0, check=nonnegative, doc="lag before the response starts: "
-                                "none before t = latency (counted from the stimulus' start), "
-                                "then the response to the stimulus as it was latency earlier")
+    latency: float = _latency()
     type: str = spec_field("thigmotropism", doc="'thigmotropism'")
 
 

@@ -131,3 +131,12 @@ def rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
     """Rotation matrix by ``angle`` about the unit vector ``axis`` (right-hand rule)."""
     axis = np.asarray(axis, dtype=float)
     return rodrigues(axis / np.linalg.norm(axis) * angle)
+
+
+def unit(v) -> np.ndarray:
+    """``v / |v|`` for any finite nonzero ``v`` ``(3,)``: scaled by its largest entry
+    first, so that neither ``1e300`` (whose square overflows) nor ``1e-300`` (whose
+    square underflows) loses the direction."""
+    v = np.asarray(v, dtype=float)
+    w = v / np.max(np.abs(v))
+    return w / np.linalg.norm(w)

@@ -29,6 +29,7 @@ from ._contact import Proximity
 from ._errors import ContactError
 from ._frames import RodShape
 from ._hermite import closest_to_line, frame_at, point_at
+from ._lie import unit
 
 __all__ = ["Corner", "Pole"]
 
@@ -225,9 +226,7 @@ class Pole:
     @cached_property
     def unit_axis(self) -> np.ndarray:
         """The axis scaled to unit length (computed once: a contact solve asks ~15 times)."""
-        a = np.asarray(self.axis, float)
-        a = a / np.max(np.abs(a))  # first: 1e-300 entries would underflow in the norm
-        a = a / np.linalg.norm(a)
+        a = unit(self.axis)  # (scaled first: 1e-300 entries would underflow in the norm)
         a.flags.writeable = False
         return a
 
