@@ -146,7 +146,7 @@ def drives(observers) -> bool:
 def batchable(sim) -> bool:
     """Whether ``sim`` can be stepped in a batch (:func:`run_batch`): eligible, and numba
     available."""
-    return ineligible(sim) is None and kernels() is not None
+    return worth_compiling(sim, compiled=True)
 
 
 def batch_key(sim) -> tuple:
@@ -604,11 +604,14 @@ class FastStepper:
     def result(sim, times, outputs, outdir=None) -> Result:
         """The :class:`Result` of a simulation from its output arrays (:meth:`drive`)."""
         s, r, R, uh, g, ka, ta, met = outputs
-        return Result(scenario=sim.sc, t=np.array([float(t) for t in times]), S=sim.S, s=s,
-                      r=r, R=R, u=uh.copy(), uhat=uh, gamma=g, kappa=ka, tau=ta,
-                      metrics={"length": s[:, -1].copy(), "alignment": met[:, 0].copy(),
-                               "curvature": met[:, 1].copy(), "torsion": met[:, 2].copy()},
-                      outdir=Path(outdir) if outdir is not None else None)
+        res = Result(scenario=sim.sc, t=np.array([float(t) for t in times]), S=sim.S, s=s,
+                     r=r, R=R, u=uh.copy(), uhat=uh, gamma=g, kappa=ka, tau=ta,
+                     metrics={"length": s[:, -1].copy(), "alignment": met[:, 0].copy(),
+                              "curvature": met[:, 1].copy(), "torsion": met[:, 2].copy()},
+                     outdir=Path(outdir) if outdir is not None else None)
+        res.events = list(sim.events)
+        res.warnings = list(sim.guard.warnings)
+        return res
 
     def frame(self, sim, b: int = 0) -> Frame:
         """:meth:`Simulation.observe` of simulation ``b`` of this stepper (``sim``), its
@@ -674,8 +677,6 @@ def run_batch(sims, observers=None, outdirs=None) -> list:
             sim = sims[b]
             if err is None:
                 res = fs.result(sim, times, outputs, outdirs[b])
-                res.events = list(sim.events)
-                res.warnings = list(sim.guard.warnings)
             out[b] = err if err is not None else res
             closed[b] = True
             _notify(observers[b], "close", sim, res if err is None else None)

@@ -38,7 +38,7 @@ from rod._kernels import shape_into_series as shape_into
 __all__ = ["advance", "observe", "CACHED", "FRAMES_SOURCE"]
 
 # sha256 of rod/_kernels.py, whose kernels are compiled into these (see the docstring)
-FRAMES_SOURCE = "4888cd9556f173db5306d19710e983bae1ed2c50607102ce9d8a01fb11255fa9"
+FRAMES_SOURCE = "8980ecc49de0219aea3a9be575b176e773eae9524a04a405bd2c7fe85b56903a"
 
 # law types (coupling._fast packs the laws in this order of codes)
 GRAVITROPISM, PHOTOTROPISM, NUTATION, THIGMOTROPISM = 0, 1, 2, 3
@@ -605,8 +605,7 @@ def _frame_check(s, r, R, uh, g, kappa, tau, met, ortho_tol):
         return -7.0
     if not _all_finite(tau):
         return -8.0
-    if not math.isfinite(s[s.shape[0] - 1]):
-        return -9.0
+    # (-9, the length s[-1], is never reached: s was checked whole at -2)
     for c in range(3):
         if not math.isfinite(met[c]):
             return -(10.0 + c)

@@ -363,10 +363,7 @@ class Simulation:
                 (outputs, err), = self._fast.drive(times, [observers], stop_on_error=True)
                 if err is not None:
                     raise err
-                result = self._fast.result(self, times, outputs, outdir)
-                result.events = list(self.events)
-                result.warnings = list(self.guard.warnings)
-                return result
+                return self._fast.result(self, times, outputs, outdir)
         frame = self.observe()
         self.guard.frame(frame)
         frames.append(frame)

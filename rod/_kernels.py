@@ -109,13 +109,8 @@ def _se3_exp_series(w0, w1, w2, v0, v1, v2):
              + x4 * ((_B[4] + _B[5] * x) + x2 * (_B[6] + _B[7] * x)))
         c = ((_C[0] + _C[1] * x) + x2 * (_C[2] + _C[3] * x)
              + x4 * ((_C[4] + _C[5] * x) + x2 * (_C[6] + _C[7] * x)))
-    else:
-        t = math.sqrt(t2)
-        st = math.sin(t)
-        a = st / t
-        b = (1.0 - math.cos(t)) / (t * t)
-        c = (t - st) / (t * t * t)
-    return _se3_from(a, b, c, t2, w0, w1, w2, v0, v1, v2)
+        return _se3_from(a, b, c, t2, w0, w1, w2, v0, v1, v2)
+    return _se3_exp(w0, w1, w2, v0, v1, v2)  # (t >= 1/2: its trigonometric branch)
 
 
 _se3_exp_series = njit(inline="always", fastmath=False, error_model="numpy")(_se3_exp_series)

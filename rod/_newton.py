@@ -83,12 +83,11 @@ def _step(eq, p: Problem, ev: Eval, obstacles, cref: float | None = None,
             dx = tangent(eq, p, ev)
         if all(np.isfinite(v).all() for v in dx):
             plain = _line_search(eq, p, ev, obstacles, cref, dx)
-            if plain is not None and _ratio(plain, ev, cref) <= _SLOW:
+            if plain is not None and (ratio := _ratio(plain, ev, cref)) <= _SLOW:
                 return plain
     dx = krylov_direction(eq, p, ev, obstacles, ev.scale, cref)
     trial = None if dx is None else _line_search(eq, p, ev, obstacles, cref, dx)
-    if trial is None or (plain is not None and _ratio(plain, ev, cref) <= _ratio(trial, ev,
-                                                                                  cref)):
+    if trial is None or (plain is not None and ratio <= _ratio(trial, ev, cref)):
         return plain
     trial.exact = True
     return trial
