@@ -12,22 +12,10 @@ autocorrelation and which intervals to trust) and writes ``fit.json``, ``fitted.
 from __future__ import annotations
 
 import argparse
-import sys
+
+from ._cli_parts import add_command, add_example_option
 
 __all__ = ["register"]
-
-
-class _PrintExample(argparse.Action):
-    """``--example``: print the commented fit file and exit 0 (before the positional
-    argument is checked, as ``--version`` does)."""
-
-    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS,
-                 help=None):
-        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
-
-    def __call__(self, parser, namespace, values, option_string=None):
-        sys.stdout.write(example())
-        parser.exit(0)
 
 
 def example() -> str:
@@ -39,17 +27,15 @@ def example() -> str:
 
 def register(subparsers) -> None:
     """Add the ``fit`` subcommand to the ``tropism`` parser's subparsers."""
-    p = subparsers.add_parser(
-        "fit", help="fit scenario parameters to data (a fit file: scenario, data, "
-                    "[[param]], [observable], [options])",
+    p = add_command(
+        subparsers, "fit", "fit scenario parameters to data (a fit file: scenario, data, "
+                           "[[param]], [observable], [options])",
+        ("tropism fit --example > my-fit.toml", "tropism fit my-fit.toml -o runs/my-fit",
+         "tropism fit lines.toml --workers 2          # series in parallel on Dask"),
         description="Fit scenario parameters to data by bounded least squares, with standard\n"
                     "errors, profile-likelihood intervals, identifiability and the residuals'\n"
                     "autocorrelation. Outputs: fit.json, fitted.toml, residuals.csv, fit.png\n"
-                    "(with series: series.csv, fitted/LABEL.toml, params.png), summary.txt.",
-        epilog="examples:\n  tropism fit --example > my-fit.toml\n"
-               "  tropism fit my-fit.toml -o runs/my-fit\n"
-               "  tropism fit lines.toml --workers 2          # series in parallel on Dask",
-        formatter_class=argparse.RawDescriptionHelpFormatter)
+                    "(with series: series.csv, fitted/LABEL.toml, params.png), summary.txt.")
     p.add_argument("fit_file", metavar="FIT.toml", help="the fit file (TOML)")
     p.add_argument("-o", "--output", help="output folder (default: the file's 'output', "
                                           "else runs/fit-NAME)")
@@ -60,8 +46,7 @@ def register(subparsers) -> None:
     p.add_argument("-q", "--quiet", action="store_true", help="no progress, no summary")
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="a progress bar (model runs, or series); default: on a terminal")
-    p.add_argument("--example", action=_PrintExample,
-                   help="print a commented fit file to start from, and exit")
+    add_example_option(p, example, "fit")
     p.set_defaults(func=_cmd_fit)
 
 

@@ -19,6 +19,8 @@ import math
 
 from coupling import ScenarioError
 
+from ._cli_parts import add_command
+
 __all__ = ["register"]
 
 # tissue's parameter names -> the options a user typed
@@ -30,23 +32,19 @@ _OPTION = {"radius": "--radius", "a": "--a", "b": "--b", "h": "--h", "ring": "--
 
 def register(subparsers) -> None:
     """Add the ``section`` subcommand to the ``tropism`` parser's subparsers."""
-    import argparse
-
-    p = subparsers.add_parser(
-        "section", help="solve one steady cross-section drift problem (SI Eq. 27) and "
-                        "print its moments",
+    p = add_command(
+        subparsers, "section", "solve one steady cross-section drift problem (SI Eq. 27) "
+                               "and print its moments",
+        ("tropism section --shape disk --radius 1 --k 0.1 --f 0 1 --D 0 --Q 1 --r0 0.5 "
+         "--c-in 1 --c-out 0.5 --json",
+         "tropism section --shape ellipse --a 1 --b 0.5 --k 1 --f 1 0 --D 0.01 --Q 40 "
+         "--r0 0.25 --c-in 1 --c-out 0.5",
+         "tropism section --mesh section.msh --k 1 --f 0 1 --Q 40 --r0 0.01 --c-in 1 "
+         "--c-out 0.5 --json"),
         description="Solve SI Eq. 27 on one cross-section, div(-D grad A + k A f) = -Q A + "
                     "C_in delta(r - r0) - C_out delta(x), no-flux wall, and print its "
                     "moments M0 = int A, M1 = int x1 A, M2 = int x2 A (closed form at D = 0: "
-                    "M_i = k f_i (C_in - C_out)/Q^2).",
-        epilog="examples:\n"
-               "  tropism section --shape disk --radius 1 --k 0.1 --f 0 1 --D 0 --Q 1 "
-               "--r0 0.5 --c-in 1 --c-out 0.5 --json\n"
-               "  tropism section --shape ellipse --a 1 --b 0.5 --k 1 --f 1 0 --D 0.01 --Q 40 "
-               "--r0 0.25 --c-in 1 --c-out 0.5\n"
-               "  tropism section --mesh section.msh --k 1 --f 0 1 --Q 40 --r0 0.01 --c-in 1 "
-               "--c-out 0.5 --json",
-        formatter_class=argparse.RawDescriptionHelpFormatter)
+                    "M_i = k f_i (C_in - C_out)/Q^2).")
     g = p.add_argument_group("section")
     g.add_argument("--shape", choices=("disk", "ellipse"), default="disk",
                    help="section shape (default disk)")

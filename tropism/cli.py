@@ -22,6 +22,7 @@ from pathlib import Path
 
 from coupling import ResolutionWarning, ScenarioError, SimulationError, TropismError, one_line
 
+from ._cli_parts import PrintAndExit, _examples, add_command, add_example_option
 from ._cmd_fit import register as register_fit
 from ._cmd_section import register as register_section
 
@@ -178,58 +179,16 @@ def _usage(parser: argparse.ArgumentParser) -> int:
 # -- the parser ---------------------------------------------------------------------------
 
 
-class _PrintExample(argparse.Action):
-    """``--example``: print a commented template file and exit 0 (as ``--version`` does,
-    before the positional arguments are checked)."""
-
-    def __init__(self, option_strings, template, dest=argparse.SUPPRESS,
-                 default=argparse.SUPPRESS, help=None):
-        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
-        self.template = template
-
-    def __call__(self, parser, namespace, values, option_string=None):
-        sys.stdout.write(self.template())
-        parser.exit(0)
-
-
-def add_example_option(parser: argparse.ArgumentParser, template, what: str) -> None:
-    """Give a subcommand that reads a file format (``sweep``; ``fit``) an ``--example``
-    option printing ``template()``, a commented file to start from."""
-    parser.add_argument("--example", action=_PrintExample, template=template,
-                        help=f"print a commented {what} file to start from, and exit")
-
-
-def _examples(*lines: str) -> str:
-    return "examples:\n" + "\n".join(f"  {line}" for line in lines)
-
-
-def add_command(sub, name: str, help: str, examples: tuple[str, ...],
-                description: str | None = None) -> argparse.ArgumentParser:
-    """A subcommand whose help ends with its examples."""
-    return sub.add_parser(name, help=help, description=description or help[0].upper()
-                          + help[1:] + ".", epilog=_examples(*examples),
-                          formatter_class=argparse.RawDescriptionHelpFormatter)
-
-
 def _add_set(parser) -> None:
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override a key, e.g. --set stimulus.0.C=2.5 (repeatable; "
                              "dotted keys, list entries by index)")
 
 
-class _Version(argparse.Action):
-    """``--version``: the version looked up only when asked (importlib.metadata is slow
-    to import)."""
+def _version() -> str:
+    from . import __version__  # looked up only when asked (importlib.metadata is slow)
 
-    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS,
-                 help=None):
-        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
-
-    def __call__(self, parser, namespace, values, option_string=None):
-        from . import __version__
-
-        print(f"tropism {__version__}")
-        parser.exit()
+    return f"tropism {__version__}\n"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -242,7 +201,8 @@ def build_parser() -> argparse.ArgumentParser:
                                    "tropism run fig5-Q1-C2.5 -o runs/fig5",
                                    "tropism plot runs/fig5 && tropism render runs/fig5"),
                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--version", action=_Version, help="print the version and exit")
+    p.add_argument("--version", action=PrintAndExit, template=_version,
+                   help="print the version and exit")
     p.add_argument("--debug", action="store_true",
                    help="print the traceback of an error (for bug reports)")
     p.set_defaults(func=lambda args: _usage(p))
