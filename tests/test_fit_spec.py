@@ -109,7 +109,10 @@ def test_bad_input_is_one_line_naming_the_key(case, tmp_path, capsys):
 
 
 @pytest.mark.parametrize("raw, what", [(b"scenario = \n", "not valid TOML"),
-                                       (b"scenario = '\xff\xfe'\n", "not UTF-8")])
+                                       (b"scenario = '\xff\xfe'\n", "not UTF-8"),
+                                       # was an internal error (RecursionError), exit 3
+                                       (b"a = " + b"[" * 100_000 + b"]" * 100_000 + b"\n",
+                                        "nested too deeply")])
 def test_a_fit_file_that_is_not_utf8_toml(raw, what, tmp_path, capsys):
     path = _folder(tmp_path, raw=raw)
     assert main(["fit", str(path), "-q"]) == 2

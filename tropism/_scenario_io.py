@@ -220,17 +220,22 @@ def load_scenario(source: str | os.PathLike | dict | Scenario,
     elif isinstance(source, dict):
         table = source
     elif isinstance(source, (str, os.PathLike)):
-        text, origin = _read_source(source)
-        try:
-            table = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as err:
-            raise ScenarioError(origin, f"not valid TOML ({err})") from None
-        except RecursionError:
-            raise ScenarioError(origin, "not valid TOML (nested too deeply)") from None
+        table = parse_toml(*_read_source(source))
     else:
         raise ScenarioError("scenario", "must be a file, a preset name, a table or a "
                                         f"Scenario, got {show(source)}")
     return scenario_from_table(apply_overrides(table, overrides))
+
+
+def parse_toml(text: str, origin: str) -> dict:
+    """The table of TOML ``text``, or a :class:`ScenarioError` naming ``origin`` (a file,
+    a preset): invalid TOML, or nested too deeply for the parser's recursion."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError(origin, f"not valid TOML ({err})") from None
+    except RecursionError:
+        raise ScenarioError(origin, "not valid TOML (nested too deeply)") from None
 
 
 def read_text_file(path: Path, what: str = "scenario file") -> str:

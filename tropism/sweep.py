@@ -39,7 +39,7 @@ from ._api import simulate, simulate_many
 from ._dask import close_quietly as _close_quietly
 from ._dask import dashboard_address as dashboard_address
 from ._dask import local_client
-from ._scenario_io import load_scenario, read_text_file, tomllib
+from ._scenario_io import load_scenario, parse_toml, read_text_file
 from ._schema import show, toml_key
 from ._vtk import atomic_write_text
 
@@ -107,13 +107,7 @@ def load_sweep(path: str | Path, output: str | Path | None = None) -> Sweep:
     path = Path(path)
     if not path.exists():
         raise ScenarioError(str(path), "no sweep file at this path")
-    text = read_text_file(path, "sweep file")
-    try:
-        table = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise ScenarioError(str(path), f"not valid TOML ({err})") from None
-    except RecursionError:
-        raise ScenarioError(str(path), "not valid TOML (nested too deeply)") from None
+    table = parse_toml(read_text_file(path, "sweep file"), str(path))
     for k in table:
         if k not in _SWEEP_KEYS:
             raise ScenarioError(toml_key(k), "unknown sweep key (known: "

@@ -16,7 +16,14 @@ import numpy as np
 
 from coupling import ScenarioError
 
-from .._scenario_io import apply_overrides, load_scenario, preset_text, scenario_table, tomllib
+from .._scenario_io import (
+    apply_overrides,
+    load_scenario,
+    parse_toml,
+    preset_text,
+    scenario_table,
+    tomllib,
+)
 from ._data import Data, read_data
 from ._engine import LOSSES
 from ._params import FitError, Parameter
@@ -105,9 +112,9 @@ def _read_toml(path: Path) -> dict:
     except UnicodeDecodeError as err:
         raise FitError(str(path), f"not UTF-8 text ({err.reason} at byte {err.start})") from None
     try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise FitError(str(path), f"not valid TOML ({err})") from None
+        return parse_toml(text, str(path))
+    except ScenarioError as err:  # invalid TOML, or nested too deeply
+        raise FitError(err.key, err.detail) from None
 
 
 def _unknown(table: dict, known: tuple[str, ...], where: str) -> None:
@@ -230,9 +237,13 @@ def _scenario_source(src, base: Path) -> tuple[str, dict]:
     path = base / src
     if path.is_file():
         try:
-            return str(path.resolve()), tomllib.loads(path.read_bytes().decode("utf-8"))
-        except (UnicodeDecodeError, tomllib.TOMLDecodeError) as err:
+            text = path.read_bytes().decode("utf-8")
+        except UnicodeDecodeError as err:
             raise FitError("scenario", f"{path}: not a UTF-8 TOML file ({err})") from None
+        try:
+            return str(path.resolve()), parse_toml(text, str(path))
+        except ScenarioError as err:
+            raise FitError("scenario", f"{path}: {err.detail}") from None
     if path.suffix == ".toml" or os.sep in src or "/" in src:
         raise FitError("scenario", f"no scenario file {str(path)!r}")
     try:
