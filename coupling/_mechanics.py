@@ -62,7 +62,7 @@ class StemMechanics:
         self.obstacles = [obstacle(ob) for ob in sc.obstacle]
         self.poles = [i for i, ob in enumerate(sc.obstacle) if ob.type == "pole"]
         self.equilibrium = None
-        if self.G > 0 or self.obstacles:
+        if sc.loaded:
             self.equilibrium = Equilibrium(S, K=disk_stiffness(mech.poisson),
                                            radius=sc.rod.radius)
         self._guess = None

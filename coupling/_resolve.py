@@ -30,9 +30,8 @@ def check_cross(sc: Scenario) -> None:
     """Checks that involve several tables (:class:`ScenarioError` naming the key): among
     them what a run can hold (output times, steps, memory: :mod:`coupling._limits`) and
     the stability limit of the explicit schemes for autotropism."""
-    loaded = sc.mechanics.self_weight > 0 or any(ob.type == "corner" for ob in sc.obstacle)
     size = check_run_size(sc.time.end, sc.time.dt, sc.time.output_interval, sc.rod.nodes,
-                          loaded)
+                          sc.loaded)
     if size is not None:
         raise ScenarioError(*size)
     xi = sc.growth.autotropism

@@ -375,6 +375,12 @@ class Scenario:
     output: Output = spec_field(Output(), doc="`[output]`: what the run folder gets")
 
     @property
+    def loaded(self) -> bool:
+        """Whether the rod's equilibrium is solved (self-weight, or any obstacle: corner or
+        pole), else ``u = uhat``."""
+        return self.mechanics.self_weight > 0 or bool(self.obstacle)
+
+    @property
     def stimuli(self) -> tuple[Stimulus, ...]:
         return self.stimulus
 

@@ -208,6 +208,25 @@ def test_memory_estimate_against_a_given_memory():
     assert key == "rod.nodes" and "equilibrium" in why
 
 
+def test_a_pole_counts_as_a_load_in_the_memory_estimate(monkeypatch):
+    """A pole-only run solves the equilibrium (rod.Equilibrium, the dense n^2 fallback)
+    like a heavy or a canopy one; the memory check used to count only self-weight and
+    corners."""
+    import coupling._resolve as resolve
+    from coupling._limits import check_run_size
+
+    assert load_scenario("pole-dance").loaded and not load_scenario("fig5-Q1-C2.5").loaded
+    seen = []
+
+    def spy(end, dt, every, nodes, loaded, memory=None):
+        seen.append(loaded)
+        return check_run_size(end, dt, every, nodes, loaded, memory)
+
+    monkeypatch.setattr(resolve, "check_run_size", spy)
+    load_scenario("pole-dance")
+    assert seen and all(seen)
+
+
 @pytest.mark.parametrize("overrides,key,words", [
     ({"time.end": 1e12, "time.output_every": 1e-12, "time.dt": 1.0}, "time.output_every",
      "output times"),
