@@ -18,6 +18,7 @@ from ._data import Data
 from ._engine import fit_least_squares
 from ._model import ScenarioModel, prepare
 from ._outputs import FitResult, SeriesFit
+from ._problem import _fd_jacobian
 from ._spec import FitSpec, load_fit
 from ._stats import FitStats
 
@@ -82,16 +83,13 @@ def _curve(model: ScenarioModel, stats: FitStats, params, confidence: float,
     if not band or not np.all(np.isfinite(stats.cov_internal)):
         return out
     z = np.array([q.to_internal(v) for q, v in zip(params, stats.x, strict=True)])
-    G = np.empty((y0.size, z.size))
-    for i, q in enumerate(params):
-        h = math.sqrt(np.finfo(float).eps) * max(1.0, abs(z[i]))
-        lo, hi = q.bounds_internal
-        if z[i] + h > hi:
-            h = -h
-        zz = z.copy()
-        zz[i] += h
-        vals = [p.from_internal(v) for p, v in zip(params, zz, strict=True)]
-        G[:, i] = (model.curve(model.run(vals)) - y0).ravel() / h
+    lo, hi = np.array([q.bounds_internal for q in params], dtype=float).T
+
+    def curve(zz):
+        return model.curve(model.run([p.from_internal(v)
+                                      for p, v in zip(params, zz, strict=True)])).ravel()
+
+    G = _fd_jacobian(curve, z, y0.ravel(), lo, hi, math.sqrt(np.finfo(float).eps))
     var = np.einsum("ij,jk,ik->i", G, stats.cov_internal, G)
     q = st.norm.ppf(0.5 + confidence / 2)
     out["band"] = (q * np.sqrt(np.maximum(var, 0.0))).reshape(y0.shape)
