@@ -40,6 +40,7 @@ from ._errors import SimulationError
 from ._laws import GravitropismLaw, NutationLaw, PhototropismLaw, ThigmotropismLaw
 from ._limits import MAX_TURN, ORTHO_TOL, unit
 from ._result import Frame, Result, output_times
+from ._result import notify as _notify
 from ._signals import BREAKPOINT_SNAP
 
 __all__ = ["FastStepper", "ineligible", "worth_compiling", "kernels", "batch_key",
@@ -628,13 +629,6 @@ class FastStepper:
                      tau=self.tau[b].copy(),
                      metrics=Metrics(length=float(shape.s[-1]), alignment=float(m[0]),
                                      curvature=float(m[1]), torsion=float(m[2])))
-
-
-def _notify(observers, name: str, *args) -> None:
-    for ob in observers:
-        f = getattr(ob, name, None)
-        if f is not None:
-            f(*args)
 
 
 def run_batch(sims, observers=None, outdirs=None) -> list:

@@ -30,6 +30,7 @@ from ._laws import Context, tip_growth_rate
 from ._mechanics import StemMechanics
 from ._resolve import resolve
 from ._result import Frame, Result, collect, output_times
+from ._result import notify as _notify
 from ._signals import BREAKPOINT_SNAP
 from ._specs import Scenario
 
@@ -56,13 +57,6 @@ class Observer(Protocol):
     def step(self, sim: Simulation) -> None: ...
 
     def close(self, sim: Simulation, result: Result | None) -> None: ...
-
-
-def _notify(observers, name: str, *args) -> None:
-    for ob in observers:
-        f = getattr(ob, name, None)
-        if f is not None:
-            f(*args)
 
 
 class Simulation:

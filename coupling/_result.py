@@ -306,3 +306,12 @@ def output_times(end: float, every: float) -> np.ndarray:
     else:
         t[-1] = end
     return t
+
+
+def notify(observers, name: str, *args) -> None:
+    """Call ``name(*args)`` on every observer that has it (the time loop's and the
+    compiled path's; see :class:`coupling.Observer`)."""
+    for ob in observers:
+        f = getattr(ob, name, None)
+        if f is not None:
+            f(*args)
