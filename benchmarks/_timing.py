@@ -4,7 +4,22 @@ validation scripts import ``_common``)."""
 from __future__ import annotations
 
 import statistics
+import subprocess
+import sys
 import time
+from pathlib import Path
+
+# the environment of a child process whose BLAS must run one thread (OpenMP, OpenBLAS, MKL)
+ONE_THREAD = {k: "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
+PACKAGES = ("coupling", "rod", "tissue", "tropism")
+
+
+def compile_tree(root: Path) -> None:
+    """Byte-compile the project's packages in the source tree ``root`` (as a wheel
+    install does): where ``PYTHONDONTWRITEBYTECODE`` is set every child process would
+    otherwise compile them again, and a whole-process timing would count it."""
+    subprocess.run([sys.executable, "-m", "compileall", "-q",
+                    *(str(Path(root) / p) for p in PACKAGES)], check=True)
 
 
 def interleaved(fns: dict, repeat: int, clock=time.perf_counter, budget: float = 0.004) -> dict:

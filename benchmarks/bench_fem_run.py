@@ -34,9 +34,10 @@ import tempfile
 import time
 from pathlib import Path
 
+from _timing import ONE_THREAD, compile_tree
+
 PY = sys.executable
 TARGET = 2.0
-ONE_THREAD = {k: "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
 _CLI = "import sys; from tropism.cli import main; sys.argv[0] = 'tropism'; sys.exit(main())"
 RUNS = {
     "fem": ["--set", "transport.model=fem", "--set", "transport.D=1e-5"],
@@ -73,9 +74,7 @@ def main(argv=None) -> int:
     tmp = Path(tempfile.mkdtemp(prefix="bench-fem-run-"))
     jobs = {}
     for label, tree in trees.items():
-        subprocess.run([PY, "-m", "compileall", "-q",
-                        *(str(tree / p) for p in ("coupling", "rod", "tissue", "tropism"))],
-                       check=True)
+        compile_tree(tree)
         env = {**os.environ, **ONE_THREAD, "PYTHONPATH": str(tree)}
         for kind, sets in RUNS.items():
             out = tmp / f"{len(jobs)}"

@@ -43,6 +43,7 @@ import subprocess
 import sys
 import time
 
+from _timing import ONE_THREAD
 from scipy.special import iv
 
 BOLTZMANN = -iv(2, 10.0) / iv(1, 10.0)
@@ -112,8 +113,7 @@ PYTHON = {"tissue P1": sys.executable, "tissue P2": sys.executable,
 def run(name: str, size: float) -> tuple[dict, float, float]:
     """One child process of solver ``name``: its output, wall time and CPU time."""
     script, order, _ = LADDERS[name]
-    env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1",
-               MKL_NUM_THREADS="1")
+    env = {**os.environ, **ONE_THREAD}
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     out = subprocess.run([PYTHON[name], "-c", script, json.dumps(CASE), repr(size),

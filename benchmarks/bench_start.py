@@ -30,10 +30,11 @@ import tempfile
 import time
 from pathlib import Path
 
+from _timing import ONE_THREAD, compile_tree
+
 PY = sys.executable
 TROPISM = str(Path(PY).with_name("tropism"))
 TARGET = 1.3
-ONE_THREAD = {k: "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
 
 _LOAD = """
 import time
@@ -63,9 +64,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     env = {**os.environ, **ONE_THREAD}
     root = Path(__file__).resolve().parents[1]
-    subprocess.run([PY, "-m", "compileall", "-q", *(str(root / p) for p in
-                                                   ("coupling", "rod", "tissue", "tropism"))],
-                   check=True)
+    compile_tree(root)
     tmp = Path(tempfile.mkdtemp(prefix="bench-start-"))
     cmds = {
         "python -c 'import numpy, scipy.sparse'": [PY, "-c", "import numpy, scipy.sparse"],
