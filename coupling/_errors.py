@@ -19,7 +19,7 @@ def one_line(text: str) -> str:
     text = str(text)
     if text.isprintable():  # the common case, fast
         return text
-    return "".join(ch if ch.isprintable() or ch == " " else
+    return "".join(ch if ch.isprintable() else
                    ch.encode("unicode_escape", "backslashreplace").decode("ascii")
                    for ch in text)
 

@@ -154,7 +154,7 @@ class DriftSource:
 
     waiting = False
 
-    def __init__(self, spec: Gravitropism, sc: Scenario, section, where: str = "stimulus"):
+    def __init__(self, spec: Gravitropism, sc: Scenario, section, where: str):
         r0, Q = section_defaults(sc, spec, section.inradius)
         dC = spec.C_in - spec.C_out
         # SI Sec. 4B; refused where it leaves the float range (huge C, Q or tiny k, dC)
@@ -239,8 +239,7 @@ class AxialSource:
     the step is taken with the data at ``t``).
     """
 
-    def __init__(self, spec, sc: Scenario, section, modes, S: np.ndarray,
-                 where: str = "stimulus"):
+    def __init__(self, spec, sc: Scenario, section, modes, S: np.ndarray, where: str):
         self.where = where
         self.spec = spec
         self.stimulus_type = spec.type
