@@ -358,12 +358,9 @@ class Simulation:
                 if err is not None:
                     raise err
                 return self._fast.result(self, times, outputs, outdir)
-        frame = self.observe()
-        self.guard.frame(frame)
-        frames.append(frame)
-        _notify(observers, "output", self, frame)
-        for t_next in times[1:]:
-            self.advance_to(float(t_next), observers)
+        for i, t_next in enumerate(times):
+            if i:
+                self.advance_to(float(t_next), observers)
             frame = self.observe()
             self.guard.frame(frame)  # before any observer writes it
             frames.append(frame)
