@@ -93,18 +93,16 @@ def _transfer(Ab, Bb, h, d):
     return Phi, Psi
 
 
-def _spans(eq, nodes: np.ndarray):
-    """The nodes where the exact kinematics serves the contacts: ``[(lo, hi, s0)]`` with
-    the stencil nodes ``lo..hi`` of the segments from ``s0 = 0`` to the last of ``nodes``.
-    From the base: the continuum state carries an error of the node scale (and, over a
-    long stem leading to a contact, of its lever arm) that the gap rows cannot afford."""
-    if not nodes.size:
-        return []
+def _span(eq, nodes: np.ndarray) -> tuple[int, int]:
+    """The nodes where the exact kinematics serves the contacts at ``nodes`` (sorted,
+    not empty): ``(lo, hi)``, the stencil nodes of the segments from the base to the last
+    of them (every one of ``nodes`` lies in ``lo..hi``). From the base: the continuum
+    state carries an error of the node scale (and, over a long stem leading to a contact,
+    of its lever arm) that the gap rows cannot afford."""
     last = int(nodes[-1])
-    s0 = 0
-    lo = int(eq.kinematics.index[s0].min())
-    hi = int(eq.kinematics.index[max(last - 1, s0)].max())
-    return [(lo, max(hi, last), s0)]
+    lo = int(eq.kinematics.index[0].min())
+    hi = int(eq.kinematics.index[max(last - 1, 0)].max())
+    return lo, max(hi, last)
 
 
 def _hermite_point(shape, gamma, h, s, dpsi0, dr0, dpsi1, dr1):
@@ -243,11 +241,8 @@ def _contact(eq, p: Problem, ev: Eval, F: np.ndarray, g_A: np.ndarray, c_rhs):
     # around each sliding contact (its point and tangent are their Hermite interpolant)
     exact = np.unique(np.concatenate([a.node, [s.k for s in sl], [s.k + 1 for s in sl]])
                       .astype(int))
-    spans = _spans(eq, exact)
-    bps = set(a.node.tolist()) | {s.k for s in sl} | {s.k + 1 for s in sl} | {n - 1}
-    for lo, hi, _ in spans:
-        bps |= set(range(lo, hi + 1))
-    bps = sorted(bps - {0})
+    lo, hi = _span(eq, exact)
+    bps = sorted((set(range(lo, hi + 1)) | {n - 1}) - {0})  # (the contact nodes among them)
     start = np.zeros(n - 1, dtype=bool)
     start[0] = True
     if nA:  # (without nodal contacts the state has no jumps: one prefix from the base)
@@ -345,26 +340,22 @@ def _contact(eq, p: Problem, ev: Eval, F: np.ndarray, g_A: np.ndarray, c_rhs):
     put(VM[pos[n - 1], 6:9])  # dm(L) = 0
     if nA:
         put(VN[pos[n - 1]])  # dN(L+) = 0
-    dpsi_x = dr_x = None
-    for lo, hi, s0 in spans:  # (dpsi, dr) of the exact kinematics at the nodes `exact`
-        if kern is None:
-            G = eq.kinematics.sensitivities(ev.shape, ev.u, g, np.arange(s0, exact.max()))
-        else:  # (from the base: _spans always starts there)
-            assert s0 == 0
-            G = eq.kinematics.compiled_sensitivities(kern, ev.shape, ev.u, g,
-                                                     int(exact.max()))
-        if kern is None:
-            D = du_map(np.arange(lo, hi + 1))
-            dpsi_x, dr_x = eq.kinematics.span_states(G, D, lo, s0, VM[pos[s0]], r, exact)
-        else:  # columns of contacts above a node (or a segment's stencil) are zero there
-            support = (c_lam + jump_lo[pos[lo:hi + 1]]) if nA else np.full(hi - lo + 1, nx)
-            D = du_map(np.arange(lo, hi + 1), support)
-            loc = eq.kinematics.index[s0:int(exact.max())] - lo
-            ncol = support[loc].max(axis=1)
-            dpsi_x = np.empty((exact.size, 3, nx + 1))
-            dr_x = np.empty_like(dpsi_x)
-            kern.span_states(np.ascontiguousarray(G), D, loc, ncol, VM[pos[s0]], r, s0,
-                             exact, dpsi_x, dr_x)
+    # (dpsi, dr) of the exact kinematics at the nodes `exact`, from the base
+    last = int(exact[-1])
+    if kern is None:
+        G = eq.kinematics.sensitivities(ev.shape, ev.u, g, np.arange(0, last))
+        D = du_map(np.arange(lo, hi + 1))
+        dpsi_x, dr_x = eq.kinematics.span_states(G, D, lo, 0, VM[0], r, exact)
+    else:  # columns of contacts above a node (or a segment's stencil) are zero there
+        G = eq.kinematics.compiled_sensitivities(kern, ev.shape, ev.u, g, last)
+        support = (c_lam + jump_lo[pos[lo:hi + 1]]) if nA else np.full(hi - lo + 1, nx)
+        D = du_map(np.arange(lo, hi + 1), support)
+        loc = eq.kinematics.index[0:last] - lo
+        ncol = support[loc].max(axis=1)
+        dpsi_x = np.empty((exact.size, 3, nx + 1))
+        dr_x = np.empty_like(dpsi_x)
+        kern.span_states(np.ascontiguousarray(G), D, loc, ncol, VM[0], r, 0, exact, dpsi_x,
+                         dr_x)
     at = {int(k): i for i, k in enumerate(exact)}
     for k, s in enumerate(sl):
         cr, cF, cS, cf = (c_sl + 8 * k + o for o in (0, 3, 6, 7))
