@@ -136,9 +136,29 @@ def test_thigmotropism_steady_eq47_with_rotation_both_ways(coarse):
                              U=U, Q=Qt, S_c=0.5, I1=s.I1, I2=s.I2, omega=om,
                              both_ways=True)
         errs.append(rel_moment_error(tr, ex))
-        assert tr.condition < 10  # the modal rotation decomposes (nearly unitary)
+        assert tr.condition < 1 + ROUND_OFF  # G is normal at D = 0: unitary modes
     rate = fitted_order(1.0 / (ns - 1), errs)
     assert abs(rate - 2.0) < RATE_TOL, (rate, errs)
+
+
+@pytest.mark.parametrize("D_section", [0.0, 0.1])
+def test_the_rotating_modes_decouple_with_orthonormal_vectors_where_they_exist(coarse,
+                                                                            D_section):
+    """``G = Q + D_section diag(lambda) + omega W = V diag(mu) V^-1`` (module notes). At
+    ``D_section = 0`` ``G`` is normal (``W`` skew) with repeated eigenvalues: the vectors
+    must be orthonormal (cond 1), which LAPACK's eig alone does not give (cond 24 seen
+    here). On the mesh, at ``D_section > 0``, ``G`` is not normal and the decomposition
+    is eig's; it must reproduce ``G`` in both cases."""
+    from tissue._axial import _diagonalise
+
+    W = coarse.rotation()
+    G = np.diag(3.0 + D_section * np.asarray(coarse.eigenvalues)) + 6.0 * W
+    mu, V, Vinv = _diagonalise(G)
+    scale = np.abs(G).max()
+    assert np.abs(V @ np.diag(mu) @ Vinv - G).max() < ROUND_OFF * scale
+    assert np.abs(Vinv @ V - np.eye(len(mu))).max() < ROUND_OFF
+    if D_section == 0.0:
+        assert np.linalg.cond(V) - 1.0 < ROUND_OFF
 
 
 def test_turning_mid_stem_source_with_rotation_converges(coarse):

@@ -82,7 +82,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.linalg import get_lapack_funcs
+from scipy.linalg import get_lapack_funcs, schur
 
 from ._axial_elements import (
     _as_array,
@@ -101,6 +101,34 @@ _G = 2.0 - math.sqrt(2.0)  # TR-BDF2 stage fraction
 _W2 = (1.0 - _G) / (2.0 - _G)  # = _G / 2: both stages share one matrix
 # A stretch outside this range is no stem (and 5e-324 made the element lengths underflow)
 _GAMMA_RANGE = (1e-6, 1e6)
+# A Schur form whose strictly upper part is below this fraction of its largest diagonal
+# entry is taken as diagonal: what is dropped is then a round-off-sized perturbation of G
+# (~5 eps measured on a normal G), not a change of the model.
+NORMAL_TOL = 1e-12
+
+
+def _diagonalise(G: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``G = V diag(mu) V^-1``: the modes' decoupling (module notes, Separation).
+
+    Without section diffusion (``D_section = 0``), or on a section whose modes the
+    rotation maps among themselves, ``G = Q I + D_section diag(lambda) + omega W`` is
+    normal (``W`` is skew) and its eigenvectors can be chosen orthonormal. LAPACK's
+    ``geev`` does not choose them so where eigenvalues repeat (``W``'s come in pairs on a
+    disk): it returns some basis of each eigenspace, seen as far from orthogonal as
+    ``cond(V) = 24`` on a coarse disk. The complex Schur form ``G = Z T Z^H`` is diagonal
+    for a normal ``G``, with ``Z`` unitary: it is taken when ``T`` is diagonal to
+    ``NORMAL_TOL``, with ``V^-1 = Z^H`` exactly. Otherwise (a non-normal ``G``) the
+    eigenvectors are ``geev``'s, as are real ones (a rotation too weak to leave the real
+    line)."""
+    mu, V = np.linalg.eig(G)
+    if np.iscomplexobj(mu):
+        T, Z = schur(G.astype(complex), output="complex")
+        upper = np.abs(np.triu(T, 1)).max(initial=0.0)
+        if upper <= NORMAL_TOL * np.abs(np.diag(T)).max():
+            return np.diag(T).copy(), Z, Z.conj().T
+    return mu, V, np.linalg.inv(V)
+
+
 class AxialTransport:
     """Transport of one auxin field along the stem, in section modes x P1 along ``S``.
 
@@ -241,9 +269,8 @@ class AxialTransport:
             self.condition = 1.0
         else:
             G = np.diag(self.Q + self.D_section * lam) + self.omega * m.rotation()
-            mu, V = np.linalg.eig(G)
-            self._mu, self._V = mu, V
-            self._Vinv = np.linalg.inv(V)
+            mu, V, Vinv = _diagonalise(G)
+            self._mu, self._V, self._Vinv = mu, V, Vinv
             # numpy's eig returns real arrays when every eigenvalue is real (a rotation so
             # weak, e.g. omega = 1e-128, that it vanishes next to Q): stay real then
             self._dtype = np.result_type(mu.dtype, V.dtype)
