@@ -18,8 +18,10 @@ h = 0.025 and 0.0125, fourth order; NGSolve P2 at maxh = 0.05 is 1.3e-7 from it)
 tolerance and solver, the coarsest mesh of its ladder from which every finer one meets the
 tolerance (no lucky cancellation). The error against the Boltzmann limit is printed too.
 
-Timing. Each run is a fresh ``python -c`` process (interpreter start, imports, meshing,
-assembly, solve, moments, output), spawned by this script and timed from spawn to exit;
+Timing. Each run is a fresh process, spawned by this script and timed from spawn to exit:
+ours is the ``tropism section ... --json`` command itself (interpreter start, imports,
+argument parsing, meshing, assembly, solve, moments, output), NGSolve's a ``python -c``
+script doing the same;
 runs of the solvers are interleaved so they share the machine's load; medians over
 ``--repeat``; the children's CPU time (user + system, ``getrusage``) is printed too, since
 on a shared machine the wall time includes waiting for a core. Every child runs with one
@@ -42,6 +44,7 @@ import statistics
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 from _timing import ONE_THREAD
 from scipy.special import iv
@@ -55,15 +58,19 @@ _PRELUDE = """
 import json, sys
 """
 
-OURS = _PRELUDE + """
-import tissue
-c = json.loads(sys.argv[1]); h = float(sys.argv[2]); order = int(sys.argv[3])
-s = tissue.disk(c["a"], h, ring=c["r0"], wall_layer=tissue.wall_layer(c["D"], c["k"], h))
-p = tissue.DriftParams(k=c["k"], Q=c["Q"], r0=c["r0"], C_in=c["C_in"], C_out=c["C_out"],
-                       D=c["D"])
-sol = tissue.solve_drift(s, p, c["f"], order=order)
-print(json.dumps({"M0": sol.M0, "M2": sol.M2, "dofs": sol.dofs}))
-"""
+# ours is the command a user runs (its console script, next to this interpreter):
+# interpreter start, ``import tropism``, argument parsing, meshing, solve, JSON output
+TROPISM = str(Path(sys.executable).with_name("tropism"))
+
+
+def section_command(c: dict, h: float, order: int) -> list[str]:
+    """``tropism section`` on the case ``c`` at mesh size ``h`` (the wall layer is the
+    command's own, ``tissue.wall_layer(D, k, h)``)."""
+    return [TROPISM, "section", "--shape", "disk", "--radius", repr(c["a"]), "--h", repr(h),
+            "--order", str(order), "--k", repr(c["k"]), "--f", *map(repr, c["f"]),
+            "--D", repr(c["D"]), "--Q", repr(c["Q"]), "--r0", repr(c["r0"]),
+            "--c-in", repr(c["C_in"]), "--c-out", repr(c["C_out"]), "--json"]
+
 
 NGSOLVE = _PRELUDE + """
 import math
@@ -97,9 +104,9 @@ M2 = Integrate(y * A, mesh, order=2 * order + 2)
 print(json.dumps({"M0": M0, "M2": M2, "dofs": fes.ndof}))
 """
 
-LADDERS = {  # name: (child script, order, mesh sizes coarse to fine)
-    "tissue P1": (OURS, 1, [0.05, 0.03, 0.02, 0.015, 0.012, 0.01, 0.008, 0.006]),
-    "tissue P2": (OURS, 2, [0.4, 0.3, 0.25, 0.2, 0.15, 0.12, 0.1, 0.08, 0.06, 0.05, 0.04,
+LADDERS = {  # name: (child script, or None for the command; order, mesh sizes coarse to fine)
+    "tissue P1": (None, 1, [0.05, 0.03, 0.02, 0.015, 0.012, 0.01, 0.008, 0.006]),
+    "tissue P2": (None, 2, [0.4, 0.3, 0.25, 0.2, 0.15, 0.12, 0.1, 0.08, 0.06, 0.05, 0.04,
                             0.03]),
     "NGSolve P2": (NGSOLVE, 2, [0.4, 0.3, 0.25, 0.2, 0.15, 0.12, 0.1, 0.08, 0.06, 0.05, 0.04,
                                 0.03]),
@@ -116,8 +123,11 @@ def run(name: str, size: float) -> tuple[dict, float, float]:
     env = {**os.environ, **ONE_THREAD}
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    out = subprocess.run([PYTHON[name], "-c", script, json.dumps(CASE), repr(size),
-                          str(order)], capture_output=True, text=True, env=env, check=True)
+    if script is None:
+        cmd = section_command(CASE, size, order)
+    else:
+        cmd = [PYTHON[name], "-c", script, json.dumps(CASE), repr(size), str(order)]
+    out = subprocess.run(cmd, capture_output=True, text=True, env=env, check=True)
     wall = time.perf_counter() - t0
     r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)

@@ -102,3 +102,33 @@ def test_a_closed_form_run_loads_no_fem_plot_or_dask_stack():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout.strip()
     assert out == "[]", out
+
+
+def test_a_section_solve_loads_neither_the_rod_nor_the_time_loop():
+    """``tropism section`` solves one cross-section (tissue only): the packages' names load
+    on first use (each ``__init__.pyi``), so the command does not import the rod, the
+    time loop, numba or the scenario machinery (``coupling``'s limits use one helper of
+    ``rod._lie``, plain numpy)."""
+    code = ("import sys; from tropism.cli import main\n"
+            "try:\n"
+            "    main(['section', '--radius', '1', '--h', '0.25', '--order', '2', '--k', '1',"
+            " '--f', '0', '-1', '--D', '0.1', '--Q', '1', '--r0', '0.5', '--c-in', '1',"
+            " '--c-out', '0.5', '--json'])\n"
+            "except SystemExit:\n"
+            "    pass\n"
+            "print(sorted(m for m in sys.modules if m.split('.')[0] == 'numba' or m in"
+            " ('rod._equilibrium', 'rod._frames', 'coupling._loop', 'coupling._specs',"
+            " 'tropism._api', 'tropism._scenario_io')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.strip().splitlines()
+    assert '"M0"' in out[0] and out[-1] == "[]", out
+
+
+def test_every_exported_name_resolves():
+    """The stubs (``__init__.pyi``) name every export; each must load from its module."""
+    import importlib
+
+    for pkg in ("tissue", "rod", "coupling", "tropism"):
+        mod = importlib.import_module(pkg)
+        for name in mod.__all__:
+            assert getattr(mod, name) is not None, (pkg, name)
