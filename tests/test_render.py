@@ -138,3 +138,31 @@ def test_no_x_server_warning(tmp_path, light_run):
     assert p.returncode == 0, p.stderr
     assert "X server" not in p.stderr and "WARN" not in p.stderr, p.stderr
     assert (tmp_path / "still.png").is_file()
+
+
+def test_colour_maps_are_matplotlibs():
+    """The render's tables are matplotlib's viridis and coolwarm at 256 steps, in bytes
+    as pyvista makes its lookup tables (the render itself imports no matplotlib)."""
+    mpl = pytest.importorskip("matplotlib")
+    from tropism._colormaps import table
+
+    for name in ("viridis", "coolwarm"):
+        want = (mpl.colormaps[name](np.linspace(0, 1, 256)) * 255).astype(np.uint8)
+        assert np.array_equal(table(name), want), name
+
+
+def test_render_loads_no_plotting_layer(tmp_path, light_run):
+    """A render draws with VTK itself: neither matplotlib nor pyvista's plotting layer
+    (with matplotlib.pyplot, ~75 MB of its peak memory) is imported."""
+    import subprocess
+    import sys
+
+    code = ("import sys\nfrom tropism import load_run\nfrom tropism.render import render_run\n"
+            f"render_run(load_run({str(light_run.outdir)!r}), {str(tmp_path)!r}, "
+            "size=(160, 120), movie=None)\n"
+            "print(sorted(m for m in sys.modules if m.startswith(('matplotlib', "
+            "'pyvista.plotting'))))")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.strip() == "[]", p.stdout
+    assert (tmp_path / "still.png").is_file()

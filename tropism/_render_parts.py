@@ -1,6 +1,6 @@
-"""The pieces a render's :class:`~tropism.render.Scene` is built from: pyvista loaded off
-screen, the tube's geometry, rotations, colour limits and scale-bar lengths, the
-scenario's lights as the scene draws them, and the tissue frames of a fem run.
+"""The pieces a render's :class:`~tropism.render.Scene` is built from: pyvista (for the
+meshes), the tube's geometry, rotations, colour limits and scale-bar lengths, the scenario's
+lights as the scene draws them, and the tissue frames of a fem run.
 
 Split from :mod:`tropism.render` (with :mod:`tropism._render_scene` and
 :mod:`tropism._movie`) to keep each module under ~450 lines; no behaviour of its own.
@@ -38,12 +38,14 @@ def _offscreen_window() -> None:
 
 
 def _pv():
+    """pyvista for the meshes (its core: ``import pyvista`` leaves its plotting layer and
+    matplotlib unloaded; the scene draws with :mod:`tropism._render_gl`), VTK's window
+    chosen first."""
     _offscreen_window()
     try:
         import pyvista as pv
     except ImportError as err:  # pragma: no cover - depends on the install
         raise ScenarioError("render", "needs pyvista: pip install 'tropism[viz]'") from err
-    pv.OFF_SCREEN = True
     return pv
 
 

@@ -1,8 +1,9 @@
-"""The scene of a render (:class:`Scene`): every object drawn once on one off-screen
-plotter, the camera fitted to every frame, each output time shown by moving points and
-scalars in place. Entry points in :mod:`tropism.render`, encoders in :mod:`tropism._movie`,
-the pieces (geometry, lights, tissue frames) in :mod:`tropism._render_parts`. This module
-is ~460 lines because it is one class, whose methods share the plotter and its meshes.
+"""The scene of a render (:class:`Scene`): every object drawn once in one off-screen window
+(:mod:`tropism._render_gl`), the camera fitted to every frame, each output time shown by
+moving points and scalars in place. Entry points in :mod:`tropism.render`, encoders in
+:mod:`tropism._movie`, the pieces (geometry, lights, tissue frames) in
+:mod:`tropism._render_parts`. This module is ~450 lines because it is one class, whose
+methods share the window and its meshes.
 """
 
 from __future__ import annotations
@@ -37,8 +38,8 @@ _TITLES = {"kappa": "curvature kappa", "tau": "torsion tau", "gamma": "stretch g
 
 
 class Scene:
-    """Everything a render draws, built once on one plotter; :meth:`show` moves it to an
-    output time by updating points and scalars in place.
+    """Everything a render draws, built once in one off-screen window; :meth:`show` moves it
+    to an output time by updating points and scalars in place.
 
     Parameters
     ----------
@@ -69,7 +70,7 @@ class Scene:
         if (clip or sections) and self.tissue is None:
             raise ScenarioError("clip" if clip else "sections",
                                 "cuts the 3D stem of a fem run: use --color auxin or g")
-        pv = self.pv = _pv()
+        self.pv = _pv()
         self.res, self.scalars, self.size = res, scalars, tuple(size)
         self.clip, self.n_sections = clip, int(sections)
         sc = res.scenario
@@ -78,16 +79,15 @@ class Scene:
         if self.n_sections:
             self._section_layout()
         self._fit()
-        pl = self.plotter = pv.Plotter(off_screen=True, window_size=list(self.size))
-        pl.render_window.SetMultiSamples(4 if antialias else 0)  # before the first render
-        pl.set_background("white")
+        from ._render_gl import Window
+
+        pl = self.window = Window(self.size, multisamples=4 if antialias else 0)
         self._draw_props()
         if self.tissue is None:
             self._draw_tube()
         else:
             self._draw_tissue()
-        self._label = pl.add_text("", position=(10, self.size[1] - 28), font_size=11,
-                                  color="black")
+        self._label = pl.add_text("", (10, self.size[1] - 28), font_size=11, color="black")
         self._camera()
 
     # -- fitting the camera ---------------------------------------------------------------
@@ -139,7 +139,7 @@ class Scene:
     def _camera(self) -> None:
         """Parallel projection fitted to every frame, leaving room for the title (top)
         and the colour bar (right)."""
-        pl, e, up = self.plotter, self.eye_dir, self.up
+        pl, e, up = self.window, self.eye_dir, self.up
         cam_up = up - (up @ e) * e
         cam_up /= np.linalg.norm(cam_up)
         right = np.cross(-e, cam_up)
@@ -161,15 +161,13 @@ class Scene:
         depth = pts @ e
         focal = cx * right + cy * cam_up + 0.5 * (depth.min() + depth.max()) * e
         dist = 4.0 * max(self.reach, float(np.ptp(depth)))
-        pl.camera_position = [tuple(focal + dist * e), tuple(focal), tuple(cam_up)]
-        pl.enable_parallel_projection()
-        pl.camera.parallel_scale = 0.5 * h * scale
-        pl.camera.clipping_range = (1e-3 * dist, 10.0 * dist)
+        pl.set_camera(tuple(focal + dist * e), tuple(focal), tuple(cam_up),
+                      parallel_scale=0.5 * h * scale, clipping_range=(1e-3 * dist, 10.0 * dist))
 
     # -- the props ------------------------------------------------------------------------
 
     def _draw_props(self) -> None:
-        pv, pl, res, up = self.pv, self.plotter, self.res, self.up
+        pv, pl, res, up = self.pv, self.window, self.res, self.up
         sc = res.scenario
         base = res.r[0, 0]
         # ground: an opaque disc (translucency costs a fifth of a frame in software GL) at
@@ -191,9 +189,7 @@ class Scene:
         mid = base + 0.75 * rg * self._front()
         bar = pv.Line(mid - 0.5 * L * e1, mid + 0.5 * L * e1)
         pl.add_mesh(bar, color="black", line_width=3)
-        pl.add_point_labels([mid + 0.5 * L * e1], [f"{L:g}"], font_size=12,
-                            text_color="black", shape=None, show_points=False,
-                            always_visible=True)
+        pl.add_point_label(mid + 0.5 * L * e1, f"{L:g}", font_size=12, color="black")
         # lights and their paths
         for p in self.lights.tracks:
             if np.ptp(p, axis=0).max() > 1e-9:
@@ -227,8 +223,8 @@ class Scene:
         self._trace = pv.lines_from_points(res.tip.copy())
         pl.add_mesh(self._trace, color="#7a7a7a", line_width=1.5)
         if self.lights.far:
-            pl.add_text("light drawn in its direction (it is farther away)",
-                        position=(10, 8), font_size=9, color="#806000")
+            pl.add_text("light drawn in its direction (it is farther away)", (10, 8),
+                        font_size=9, color="#806000")
 
     def _front(self) -> np.ndarray:
         f = self.eye_dir - (self.eye_dir @ self.up) * self.up
@@ -254,8 +250,8 @@ class Scene:
         mesh.point_data["Normals"] = normals
         mesh.point_data.active_normals_name = "Normals"
         mesh.point_data[name] = self._tube_scalars(len(res.t) - 1)
-        self.plotter.add_mesh(mesh, scalars=name, cmap="viridis", clim=clim,
-                              smooth_shading=True, scalar_bar_args=self._bar_args())
+        self.window.add_mesh(mesh, scalars=name, cmap="viridis", clim=clim,
+                             smooth_shading=True, scalar_bar=self._bar_args())
         self._mesh = mesh
 
     def _tube_scalars(self, i: int) -> np.ndarray:
@@ -271,7 +267,7 @@ class Scene:
         return grid
 
     def _draw_tissue(self) -> None:
-        pv, pl = self.pv, self.plotter
+        pv, pl = self.pv, self.window
         times, files = self.tissue
         first, last = self._read(0), self._read(len(files) - 1)
         both = np.concatenate([np.asarray(first[self.scalars]), np.asarray(last[self.scalars])])
@@ -285,7 +281,7 @@ class Scene:
                                          faces=faces)
             self._sections.point_data[self.scalars] = np.asarray(last[self.scalars])[self._sec_ids]
             pl.add_mesh(self._sections, scalars=self.scalars, cmap="coolwarm", clim=self._clim,
-                        scalar_bar_args=self._bar_args(), lighting=False)
+                        scalar_bar=self._bar_args(), lighting=False)
             self._leaders = pv.PolyData(np.zeros((2 * len(self._pick), 3)),
                                         lines=np.hstack([[2, 2 * m, 2 * m + 1]
                                                          for m in range(len(self._pick))]))
@@ -299,8 +295,7 @@ class Scene:
             surf.set_active_scalars(self.scalars)
         self._mesh = surf
         pl.add_mesh(surf, scalars=self.scalars, cmap="coolwarm", clim=self._clim,
-                    show_scalar_bar=not self.n_sections,
-                    scalar_bar_args=None if self.n_sections else self._bar_args())
+                    scalar_bar=None if self.n_sections else self._bar_args())
 
     # -- fem: cross-sections beside the stem ----------------------------------------------
 
@@ -435,14 +430,12 @@ class Scene:
 
     def image(self) -> np.ndarray:
         """The current picture, ``(height, width, 3)`` uint8."""
-        # pyvista's render() waits for show(), which an off-screen scene never calls
-        self.plotter.render_window.Render()
-        return self.plotter.screenshot(return_img=True)
+        return self.window.image()
 
     def to_pixels(self, points: np.ndarray) -> np.ndarray:
         """Image coordinates ``(k, 2)`` (column, row from the top) of world ``points``
         ``(k, 3)`` under the scene's camera."""
-        cam = self.plotter.renderer.GetActiveCamera()
+        cam = self.window.renderer.GetActiveCamera()
         w, h = self.size
         M = cam.GetCompositeProjectionTransformMatrix(w / h, -1.0, 1.0)
         A = np.array([[M.GetElement(i, j) for j in range(4)] for i in range(4)])
@@ -459,4 +452,4 @@ class Scene:
         return path
 
     def close(self) -> None:
-        self.plotter.close()
+        self.window.close()

@@ -1,5 +1,5 @@
-"""3D renders of a run with pyvista, off screen: a still and a movie (GIF, or MP4 when
-imageio-ffmpeg is installed).
+"""3D renders of a run, off screen: a still and a movie (GIF, or MP4 when imageio-ffmpeg is
+installed).
 
 The stem is a tube coloured by a point array of the rod (``kappa``, ``tau``, ``gamma``,
 ``S``) or, in fem mode, the 3D stem of ``tissue.pvd`` coloured by ``auxin`` or the growth
@@ -14,7 +14,15 @@ points in place and is encoded as it comes (GIF: mapped onto one palette, only t
 rectangle that changed written; MP4: streamed to ffmpeg). ``benchmarks/bench_render.py``
 measures it. Needs the ``viz`` extra (pyvista, imageio). Works on a machine with no
 display: without ``DISPLAY`` VTK is asked for its EGL (or OSMesa) window, so it does not
-try X first and warn.
+try X first and warn (``VTK_DEFAULT_OPENGL_WINDOW``, set only when the user has not).
+
+Memory: the meshes are pyvista's, but the scene is drawn with VTK's own renderer and
+actors (:mod:`tropism._render_gl`, set up as pyvista's ``Plotter`` would set them up, to
+the byte): importing ``pyvista.plotting`` imports ``matplotlib.pyplot`` and every plotting
+module, ~75 MB of a render's peak. No Mesa variable is set: ``LP_NUM_THREADS``,
+``LP_NATIVE_VECTOR_WIDTH`` and ``GALLIUM_DRIVER=softpipe`` were measured and do not lower
+the peak (softpipe raises it by ~150 MB and is 10 times slower); what remains is mostly
+Mesa's llvmpipe context with libLLVM (~120 MB) and VTK's libraries.
 """
 
 from __future__ import annotations
