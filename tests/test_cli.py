@@ -124,3 +124,53 @@ def test_progress_bar_only_when_asked_or_on_a_terminal(capsys):
     simulate(sc, observers=[ProgressBar(True, delay=0.0, label="x")], progress=False)
     err = capsys.readouterr().err
     assert "x:" in err and "5/5" in err and "step/s" in err
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("cli") / "run"
+    assert main(["run", "fig8a-nutation", "-o", str(out), "-q", "--set", "time.end=0.2"]) == 0
+    return out
+
+
+@pytest.mark.parametrize("args,key", [
+    (["render", "{run}", "--size", "-1", "10"], "--size"),  # hung in VTK (EGL) before
+    (["render", "{run}", "--size", "100000", "100000"], "--size"),  # std::bad_alloc
+    (["render", "{run}", "--size", "0", "0"], "--size"),
+    (["render", "{run}", "--fps", "0"], "--fps"),  # ZeroDivisionError (exit 3)
+    (["render", "{run}", "--fps", "-1"], "--fps"),
+    (["render", "{run}", "--frames", "0"], "--frames"),  # IndexError
+    (["render", "{run}", "--sections", "-1"], "--sections"),
+    (["render", "{run}", "--time", "nan"], "--time"),
+    (["render", "{run}", "--time", "-1"], "--time"),
+    (["render", "{run}", "--clip"], "--clip"),  # named 'color' before
+    (["plot", "{run}", "--times", "nan"], "--times"),
+    (["plot", "{run}", "--times", "1e300"], "--times"),
+    (["plot", "{run}", "--section", "nan"], "--section"),
+    (["plot", "{run}", "--section", "2"], "--section"),
+    (["export", "{run}", "--format", "csv", "-o", "{run}"], "--output"),  # IsADirectoryError
+])
+def test_bad_options_of_a_run_are_one_line_and_status_2(args, key, short_run, capsys):
+    if args[0] == "render":
+        pytest.importorskip("pyvista")
+    assert main([a.format(run=short_run) for a in args]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and key in err[0], err
+
+
+def test_sweep_workers_below_one_are_refused(tmp_path, capsys):
+    """``--workers 0`` waited forever for a cluster without workers."""
+    (tmp_path / "s.toml").write_text('scenario = "fig8a-nutation"\noutput = "out"\n'
+                                     '[set]\n"time.end" = 0.1\n[grid]\n"stimulus.0.C" = [1]\n')
+    assert main(["sweep", str(tmp_path / "s.toml"), "--workers", "0"]) == 2
+    assert "workers" in capsys.readouterr().err
+
+
+def test_show_refuses_what_is_not_a_scenario(tmp_path, capsys):
+    """A binary file was an internal error (UnicodeDecodeError) for ``show`` only."""
+    (tmp_path / "bin.toml").write_bytes(b"\xff\xfe\x00\x01garbage")
+    (tmp_path / "adir.toml").mkdir()
+    for name, words in (("bin.toml", "not a text file"), ("adir.toml", "is a directory")):
+        assert main(["show", str(tmp_path / name)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and words in err[0], err

@@ -5,7 +5,16 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-from coupling import Result, Scenario, Simulation, SimulationError, batch_key, batchable, run_batch
+from coupling import (
+    Result,
+    Scenario,
+    ScenarioError,
+    Simulation,
+    SimulationError,
+    batch_key,
+    batchable,
+    run_batch,
+)
 
 from ._progress import ProgressBar
 from ._run_folder import RunWriter, prepare_run_folder
@@ -45,6 +54,7 @@ def simulate(scenario: Scenario, outdir: str | Path | None = None,
     Result
         The stem at every output time.
     """
+    _check_scenario(scenario)
     if outdir is not None:
         prepare_run_folder(outdir, overwrite)
     sim = Simulation(scenario, compiled=compiled)
@@ -93,6 +103,17 @@ def simulate_many(scenarios: Sequence[Scenario], outdirs: Sequence | None = None
     outdirs = list(outdirs) if outdirs is not None else [None] * len(scenarios)
     if len(outdirs) != len(scenarios):
         raise ValueError(f"{len(outdirs)} outdirs for {len(scenarios)} scenarios")
+    for sc in scenarios:
+        _check_scenario(sc)
+    seen: dict[Path, int] = {}
+    for i, d in enumerate(outdirs):
+        if d is None:
+            continue
+        key = Path(d).resolve()
+        if key in seen:
+            raise ScenarioError("outdirs", f"scenarios {seen[key]} and {i} would write the "
+                                           f"same run folder {d}")
+        seen[key] = i
     for d in outdirs:
         if d is not None:
             prepare_run_folder(d, overwrite)
@@ -125,6 +146,15 @@ def simulate_many(scenarios: Sequence[Scenario], outdirs: Sequence | None = None
         if first is not None:
             raise first
     return out
+
+
+def _check_scenario(sc) -> None:
+    """A :class:`Scenario` (a file, a preset name or a table goes through :func:`run` or
+    :func:`load_scenario` first)."""
+    if not isinstance(sc, Scenario):
+        hint = (f"; for a file, preset or table use tropism.run({sc!r}) or "
+                "tropism.load_scenario") if isinstance(sc, (str, Path, dict)) else ""
+        raise TypeError(f"simulate takes a Scenario, got {type(sc).__name__}{hint}")
 
 
 def run(source, overrides=None, outdir: str | Path | None = None,

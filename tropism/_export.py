@@ -51,7 +51,13 @@ def export_result(res: Result, fmt: str, path: str | Path | None = None) -> Path
         folder = Path(res.outdir) if res.outdir is not None else Path(".")
         path = folder / f"{res.scenario.name}{FORMATS[fmt]}"
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    if path.is_dir():
+        raise ScenarioError("--output", f"{path} is a directory; name the file to write")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise ScenarioError("--output", f"cannot create {path.parent} "
+                                        f"({err.strerror or err})") from None
     if fmt == "netcdf":
         _need("xarray")
         _need("netCDF4")

@@ -15,6 +15,7 @@ import numpy as np
 
 from coupling import ScenarioError
 
+from ._options import check_count, check_size, check_times
 from ._render_parts import (
     _SIDES,
     _Lights,
@@ -64,15 +65,20 @@ class Scene:
         if scalars not in ROD_ARRAYS + TISSUE_ARRAYS:
             raise ScenarioError("color", f"unknown array {scalars!r} (kappa, tau, gamma, S; "
                                          "auxin, g in fem mode)")
+        size = check_size("--size", size)
+        sections = check_count("--sections", sections, 0)
         self.tissue = _tissue_frames(res) if scalars in TISSUE_ARRAYS else None
+        if (clip or sections) and self.tissue is None:
+            cut = "--clip" if clip else "--sections"
+            raise ScenarioError(cut, "cuts the 3D stem of a fem run (with tissue.pvd), "
+                                     "coloured by auxin or g" + (
+                                         "" if scalars in TISSUE_ARRAYS else
+                                         f", not by {scalars!r}"))
         if scalars in TISSUE_ARRAYS and self.tissue is None:
             raise ScenarioError("color", f"{scalars!r} needs a fem run with tissue.pvd")
-        if (clip or sections) and self.tissue is None:
-            raise ScenarioError("clip" if clip else "sections",
-                                "cuts the 3D stem of a fem run: use --color auxin or g")
         self.pv = _pv()
-        self.res, self.scalars, self.size = res, scalars, tuple(size)
-        self.clip, self.n_sections = clip, int(sections)
+        self.res, self.scalars, self.size = res, scalars, size
+        self.clip, self.n_sections = clip, sections
         sc = res.scenario
         self.up = -sc.mechanics.g
         self.radius = sc.rod.radius
@@ -397,6 +403,7 @@ class Scene:
         fr = self.frames
         if time is None:
             return int(fr[-1])
+        check_times(self.res, "--time", time)
         return int(fr[np.argmin(np.abs(self.res.t[fr] - time))])
 
     def show(self, i: int) -> None:

@@ -220,7 +220,7 @@ def load_scenario(source: str | os.PathLike | dict | Scenario,
     elif isinstance(source, dict):
         table = source
     elif isinstance(source, (str, os.PathLike)):
-        table = parse_toml(*_read_source(source))
+        table = parse_toml(*read_source(source))
     else:
         raise ScenarioError("scenario", "must be a file, a preset name, a table or a "
                                         f"Scenario, got {show(source)}")
@@ -255,7 +255,7 @@ def read_text_file(path: Path, what: str = "scenario file") -> str:
                                        f"0x{data[err.start]:02x} at offset {err.start})") from None
 
 
-def _read_source(source) -> tuple[str, str]:
+def read_source(source) -> tuple[str, str]:
     """``(text, origin)`` of a scenario file or a preset name."""
     path = Path(source)
     if path.is_file() or path.is_dir():

@@ -111,15 +111,12 @@ def _cmd_presets(args) -> int:
 
 
 def _cmd_show(args) -> int:
-    from ._scenario_io import load_scenario, preset_text, scenario_to_toml
+    from ._scenario_io import load_scenario, read_source, scenario_to_toml
 
-    if args.resolved:
-        sys.stdout.write(scenario_to_toml(load_scenario(args.scenario, args.set)))
-        return 0
-    if args.set:
+    if args.set and not args.resolved:
         raise ScenarioError("--set", "shows its effect with --resolved only")
-    path = Path(args.scenario)
-    sys.stdout.write(path.read_text() if path.is_file() else preset_text(args.scenario))
+    sc = load_scenario(args.scenario, args.set)  # a scenario, or one line saying why not
+    sys.stdout.write(scenario_to_toml(sc) if args.resolved else read_source(args.scenario)[0])
     return 0
 
 

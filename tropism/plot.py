@@ -17,6 +17,7 @@ import numpy as np
 
 from coupling import Phototropism
 
+from ._options import check_material_points, check_times
 from ._plot_scene import (
     _draw_scene_2d,
     _equal_3d,
@@ -371,6 +372,9 @@ def plot_run(res, outdir: str | Path, times=None, formats=("png", "pdf"),
     list of Path
         The files written.
     """
+    check_times(res, "--times", times)
+    check_material_points(res, "--section", sections)
+    check_times(res, "--time", section_time)
     plt = _mpl()
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)

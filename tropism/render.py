@@ -32,11 +32,15 @@ from pathlib import Path
 import numpy as np
 
 from ._movie import _gif_palette, _write_gif, _write_mp4
+from ._options import check_count
 from ._render_scene import ROD_ARRAYS as ROD_ARRAYS
 from ._render_scene import TISSUE_ARRAYS as TISSUE_ARRAYS
 from ._render_scene import Scene
 
 __all__ = ["render_still", "render_movie", "render_run", "Scene"]
+
+# A GIF's frame delay is whole hundredths of a second: 100 frames per second is its limit.
+MAX_FPS = 100
 
 
 # -- the entry points ---------------------------------------------------------------------
@@ -87,6 +91,7 @@ def render_movie(res, path: str | Path, scalars: str = "kappa", size=(640, 480),
     Path
         ``path``.
     """
+    fps, max_frames = _movie_options(fps, max_frames)
     scene = Scene(res, scalars, size, clip=clip, sections=sections, antialias=False)
     try:
         return _movie(scene, Path(path), fps, max_frames)
@@ -119,6 +124,8 @@ def render_run(res, outdir: str | Path, scalars: str = "kappa", size=(800, 600),
     list of Path
         The files written.
     """
+    if movie:
+        fps, max_frames = _movie_options(fps, max_frames)
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     scene = Scene(res, scalars, size, clip=clip, sections=sections, antialias=False)
@@ -130,6 +137,11 @@ def render_run(res, outdir: str | Path, scalars: str = "kappa", size=(800, 600),
     finally:
         scene.close()
     return files
+
+
+def _movie_options(fps, max_frames) -> tuple[int, int]:
+    """``fps`` from 1 to ``MAX_FPS`` and ``max_frames`` >= 1, checked before any drawing."""
+    return check_count("--fps", fps, 1, MAX_FPS), check_count("--frames", max_frames, 1)
 
 
 def _movie(scene: Scene, path: Path, fps: int, max_frames: int) -> Path:

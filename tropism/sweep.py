@@ -252,6 +252,8 @@ def _client(scheduler: str | None, workers: int):
 def run_sweep(sweep: Sweep, scheduler: str | None = None, workers: int = 2,
               progress: bool = True) -> Path:
     """Run every unfinished point on Dask and write ``OUT/table.csv``; return its path."""
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ScenarioError("workers", f"must be an integer >= 1, got {workers!r}")
     out = sweep.output
     (out / "points").mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "sweep.json", json.dumps(

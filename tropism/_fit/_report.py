@@ -21,17 +21,20 @@ def trust_text(s: FitStats) -> str:
     """
     rho, n = s.autocorr, s.n
     m = s.n_serial or n
+    profiled = any(pe.profile is not None for pe in s.params.values())
+    ci = ("ci95 (profile likelihood)" if profiled else
+          "ci95 (here the Wald interval: the profiles were not computed)")
     band = 2.0 / math.sqrt(m)
     if not math.isfinite(rho) or abs(rho) <= band:
         text = (f"the residuals look independent (lag-1 autocorrelation {rho:.2f}, within "
-                f"2/sqrt({m}) = {band:.2f} of 0): use ci95 (profile likelihood); the "
-                "standard errors give the Wald intervals, close to it when the model is "
-                "nearly linear in the parameters")
+                f"2/sqrt({m}) = {band:.2f} of 0): use {ci}"
+                + ("; the standard errors give the Wald intervals, close to it when the "
+                   "model is nearly linear in the parameters" if profiled else ""))
     elif rho < 0:
         text = (f"the residuals alternate (lag-1 autocorrelation {rho:.2f}, beyond "
                 f"2/sqrt({m}) = {band:.2f}): a negative correlation makes the independent-"
-                "error intervals if anything too wide; use ci95 (profile likelihood), and "
-                "look at the residuals for a pattern the model misses")
+                f"error intervals if anything too wide; use {ci}, and look at the "
+                "residuals for a pattern the model misses")
     elif s.errors == "iid":
         text = (f"the residuals are autocorrelated (lag-1 {rho:.2f} > 2/sqrt({m}) = "
                 f"{band:.2f}): stderr and ci95 assume independent errors and are too "

@@ -5,6 +5,9 @@ __all__ = ["EXAMPLE"]
 EXAMPLE = '''\
 # A fit file for 'tropism fit FIT.toml [-o OUT] [--workers N] [--scheduler ADDR]'.
 # Paths are relative to this file. Every key below is optional unless marked required.
+# 'data' is your measurements (format at the end). Real ones to try it on, in a clone of
+# the project: validation/data/moore2013/mean.csv (root tip angles, degrees; fitted by
+# validation/fit_roots.py with the scenario it builds there).
 
 scenario = "fig9a-cucumber-control"   # required: a scenario file or a preset name
 data = "angles.csv"                   # required: CSV with a header, see below
