@@ -123,6 +123,12 @@ def test_trust_says_which_intervals_to_use():
     assert "look independent" in texts[0.0] and "use ci95" in texts[0.0]
     assert "too narrow" in texts[0.8] and "errors = 'ar1'" in texts[0.8]
     assert "too wide" in texts[-0.6]
+    # without profiles the ci95 column is the Wald interval, and the advice says so
+    for rho in (0.0, -0.6):
+        assert "Wald interval" in texts[rho] and "profile likelihood" not in texts[rho]
+    y = rise(TRUTH) + ar1_noise(rng, T.size, 0.0, 0.03)
+    profiled = trust_text(fit_least_squares(rise, y, params(), profile=True))
+    assert "use ci95 (profile likelihood)" in profiled
 
 
 def test_serial_count_counts_distinct_times_per_block():

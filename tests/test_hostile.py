@@ -637,3 +637,22 @@ def test_a_stretch_beyond_the_axial_transport_s_range_stops_the_run_naming_it(tm
     with pytest.raises(SimulationError, match=r"t = [0-9.e-]+: gamma the growth stretch"):
         simulate(sc, tmp_path / "run", progress=False)
     assert (tmp_path / "run" / "tip.csv").read_text().count("\n") >= 2  # t = 0 kept
+
+
+def test_simulate_takes_a_scenario_and_says_how_to_load_one():
+    """``simulate("fig5-Q1-C2.5")`` failed deep inside with an AttributeError."""
+    import tropism
+
+    for bad in ("fig5-Q1-C2.5", {"rod": {}}, None):
+        with pytest.raises(TypeError, match="takes a Scenario"):
+            tropism.simulate(bad)
+
+
+def test_simulate_many_refuses_two_scenarios_in_one_folder(tmp_path):
+    """Both ran and the folder silently held the second's run."""
+    import tropism
+
+    sc = tropism.load_scenario("fig8a-nutation", {"time.end": 0.1})
+    with pytest.raises(ScenarioError, match="same run folder"):
+        tropism.simulate_many([sc, sc], [tmp_path / "m", tmp_path / "m"])
+    assert not (tmp_path / "m").exists()
