@@ -218,3 +218,17 @@ def test_example_template_is_valid(tmp_path, capsys):
     spec = load_fit(table, base=tmp_path)
     assert spec.keys == ["stimulus.0.C", "growth.autotropism"]
     assert spec.observable.kind == "tip_angle"
+
+
+def test_a_start_that_fails_in_the_model_says_why(tmp_path, capsys):
+    """A data time far beyond what a run can reach (1e7: 4e7 time steps) made every start
+    fail with least_squares' 'Residuals are not finite in the initial point', naming
+    neither the data nor the limit; the model run's own error is reported now."""
+    from tropism._fit import EXAMPLE
+
+    (tmp_path / "fit.toml").write_text(EXAMPLE)
+    write_csv(tmp_path / "angles.csv", {"t": np.array([0.0, 1.0, 2.0, 1e7]),
+                                        "value": np.array([0.0, 5.0, 9.0, 10.0])})
+    assert main(["fit", str(tmp_path / "fit.toml"), "-o", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "the model run failed" in err[0] and "time steps" in err[0], err

@@ -9,7 +9,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from coupling import ResolutionWarning, Result, Scenario, TropismError
+from coupling import ResolutionWarning, Result, Scenario, TropismError, one_line
 
 from .._api import simulate
 from .._scenario_io import apply_overrides, load_scenario
@@ -58,6 +58,7 @@ class ScenarioModel:
         self.points = data.values if observable.kind == "shape" else None
         self.rows = data.t.size
         self.on_eval: Callable[[], None] | None = None  # progress; not sent to workers
+        self.failure: str | None = None  # the last model run's error, if it failed
         self.calls = 0
         # the resolution warnings of the last run (coupling's run guard); a search's
         # trial points are not reported one by one, the optimum's are (_run._curve)
@@ -119,8 +120,9 @@ class ScenarioModel:
         self.calls += 1
         try:
             out = self.predict(self.run(values))
-        except (TropismError, ArithmeticError):
+        except (TropismError, ArithmeticError) as err:
             out = np.full(self.size, math.nan)
+            self.failure = one_line(f"{err}")  # what a start that fails here reports
         if self.on_eval is not None:
             self.on_eval()
         return out

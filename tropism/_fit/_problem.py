@@ -89,13 +89,18 @@ def _run_start(task: _StartTask) -> dict:
     """One start of the multi-start (a top-level function: Dask pickles it)."""
     pr = task.problem
     pr.calls = 0
+    if hasattr(pr.model, "failure"):
+        pr.model.failure = None
     try:
         z, cost, res = pr.solve(task.z0)
     except FitError:
         raise
     except Exception as err:  # a model that fails at some point fails this start only
+        why = getattr(pr.model, "failure", None)
+        msg = (f"{type(err).__name__}: {err}" if why is None else
+               f"the model run failed ({why})")
         return {"z": np.full(task.z0.shape, np.nan), "cost": math.nan, "status": -2,
-                "message": f"{type(err).__name__}: {err}", "nfev": pr.calls, "res": None}
+                "message": msg, "nfev": pr.calls, "res": None}
     return {"z": z, "cost": cost, "status": int(res.status), "message": str(res.message),
             "nfev": pr.calls, "res": res}
 
