@@ -116,6 +116,8 @@ class Simulation:
         self.state = self.initial_state()
         self.compiled = compiled
         self._fast = None  # the compiled stepper running this simulation (run())
+        # (t, state, (uhat, gamma)) of the state step() accepted last, for the next step
+        self._memo = None
 
     @property
     def events(self) -> list[dict]:
@@ -172,7 +174,11 @@ class Simulation:
         if self._fast is not None:  # stepping in Python again: take the state back
             self._fast.release()
             self._fast = None
-        uhat, gamma = self.curvature_and_stretch(t, y)
+        memo, self._memo = self._memo, None
+        if accepted and memo is not None and memo[0] == t and memo[1] is y:
+            uhat, gamma = memo[2]  # computed by the step that accepted y (step())
+        else:
+            uhat, gamma = self.curvature_and_stretch(t, y)
         u, shape = self.mechanics.configuration(t, uhat, gamma)
         ctx = Context(t=t, shape=shape, u=u, uhat=uhat, gamma=gamma, accepted=accepted,
                       left=left)
@@ -213,10 +219,15 @@ class Simulation:
         khat, frozen = self.contact.khat, self.contact.frozen
         if khat is None:
             return
-        uh, _ = self.curvature_and_stretch(self.t, self.state)
+        memo = self._memo
+        if memo is not None and memo[0] == self.t and memo[1] is self.state:
+            uh = memo[2][0]
+        else:
+            uh, _ = self.curvature_and_stretch(self.t, self.state)
         k = np.hypot(uh[:, 0], uh[:, 1])
         hit = (k >= khat) & ~frozen
         if hit.any():
+            self._memo = None  # the state changes here
             excess = uh[hit, :2] * (khat / k[hit] - 1.0)[:, None]
             if "B" in self.state:
                 self.state["B"][hit] += self.growth_field.linear(excess)
@@ -247,10 +258,15 @@ class Simulation:
         if self.tip_growth and np.any(new["gamma"] <= 0):
             raise SimulationError(f"the growth stretch reached zero at t = {t + dt:.6g} "
                                   "(SI Eq. 42 gives negative growth here)")
-        self.guard.step(t, dt, u0, gamma0, uhat0, self.curvature_and_stretch(t + dt, new)[0])
+        configuration = self.curvature_and_stretch(t + dt, new)
+        self.guard.step(t, dt, u0, gamma0, uhat0, configuration[0])
         for src in self.sources:
             src.accept()
         self.t, self.state = t + dt, new
+        # the next step's first stage starts from this state at this time: it takes this
+        # uhat and gamma instead of computing them again (in fem mode, from the growth
+        # fields), unless the state changes first (_project)
+        self._memo = (self.t, new, configuration)
         self._project()
         return dt
 
