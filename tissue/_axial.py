@@ -212,6 +212,7 @@ class AxialTransport:
         self._fixed_flat = rows  # Dirichlet rows of the stacked system
         self._fixed_flat_up = rows[rows < self.K * self.n_ax - 1]  # their upper entries
         self._fixed_flat_lo = rows[rows > 0] - 1  # and their lower ones, T[row, row - 1]
+        self._gamma_memo = None  # (inputs, result) of the last gamma given with gamma_S
         self.gamma = self._gamma_on_grid(gamma, None, "gamma")
         ge = 0.5 * (self.gamma[:-1] + self.gamma[1:])
         with np.errstate(over="ignore"):  # a subnormal D_axial: Pe = inf, beta = 1/2
@@ -295,9 +296,18 @@ class AxialTransport:
     def _gamma_on_grid(self, gamma, gamma_S, key: str) -> np.ndarray:
         if gamma_S is not None:
             gS, g = _as_array("gamma_S", gamma_S, 1), _as_array(key, gamma, 1)
+            # the time loop passes the same stretch at the same abscissae every stage while
+            # the stem does not grow: the same values again, the last result (read-only)
+            memo_key = (gS.shape, g.shape, gS.tobytes(), g.tobytes())
+            if self._gamma_memo is not None and self._gamma_memo[0] == memo_key:
+                return self._gamma_memo[1]
             if gS.shape != g.shape or np.any(np.diff(gS) <= 0):
                 raise TissueError("gamma_S", "need increasing abscissae, one per gamma value")
             g = np.interp(self.S, gS, g)
+            self._check_gamma(g, key)
+            g.flags.writeable = False
+            self._gamma_memo = (memo_key, g)
+            return g
         else:
             g = _as_array(key, gamma)
             if g.ndim == 0:
@@ -305,11 +315,15 @@ class AxialTransport:
             elif g.shape != (self.n_ax,):
                 raise TissueError(key, f"need a number, ({self.n_ax},) values on the axial "
                                        f"grid, or gamma_S, got shape {g.shape}")
+        self._check_gamma(g, key)
+        return g
+
+    @staticmethod
+    def _check_gamma(g: np.ndarray, key: str) -> None:
         if not np.all(np.isfinite(g)) or np.any(g < _GAMMA_RANGE[0]) or np.any(
                 g > _GAMMA_RANGE[1]):
             raise TissueError(key, f"the growth stretch must be in [{_GAMMA_RANGE[0]:g}, "
                                    f"{_GAMMA_RANGE[1]:g}] (current over material length)")
-        return g
 
     # -- public properties ----------------------------------------------------------------
 
@@ -430,8 +444,11 @@ class AxialTransport:
         return self._f[:, None] * P.rowsum()[None, :]
 
     def _solve(self, a, gE, c, gA, rhs: np.ndarray, data_z: np.ndarray) -> np.ndarray:
+        """The stacked system's solution for ``rhs`` ``(K, n_ax)`` (a new array that the
+        caller gives up: it is overwritten when it has the system's dtype and layout)."""
         lu = self._factor(a, gE, c, gA)
-        rhs = np.array(rhs, dtype=self._dtype, order="C")
+        if rhs.dtype != self._dtype or not rhs.flags.c_contiguous:
+            rhs = np.array(rhs, dtype=self._dtype, order="C")
         rhs[:, self._fixed_idx] = 0.0
         rhs[:, self._js] = data_z
         x, info = self._lapack[1](*lu, rhs.reshape(-1, 1), overwrite_b=1)
