@@ -96,6 +96,10 @@ def write_vtp_polyline(path, points: np.ndarray, point_data: Mapping[str, np.nda
 
 
 _ZLIB_BLOCK = 32768  # bytes per compressed block, as meshio and VTK write them
+# zlib level 1 (meshio and VTK use the default, 6): on the tissue frames' float32 data it
+# compresses ~1.4x faster to files ~4 % larger, on the cells ~5x faster to ~7 % smaller
+# (measured on fig5's frames); any zlib reader inflates every level alike
+_ZLIB_LEVEL = 1
 _VTK_CELLS = {"vertex": 1, "line": 3, "triangle": 5, "quad": 9, "tetra": 10,
               "hexahedron": 12, "wedge": 13, "pyramid": 14}
 
@@ -108,7 +112,8 @@ def _zlib_base64(raw: bytes) -> str:
     Cached: a run's tissue frames repeat their cells and section coordinates, most of
     each file's bytes and ~90% of the compression time (zlib's output is a function of
     its input, so a hit writes the same bytes)."""
-    blocks = [zlib.compress(raw[i:i + _ZLIB_BLOCK]) for i in range(0, len(raw), _ZLIB_BLOCK)]
+    blocks = [zlib.compress(raw[i:i + _ZLIB_BLOCK], _ZLIB_LEVEL)
+              for i in range(0, len(raw), _ZLIB_BLOCK)]
     last = len(raw) - (len(blocks) - 1) * _ZLIB_BLOCK
     header = np.array([len(blocks), _ZLIB_BLOCK, last, *map(len, blocks)], dtype=np.uint32)
     return (base64.b64encode(header.tobytes()).decode()
@@ -134,9 +139,10 @@ def write_vtu(path, points: np.ndarray, cells: np.ndarray, cell_type: str,
     whole dataset, e.g. ``{"TimeValue": t}`` (the time ParaView and pyvista read).
 
     The layout is the one meshio 5.3 writes (the file read back by meshio, VTK, pyvista):
-    UInt32 block headers, blocks of 32 KiB compressed at zlib's default level, the field
-    data as ASCII before the piece. Arrays that recur from frame to frame (the cells, the
-    section coordinates) are compressed once (:func:`_zlib_base64`).
+    UInt32 block headers, blocks of 32 KiB, the field data as ASCII before the piece; the
+    blocks are compressed at zlib's level 1 (``_ZLIB_LEVEL``; meshio uses the default, 6).
+    Arrays that recur from frame to frame (the cells, the section coordinates) are
+    compressed once (:func:`_zlib_base64`).
     """
     fdt = np.float32 if compact else np.float64
     idt = np.int32 if compact else np.int64
