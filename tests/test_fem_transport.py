@@ -94,3 +94,32 @@ def test_fem_selects_its_stimuli():
     assert [type(law).__name__ for law in sim.laws] == ["PhototropismLaw"]
     with pytest.raises(ScenarioError, match=r"transport\.fem"):
         load_scenario("fig5-Q1-C2.5", {**FEM, "transport.fem": ["magnetotropism"]})
+
+
+class _Recomputing(Simulation):
+    """The reference: every step's first stage computes uhat and gamma of its state
+    again, as before the step kept them (Simulation._memo)."""
+
+    def step(self, dt):
+        self._memo = None
+        return super().step(dt)
+
+
+@pytest.mark.parametrize("name, overrides, steps", [
+    ("fig5-Q1-C2.5", {**FEM, "transport.D": 1e-5}, 12),
+    # pole-limited curvature: _project freezes nodes (and changes the state) as they reach
+    # khat, from about t = 1.3
+    ("fig8d-pole", {}, 40),
+])
+def test_the_accepted_configuration_is_the_next_steps_start(name, overrides, steps):
+    """uhat and gamma of the state a step accepts are kept for the next step's first
+    stage: the same function of the same state, so the run is bitwise the one that
+    computes them again."""
+    sc = load_scenario(name, overrides)
+    kept, again = Simulation(sc, compiled=False), _Recomputing(sc, compiled=False)
+    for _ in range(steps):
+        kept.step(sc.time.dt)
+        again.step(sc.time.dt)
+    assert kept.t == again.t
+    for key in kept.state:
+        assert np.array_equal(kept.state[key], again.state[key]), key
