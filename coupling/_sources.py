@@ -348,9 +348,9 @@ class AxialSource:
             return self.transport.coefficients(self.S)
         with _transport_at(ctx.t, self.where):
             new = self.transport.step(self._dt, self._profile(ctx.t, ctx),
-                                      **self._gamma(ctx), commit=False)
+                                      **self._gamma(ctx), commit=False, at=self.S)
         self._pending = True
-        return self.transport.coefficients(self.S, state=new)
+        return new
 
     def accept(self) -> None:
         if self._pending:

@@ -319,6 +319,26 @@ def test_provisional_step_and_commit():
         a.commit()
 
 
+@pytest.mark.parametrize("omega", [0.0, 2.0])
+def test_provisional_coefficients_at_points_are_those_of_the_state(omega):
+    """``step(commit=False, at=S_q)`` gives the provisional state's coefficients at
+    ``S_q`` without the whole ``(n_ax, K)`` state first: bitwise what ``coefficients(S_q,
+    state)`` makes of the returned state, at grid nodes (a refined grid's rod nodes) and
+    between them, with and without the rotating flux (complex eigen-coordinates)."""
+    m = section_modes(disk(A, A / 4), tol=1e-8)
+    S = np.linspace(0, 1, 21)
+    kw = dict(U=U, Q=Q, D_section=1e-4, omega=omega, source=0.5, both_ways=True,
+              scheme="trbdf2")
+    a, b = (AxialTransport(m, axial_grid(S, 2), **kw) for _ in range(2))
+    for tr in (a, b):
+        tr.steady(tr.profile(1.0, 0.0))
+    p = a.profile(0.3, 1.0)
+    for Sq in (S, np.linspace(0, 1, 8)):
+        at = a.step(0.1, p, gamma=np.full(S.size, 1.01), gamma_S=S, commit=False, at=Sq)
+        state = b.step(0.1, p, gamma=np.full(S.size, 1.01), gamma_S=S, commit=False)
+        assert np.array_equal(at, b.coefficients(Sq, state))
+
+
 def _tensor_system(tr, m, D_s, omega):
     """The tensor-product P1 x P1 system the modal method diagonalises, assembled
     directly: unknowns ``X[j, i]`` (axial node j, section node i), ``(P_ax (x) M) X' +

@@ -478,7 +478,8 @@ class AxialTransport:
         self._pending = None
 
     def step(self, dt: float, profile_coeffs_new: np.ndarray, gamma=None, *,
-             gamma_S: np.ndarray | None = None, commit: bool = True):
+             gamma_S: np.ndarray | None = None, commit: bool = True,
+             at: np.ndarray | None = None):
         """Advance from :attr:`t` to ``t + dt`` with the Dirichlet data at ``t + dt``.
 
         Parameters
@@ -494,11 +495,15 @@ class AxialTransport:
         commit
             ``False``: compute the step without accepting it (Heun's second stage needs
             the state at ``t + dt``); :meth:`commit` accepts it later.
+        at
+            With ``commit=False``: return the provisional coefficients at these material
+            points ``(n_q,)`` only, as :meth:`coefficients` interpolates them.
 
         Returns
         -------
         None, or with ``commit=False`` the provisional coefficients ``(n_ax, K)`` on
-        :attr:`S` (pass them as ``state`` to :meth:`coefficients`).
+        :attr:`S` (pass them as ``state`` to :meth:`coefficients`), or ``(n_q, K)`` at
+        ``at``.
         """
         dt = _check("dt", dt, positive=True)
         p1 = self._check_profile(profile_coeffs_new)
@@ -516,7 +521,10 @@ class AxialTransport:
             self._adopt(pending)
             return None
         self._pending = pending
-        return self._to_c(z1).T.copy()
+        if at is not None and self._V is None:  # the same values, without (n_ax, K) first
+            return self._coefficients(at, z1)
+        state = self._to_c(z1).T.copy()
+        return state if at is None else self.coefficients(at, state)
 
     def commit(self) -> None:
         """Accept the last provisional step (``step(..., commit=False)``)."""
@@ -579,13 +587,18 @@ class AxialTransport:
         ``state`` ``(n_ax, K)``: interpolate provisional coefficients from :meth:`step`
         instead of the current state.
         """
+        if state is None:
+            return self._coefficients(S_query, self._z)
         i, w, nodes = self._interp(S_query)
-        if state is not None:
-            c = np.asarray(state)
-            if nodes is not None:  # the same values as the blend (weights 0 and 1), bitwise
-                return c[nodes]
-            return c[i] * (1.0 - w)[:, None] + c[i + 1] * w[:, None]
-        z = self._z
+        c = np.asarray(state)
+        if nodes is not None:  # the same values as the blend (weights 0 and 1), bitwise
+            return c[nodes]
+        return c[i] * (1.0 - w)[:, None] + c[i + 1] * w[:, None]
+
+    def _coefficients(self, S_query: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """Coefficients ``(n_q, K)`` at ``S_query`` of the eigen-coordinates ``z``
+        ``(K, n_ax)``."""
+        i, w, nodes = self._interp(S_query)
         zq = z[:, nodes] if nodes is not None else z[:, i] * (1.0 - w) + z[:, i + 1] * w
         return self._to_c(zq).T
 
