@@ -34,6 +34,8 @@ from coupling import output_times as _output_times
 from ._scenario_io import load_scenario, scenario_to_toml
 from ._vtk import (
     atomic_write_text,
+    encode_cells,
+    encode_point_data,
     read_pvd,
     read_vtk_arrays,
     write_pvd,
@@ -292,12 +294,35 @@ def write_tissue(path, section_points, triangles, shape, stations,
     """
     pts, wedges = stem_grid(section_points, triangles, shape, stations)
     data = {name: np.asarray(v).reshape(-1) for name, v in fields.items()}
-    n_sec = len(section_points)
-    data["S"] = np.repeat(np.asarray(shape.S)[stations], n_sec)
-    data["x1"] = np.tile(np.asarray(section_points)[:, 0], len(stations))
-    data["x2"] = np.tile(np.asarray(section_points)[:, 1], len(stations))
-    write_vtu(path, pts, wedges, "wedge", data, compact=True,
+    x = np.ascontiguousarray(section_points, dtype=float)
+    S = np.ascontiguousarray(np.asarray(shape.S, dtype=float)[stations])
+    cells, static = _tissue_static(x, S, wedges)
+    write_vtu(path, pts, cells, "wedge", {**data, **static}, compact=True,
               field_data=None if t is None else {"TimeValue": t})
+
+
+# (section nodes, stations' S, wedges, encoded) of the last frame written: a run's
+# frames share them (the encoding of 0.6 MB of cells and coordinates, hashed each frame
+# by _zlib_base64's cache before, ~1 ms of a ~6 ms frame)
+_STATIC: list = [None]
+
+
+def _tissue_static(x: np.ndarray, S: np.ndarray, wedges: np.ndarray):
+    """The encoded arrays of :func:`write_tissue` that are the same in every frame of a
+    run: the cells and the point data ``S``, ``x1``, ``x2``. ``wedges`` is
+    :func:`~coupling.stem_grid`'s cached read-only array, the same object for the same
+    mesh and stations (kept here, so that its identity stays its own)."""
+    last = _STATIC[0]
+    if (last is not None and last[2] is wedges and np.array_equal(last[0], x)
+            and np.array_equal(last[1], S)):
+        return last[3]
+    n_sec = x.shape[0]
+    static = {"S": np.repeat(S, n_sec), "x1": np.tile(x[:, 0], S.size),
+              "x2": np.tile(x[:, 1], S.size)}
+    encoded = (encode_cells(wedges, "wedge", compact=True),
+               {k: encode_point_data(k, v, compact=True) for k, v in static.items()})
+    _STATIC[0] = (x.copy(), S.copy(), wedges, encoded)
+    return encoded
 
 
 def load_run(outdir: str | Path) -> Result:

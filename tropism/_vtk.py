@@ -19,7 +19,8 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["write_vtp_polyline", "write_vtu", "write_pvd", "read_vtk_arrays", "read_pvd",
-           "atomic_write_text", "atomic_write_bytes"]
+           "atomic_write_text", "atomic_write_bytes", "Encoded", "encode_cells",
+           "encode_point_data"]
 
 _VTK_TYPES = {
     np.dtype(np.float64): "Float64",
@@ -127,6 +128,38 @@ def _zlib_array(name: str, values: np.ndarray) -> str:
             f"{_zlib_base64(a.tobytes())}\n</DataArray>\n")
 
 
+class Encoded(str):
+    """The XML of one or more ``DataArray``s of a ``.vtu``, encoded once for arrays that
+    recur in every frame (:func:`encode_cells`, :func:`encode_point_data`); ``count`` is
+    the number of cells it describes (cells) or of values (point data)."""
+
+    count: int
+
+    def __new__(cls, text: str, count: int):
+        obj = super().__new__(cls, text)
+        obj.count = count
+        return obj
+
+
+def _cells_xml(cells: np.ndarray, cell_type: str, idt) -> str:
+    n, m = cells.shape
+    return (_zlib_array("connectivity", cells.reshape(-1))
+            + _zlib_array("offsets", m * np.arange(1, n + 1, dtype=idt))
+            + _zlib_array("types", np.full(n, _VTK_CELLS[cell_type], dtype=np.int64)))
+
+
+def encode_cells(cells: np.ndarray, cell_type: str, compact: bool = False) -> Encoded:
+    """``cells`` as :func:`write_vtu` writes them, to pass to it as they are."""
+    cells = np.ascontiguousarray(cells, dtype=np.int32 if compact else np.int64)
+    return Encoded(_cells_xml(cells, cell_type, cells.dtype), cells.shape[0])
+
+
+def encode_point_data(name: str, values: np.ndarray, compact: bool = False) -> Encoded:
+    """One point-data array as :func:`write_vtu` writes it, to pass to it as it is."""
+    a = np.asarray(values, dtype=np.float32 if compact else np.float64)
+    return Encoded(_zlib_array(name, a), a.shape[0])
+
+
 def write_vtu(path, points: np.ndarray, cells: np.ndarray, cell_type: str,
               point_data: Mapping[str, np.ndarray], field_data: Mapping[str, float] | None = None,
               compact: bool = False) -> None:
@@ -137,6 +170,8 @@ def write_vtu(path, points: np.ndarray, cells: np.ndarray, cell_type: str,
     ``compact``: single precision point data and coordinates and 32-bit indices (for
     large 3D fields written many times). ``field_data``: numbers or short arrays of the
     whole dataset, e.g. ``{"TimeValue": t}`` (the time ParaView and pyvista read).
+    ``cells`` and point-data values may be :class:`Encoded` (made with the same
+    ``compact``): written as they are.
 
     The layout is the one meshio 5.3 writes (the file read back by meshio, VTK, pyvista):
     UInt32 block headers, blocks of 32 KiB, the field data as ASCII before the piece; the
@@ -146,9 +181,12 @@ def write_vtu(path, points: np.ndarray, cells: np.ndarray, cell_type: str,
     """
     fdt = np.float32 if compact else np.float64
     idt = np.int32 if compact else np.int64
-    cells = np.ascontiguousarray(cells, dtype=idt)
+    if isinstance(cells, Encoded):
+        n, cells_xml = cells.count, cells
+    else:
+        cells = np.ascontiguousarray(cells, dtype=idt)
+        n, cells_xml = cells.shape[0], _cells_xml(cells, cell_type, idt)
     points = np.ascontiguousarray(points, dtype=fdt)
-    n, m = cells.shape
     out = ['<?xml version="1.0"?>\n<VTKFile type="UnstructuredGrid" version="0.1" '
            'byte_order="LittleEndian" compressor="vtkZLibDataCompressor">\n'
            "<!--This file was written by tropism-->\n<UnstructuredGrid>\n"]
@@ -163,14 +201,12 @@ def write_vtu(path, points: np.ndarray, cells: np.ndarray, cell_type: str,
     out.append(f'<Piece NumberOfPoints="{len(points)}" NumberOfCells="{n}">\n<Points>\n')
     out.append(_zlib_array("Points", points))
     out.append("</Points>\n<Cells>\n")
-    out.append(_zlib_array("connectivity", cells.reshape(-1)))
-    out.append(_zlib_array("offsets", m * np.arange(1, n + 1, dtype=idt)))
-    out.append(_zlib_array("types", np.full(n, _VTK_CELLS[cell_type], dtype=np.int64)))
+    out.append(cells_xml)
     out.append("</Cells>\n")
     if point_data:
         out.append("<PointData>\n")
         for name, v in point_data.items():
-            out.append(_zlib_array(name, np.asarray(v, dtype=fdt)))
+            out.append(v if isinstance(v, Encoded) else _zlib_array(name, np.asarray(v, dtype=fdt)))
         out.append("</PointData>\n")
     out.append("</Piece>\n</UnstructuredGrid>\n</VTKFile>\n")
     path = Path(path)
