@@ -1,7 +1,8 @@
 """A scenario checked across its tables and resolved: :func:`check_cross` (what a run
-can hold, stability, contact events, source rings, poles and lights clear of the initial
-stem, ...), :func:`resolve` (every default that depends on other tables filled in) and
-the section defaults they share (:func:`inradius`, :func:`section_defaults`).
+can hold, stability, contact events, source rings, poles and lights clear of the
+initial stem as it is curved, ...), :func:`resolve` (every default that depends on other
+tables filled in) and the section defaults they share (:func:`inradius`,
+:func:`section_defaults`).
 
 Split from :mod:`coupling._specs` (the tables) and :mod:`coupling._stimulus_specs` (the
 stimuli), which it reads, to keep each module under ~450 lines.
@@ -14,7 +15,7 @@ import dataclasses
 import numpy as np
 
 from ._errors import ScenarioError
-from ._limits import STABILITY_XI_DT, check_run_size, unit
+from ._limits import STABILITY_XI_DT, check_run_size
 from ._specs import Scenario
 from ._stimulus_specs import Gravitropism, Nutation, Phototropism, Thigmotropism
 
@@ -24,6 +25,10 @@ __all__ = ["check_cross", "inradius", "resolve", "section_defaults"]
 # on the ring, and below ~1e-7 a its triangles at the centre degenerate (found by
 # fuzzing); 1e-4 a keeps three orders of magnitude from there.
 _MIN_RING = 1e-4
+# An obstacle overlaps the initial stem when its clearance (rod.clearance) is below
+# -_TOUCH: the penetration the equilibrium itself accepts (rod.Equilibrium's gap_tol), so
+# that a stem touching a pole is not refused for round-off.
+_TOUCH = 1e-9
 
 
 def check_cross(sc: Scenario) -> None:
@@ -70,33 +75,8 @@ def check_cross(sc: Scenario) -> None:
                                     f"= {_MIN_RING * a:.3g}: a source ring closer to the "
                                     f"centre cannot be meshed (degenerate triangles), got "
                                     f"{st.r0!r}")
-    R0 = sc.rod.base_frame(0.0)
-    r0 = np.asarray(sc.rod.base.position, float)
-    for i, ob in enumerate(sc.obstacle):
-        if ob.type == "pole":
-            # poles are solid (contract): the initial straight stem must start outside
-            axis = -np.asarray(sc.mechanics.g) if ob.axis is None else unit(ob.axis)
-            d = _segment_line_distance(r0, R0[:, 2], L, np.asarray(ob.point, float), axis)
-            if d < ob.radius + sc.rod.radius:
-                raise ScenarioError(f"obstacle.{i}.point", f"the pole overlaps the stem at "
-                                    f"t = 0 (axis {d:.3g} from the centreline, less than "
-                                    f"radius + rod.radius = {ob.radius + sc.rod.radius:.3g})")
     for i, st in enumerate(sc.stimulus):
         key = f"stimulus.{i}"
-        if isinstance(st, Phototropism):
-            p = st.light.position_at(0.0)
-            if st.light.path == "arc":
-                ts = np.linspace(0.0, sc.time.end, 200)
-                pts = np.array([st.light.position_at(t) for t in ts])
-            elif p is not None:
-                pts = p[None, :]
-            else:
-                pts = None
-            if pts is not None:
-                dist = _distance_to_segment(pts, r0, R0[:, 2], L)
-                if dist <= sc.rod.radius:
-                    raise ScenarioError(f"{key}.light", f"is inside the stem (distance {dist:.3g} "
-                                                        f"<= radius {sc.rod.radius})")
         if isinstance(st, Nutation) and st.source is not None and st.source > L:
             raise ScenarioError(f"{key}.source", f"must lie in [0, rod.length = {L}]")
         if isinstance(st, Thigmotropism):
@@ -108,26 +88,86 @@ def check_cross(sc: Scenario) -> None:
                     raise ScenarioError(f"{key}.omega", "no helix fits the pole: "
                                         f"2 omega (a + c)/U = {ratio:.3g} > 1 (sin 2 phi of "
                                         "the wound helix, SI Sec. 8F)")
+    _check_clear_of_stem(sc)  # last: it integrates the initial stem
 
 
+def initial_shape(sc: Scenario):
+    """The stem at ``t = 0`` before any load (:class:`rod.RodShape`): the uniform
+    ``rod.initial_curvature`` integrated from the base (its position and its frame at
+    ``t = 0``, tilt included) with ``gamma = 1``, on the time loop's grid
+    (``rod.nodes`` points uniform in ``S``): the shape the loop starts from, and the
+    first guess of the equilibrium with self-weight or obstacles."""
+    from rod import FrameIntegrator  # here: a scenario without obstacles or lights needs none
+
+    n = sc.rod.nodes
+    S = np.linspace(0.0, sc.rod.length, n)  # the grid of coupling.Simulation
+    uhat = np.zeros((n, 3))
+    uhat[:, :2] = sc.rod.initial_curvature  # as Simulation.initial_state
+    # order 2: exact for a uniform curvature as order 4 is (rod.FrameIntegrator), without
+    # order 4's set-up (~1.5 ms at 101 nodes, paid at every load of a fit)
+    frames = FrameIntegrator(S, order=2, jit=False)
+    return frames(uhat, 1.0, base_R=sc.rod.base_frame(0.0),
+                  base_r=np.asarray(sc.rod.base.position, float))
 
 
-def _distance_to_segment(points: np.ndarray, a: np.ndarray, d: np.ndarray, L: float) -> float:
-    """Least distance of ``points`` ``(m, 3)`` from the segment ``a + S d``, ``0 <= S <= L``
-    (``d`` a unit vector): the initial straight centreline, whatever its nodes."""
-    S = np.clip((points - a) @ d, 0.0, L)
-    return float(np.min(np.linalg.norm(points - a - S[:, None] * d, axis=-1)))
+def _light_points(sc: Scenario, st: Phototropism) -> np.ndarray | None:
+    """The light's positions over the run ``(m, 3)`` (``None``: a light without one)."""
+    if st.light.path == "arc":
+        ts = np.linspace(0.0, sc.time.end, 200)
+        return np.array([st.light.position_at(t) for t in ts])
+    p = st.light.position_at(0.0)
+    return None if p is None else p[None, :]
 
 
-def _segment_line_distance(a: np.ndarray, d: np.ndarray, L: float, q: np.ndarray,
-                           axis: np.ndarray) -> float:
-    """Least distance of the segment ``a + S d`` (``0 <= S <= L``, ``d`` unit) from the
-    line through ``q`` along the unit ``axis``."""
-    w0 = (a - q) - ((a - q) @ axis) * axis  # components across the axis
-    w1 = d - (d @ axis) * axis
-    ww = float(w1 @ w1)
-    S = 0.0 if ww < 1e-300 else min(max(-float(w0 @ w1) / ww, 0.0), L)
-    return float(np.linalg.norm(w0 + S * w1))
+def _check_clear_of_stem(sc: Scenario) -> None:
+    """Poles and lights clear of the initial stem (:func:`initial_shape`, its real curved
+    shape): a pole's surface (finite or not, any axis) at least ``rod.radius`` from the
+    centreline, as the equilibrium sees it (:func:`rod.clearance`); a light farther than
+    ``rod.radius`` from the centreline (its chords between nodes). Built only when there
+    are obstacles or lights, so a load without them costs nothing."""
+    lights = [(i, pts) for i, st in enumerate(sc.stimulus) if isinstance(st, Phototropism)
+              and (pts := _light_points(sc, st)) is not None]
+    if not sc.obstacle and not lights:
+        return
+    with np.errstate(all="ignore"):  # a stem beyond what floats hold: the run's guard says so
+        shape = initial_shape(sc)
+    if not np.all(np.isfinite(shape.r)):
+        return
+    a = sc.rod.radius
+    if sc.obstacle:
+        from rod import clearance
+
+        from ._mechanics import obstacle
+
+        up = tuple(0.0 - float(x) for x in sc.mechanics.g)  # a pole's default axis (resolve)
+        for i, spec in enumerate(sc.obstacle):
+            if spec.type != "pole":
+                continue
+            if spec.axis is None:
+                spec = dataclasses.replace(spec, axis=up)
+            ob = obstacle(spec)
+            gap = clearance(shape, [ob], 1.0, a)
+            if not gap < -_TOUCH:
+                continue
+            c = spec.radius
+            raise ScenarioError(f"obstacle.{i}.point", f"the pole overlaps the stem at t = 0 "
+                                f"(axis {gap + c + a:.3g} from the centreline, less than "
+                                f"radius + rod.radius = {c + a:.3g})")
+    r = shape.r
+    seg = np.diff(r, axis=0)
+    ss = np.einsum("ij,ij->i", seg, seg)
+    ss = np.where(ss > 0, ss, 1.0)  # a zero-length segment: its start point
+    lo, hi = r.min(axis=0) - a, r.max(axis=0) + a  # the stem's box, fattened by a
+    for i, pts in lights:
+        dist = np.inf
+        near = np.all((pts >= lo) & (pts <= hi), axis=1)
+        for p in pts[near]:  # one position at a time, only those in the box: O(nodes)
+            w = p - r[:-1]
+            t = np.clip(np.einsum("ij,ij->i", w, seg) / ss, 0.0, 1.0)
+            dist = min(dist, float(np.min(np.linalg.norm(w - t[:, None] * seg, axis=1))))
+        if dist <= a:
+            raise ScenarioError(f"stimulus.{i}.light", f"is inside the stem (distance "
+                                f"{dist:.3g} <= radius {a})")
 
 
 def inradius(sc: Scenario) -> float:

@@ -624,6 +624,117 @@ def test_a_pole_through_the_stem_is_refused():
     load_scenario(t)
 
 
+# The start-up overlap checks see the stem's initial shape (curved by
+# rod.initial_curvature) and each pole's real geometry (finite, any axis): the audit's
+# reproducers, each refused at load with exit status 2 naming the key
+# (they passed, then failed or jumped in the run) or run (they were refused).
+OVERLAPS = [
+    # (preset, overrides, key named, words)
+    ("pole-dance", ["rod.initial_curvature=[0,-3]", "obstacle.0.point=[-0.25,0,0]"],
+     "obstacle.0.point", "the pole overlaps the stem"),
+    ("fig5-Q1-C2.5", ["rod.initial_curvature=[0,3]",
+                      "stimulus.0.light.position=[-0.30975,0.3325,0]"],
+     "stimulus.0.light", "inside the stem"),
+]
+
+
+@pytest.mark.parametrize("preset,overrides,key,words", OVERLAPS)
+def test_cli_an_obstacle_or_light_in_the_initial_stem_is_status_2(tmp_path, capsys, preset,
+                                                                    overrides, key, words):
+    sets = [a for ov in ["time.end=0.1", *overrides] for a in ("--set", ov)]
+    for cmd in (["validate", preset], ["run", preset, "-q", "-o", str(tmp_path / "r")]):
+        code, err = _main(capsys, *cmd, *sets)
+        assert code == 2 and len(err) == 1, (code, err)
+        assert err[0].startswith(f"tropism: error: {key}: ") and words in err[0], err
+    assert not (tmp_path / "r").exists()  # refused before the run folder is made
+
+
+@pytest.mark.parametrize("preset,overrides", [
+    # the curved stem is nowhere near the light (the straight one passes through it)
+    ("fig5-Q1-C2.5", ["rod.initial_curvature=[0,3]", "stimulus.0.light.position=[0,1,0]"]),
+    # a finite pole ending 0.2 below the base, and a horizontal one 4.5 beside the stem
+    # (their infinite axes cross the stem)
+    ("pole-dance", ["obstacle.0.point=[0,0,-0.5]", "obstacle.0.length=0.3"]),
+    ("pole-dance", ["obstacle.0.point=[5,0,0.5]", "obstacle.0.axis=[1,0,0]",
+                    "obstacle.0.length=1"]),
+])
+def test_cli_an_obstacle_or_light_clear_of_the_initial_stem_runs(tmp_path, capsys, preset,
+                                                                 overrides):
+    sets = [a for ov in ["time.end=0.1", *overrides] for a in ("--set", ov)]
+    assert _main(capsys, "run", preset, "-q", "-o", str(tmp_path / "r"), *sets) == (0, [])
+
+
+def _curved(**ov):
+    """A stem curved into an arc of radius 1/3 in its d1-d3 plane (the default base:
+    vertical, d1 = e_x), ``(table, mid node, outward unit normal there)``."""
+    from coupling._resolve import initial_shape
+
+    t = base_table()
+    t["rod"] = {"nodes": 41, "initial_curvature": [0.0, 3.0]}
+    t.update(ov)
+    r = initial_shape(load_scenario(t)).r
+    m = r.shape[0] // 2
+    out = r[m] - 0.5 * (r[m - 1] + r[m + 1])  # away from the centre of the arc
+    return t, r[m], out / np.linalg.norm(out)
+
+
+@pytest.mark.parametrize("eps,refused_", [(-1e-4, True), (1e-4, False)])
+def test_a_pole_against_the_curved_stem_is_measured_on_its_shape(eps, refused_):
+    """A pole across the arc's plane, its axis ``a + c + eps`` from the arc's convex side
+    (the check on a straight stem saw its axis 0.3 from the centreline)."""
+    t, rm, n = _curved()
+    c, a = 0.05, 0.02
+    t["obstacle"] = [{"type": "pole", "point": (rm + (a + c + eps) * n).tolist(),
+                      "radius": c, "axis": [0.0, 1.0, 0.0]}]
+    if refused_:
+        err = refused(t)
+        assert err.key == "obstacle.0.point" and "the pole overlaps the stem" in err.detail
+        assert f"axis {a + c + eps:.3g} from the centreline" in err.detail, err.detail
+    else:
+        load_scenario(t)
+
+
+@pytest.mark.parametrize("eps,refused_", [(-1e-4, True), (1e-4, False)])
+def test_a_light_by_the_curved_stem_is_measured_on_its_shape(eps, refused_):
+    t, rm, n = _curved()
+    t["stimulus"][0]["light"]["position"] = (rm + (0.02 + eps) * n).tolist()
+    if refused_:
+        err = refused(t)
+        assert err.key == "stimulus.0.light" and "inside the stem" in err.detail
+    else:
+        load_scenario(t)
+
+
+def test_a_finite_pole_is_measured_with_its_end_cap():
+    """A pole along the stem's axis, below the base: its cap's distance decides (the
+    infinite axis runs through the stem)."""
+    t = base_table()
+    for gap, ok in [(0.001, True), (-0.001, False)]:
+        # the cap's top (point + length + radius) at -(a + gap) below the base
+        t["obstacle"] = [{"type": "pole", "point": [0.0, 0.0, -1.0], "radius": 0.05,
+                          "length": 1.0 - 0.05 - 0.02 - gap}]
+        if ok:
+            load_scenario(t)
+        else:
+            assert refused(t).key == "obstacle.0.point"
+
+
+def test_the_checked_initial_shape_is_the_loop_s():
+    """The overlap checks measure the shape the time loop starts from (a tilted, curved
+    base)."""
+    from coupling import Simulation
+    from coupling._resolve import initial_shape
+
+    t = base_table()
+    t["rod"] = {"nodes": 31, "initial_curvature": [1.5, -2.0]}
+    t["rod"]["base_rotation"] = {"tilt": 0.7}
+    sc = load_scenario(t)
+    sim = Simulation(sc)
+    _, shape = sim.mechanics.configuration(0.0, sim.uhat, sim.gamma)
+    np.testing.assert_allclose(initial_shape(sc).r, shape.r, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(initial_shape(sc).R, shape.R, rtol=0, atol=1e-12)
+
+
 def test_a_stretch_beyond_the_axial_transport_s_range_stops_the_run_naming_it(tmp_path):
     """fem mode, growth.rate at its bound: the stretch leaves the range the axial
     transport solves within the first steps; the run stops with the time and the
