@@ -1,5 +1,5 @@
 """A scenario checked across its tables and resolved: :func:`check_cross` (what a run
-can hold, stability, contact events, source rings, poles and lights clear of the
+can hold, stability, contact events, source rings, obstacles and lights clear of the
 initial stem as it is curved, ...), :func:`resolve` (every default that depends on other
 tables filled in) and the section defaults they share (:func:`inradius`,
 :func:`section_defaults`).
@@ -27,7 +27,7 @@ __all__ = ["check_cross", "inradius", "resolve", "section_defaults"]
 _MIN_RING = 1e-4
 # An obstacle overlaps the initial stem when its clearance (rod.clearance) is below
 # -_TOUCH: the penetration the equilibrium itself accepts (rod.Equilibrium's gap_tol), so
-# that a stem touching a pole is not refused for round-off.
+# that a stem touching a pole or lying on the block's face is not refused for round-off.
 _TOUCH = 1e-9
 
 
@@ -120,9 +120,10 @@ def _light_points(sc: Scenario, st: Phototropism) -> np.ndarray | None:
 
 
 def _check_clear_of_stem(sc: Scenario) -> None:
-    """Poles and lights clear of the initial stem (:func:`initial_shape`, its real curved
-    shape): a pole's surface (finite or not, any axis) at least ``rod.radius`` from the
-    centreline, as the equilibrium sees it (:func:`rod.clearance`); a light farther than
+    """Obstacles and lights clear of the initial stem (:func:`initial_shape`, its real
+    curved shape): a pole's surface (finite or not, any axis) at least ``rod.radius`` from
+    the centreline, the corner's block (its faces, not only its edge) not reaching the
+    centreline, as the equilibrium sees them (:func:`rod.clearance`); a light farther than
     ``rod.radius`` from the centreline (its chords between nodes). Built only when there
     are obstacles or lights, so a load without them costs nothing."""
     lights = [(i, pts) for i, st in enumerate(sc.stimulus) if isinstance(st, Phototropism)
@@ -141,18 +142,27 @@ def _check_clear_of_stem(sc: Scenario) -> None:
 
         up = tuple(0.0 - float(x) for x in sc.mechanics.g)  # a pole's default axis (resolve)
         for i, spec in enumerate(sc.obstacle):
-            if spec.type != "pole":
-                continue
-            if spec.axis is None:
+            if spec.type == "pole" and spec.axis is None:
                 spec = dataclasses.replace(spec, axis=up)
             ob = obstacle(spec)
             gap = clearance(shape, [ob], 1.0, a)
             if not gap < -_TOUCH:
                 continue
-            c = spec.radius
-            raise ScenarioError(f"obstacle.{i}.point", f"the pole overlaps the stem at t = 0 "
-                                f"(axis {gap + c + a:.3g} from the centreline, less than "
-                                f"radius + rod.radius = {c + a:.3g})")
+            if spec.type == "pole":
+                c = spec.radius
+                raise ScenarioError(f"obstacle.{i}.point", f"the pole overlaps the stem at t = 0 "
+                                    f"(axis {gap + c + a:.3g} from the centreline, less than "
+                                    f"radius + rod.radius = {c + a:.3g})")
+            gaps = ob.node_gaps(shape.r)
+            k = int(np.argmin(gaps))
+            S = float(shape.S[k])
+            if gaps[k] > gap:  # deepest between nodes: at the rod's point nearest the edge
+                S = ob.proximity(shape, 1.0, a).S
+            where = "the clamped base" if S == 0 else f"the centreline at S = {S:.3g}"
+            px, py = spec.point[0], spec.point[1]
+            raise ScenarioError(f"obstacle.{i}.point", f"the block x <= {px:g}, y >= {py:g} "
+                                f"overlaps the stem at t = 0 ({where} is {-gap:.3g} inside "
+                                "it)")
     r = shape.r
     seg = np.diff(r, axis=0)
     ss = np.einsum("ij,ij->i", seg, seg)

@@ -325,6 +325,10 @@ class Obstacle:
       ``point`` along ``axis`` (default: vertical, against gravity), infinite, or with a
       ``length`` the capsule over the axis segment from ``point`` (SI Secs. 8F-8G). The
       centreline keeps at least ``radius + a`` from the axis (``a`` the rod radius).
+
+    Both are solid from the start: one that overlaps the stem at ``t = 0`` (its initial
+    shape, curved by ``rod.initial_curvature``; the block reaching the centreline, a pole's
+    surface closer than ``a`` to it) is refused naming ``obstacle.N.point``.
     """
 
     type: str = spec_field(check=one_of("corner", "pole"),

@@ -625,11 +625,17 @@ def test_a_pole_through_the_stem_is_refused():
 
 
 # The start-up overlap checks see the stem's initial shape (curved by
-# rod.initial_curvature) and each pole's real geometry (finite, any axis): the audit's
-# reproducers, each refused at load with exit status 2 naming the key
+# rod.initial_curvature) and each obstacle's real geometry (a finite pole, the corner's
+# block): the audit's reproducers, each refused at load with exit status 2 naming the key
 # (they passed, then failed or jumped in the run) or run (they were refused).
 OVERLAPS = [
     # (preset, overrides, key named, words)
+    ("fig5-Q1-C2.5", ['obstacle=[{type="corner", point=[1,-1,0]}]'], "obstacle.0.point",
+     "the clamped base is 1 inside"),
+    ("fig7de-canopy-escape", ["obstacle.0.point=[1,-1,0]"], "obstacle.0.point",
+     "the clamped base is 1 inside"),
+    ("fig7de-canopy-escape", ["obstacle.0.point=[0.5,0.5,0]"], "obstacle.0.point",
+     "the centreline at S = 1 is 0.5 inside"),
     ("pole-dance", ["rod.initial_curvature=[0,-3]", "obstacle.0.point=[-0.25,0,0]"],
      "obstacle.0.point", "the pole overlaps the stem"),
     ("fig5-Q1-C2.5", ["rod.initial_curvature=[0,3]",
@@ -717,6 +723,20 @@ def test_a_finite_pole_is_measured_with_its_end_cap():
             load_scenario(t)
         else:
             assert refused(t).key == "obstacle.0.point"
+
+
+def test_a_stem_on_the_block_s_face_is_not_an_overlap():
+    """The block sees the centreline (as the equilibrium does): a straight stem lying on
+    its face x = px is accepted, one 1e-6 inside it refused, naming where."""
+    t = base_table()
+    t["obstacle"] = [{"type": "corner", "point": [0.0, 0.5, 0.0]}]
+    t["rod"]["base"] = {"d3": [0.0, 1.0, 0.0], "d1": [-1.0, 0.0, 0.0]}
+    load_scenario(t)
+    t["obstacle"][0]["point"] = [1e-6, 0.5, 0.0]
+    err = refused(t)
+    assert err.key == "obstacle.0.point", err
+    assert "x <= 1e-06, y >= 0.5 overlaps the stem at t = 0" in err.detail, err.detail
+    assert "1e-06 inside it" in err.detail, err.detail
 
 
 def test_the_checked_initial_shape_is_the_loop_s():
