@@ -117,8 +117,10 @@ class Result:
     metrics
         SI Sec. 5 metrics: ``length, alignment, curvature, torsion``, each ``(m,)``.
     equilibrium
-        With loads: per accepted step ``t, residual, iterations, contact_S, contact_force``
-        (``nan`` without contact), each ``(steps + 1,)``; ``None`` without loads.
+        With loads: per accepted step and at the end, the columns of
+        :data:`~coupling.EQUILIBRIUM_LOG` (``t, residual, iterations, contact_S,
+        contact_force``, ...; ``nan`` without contact), each ``(steps + 1,)``; ``None``
+        without loads. A run folder's ``mechanics.csv`` holds the same log.
     events
         Contact events: ``{"t", "type", "S", "psi", "point"}`` dicts.
     warnings
@@ -204,8 +206,9 @@ class Result:
             ``(t, S, xyz)`` with the components in the local frame ``(d1, d2, d3)``
             along ``xyz``; ``s, gamma, kappa, tau`` ``(t, S)``; the SI Sec. 5 metrics
             ``length, alignment, curvature, torsion`` ``(t,)``. With loads also the
-            equilibrium log on a dimension ``step``: ``equilibrium_t, residual,
-            iterations, contact_S, contact_force``. Attributes: ``scenario`` (the
+            equilibrium log on a dimension ``step``: ``equilibrium_t`` and the other
+            columns of :data:`~coupling.EQUILIBRIUM_LOG` (``residual, iterations,
+            contact_S, contact_force``, ...). Attributes: ``scenario`` (the
             resolved scenario's TOML text: loading it gives the same scenario), ``name``,
             ``description``, ``transport``, ``version`` (of tropism) and ``events``
             (JSON). Every quantity is nondimensional (lengths in units of the initial

@@ -76,11 +76,25 @@ def test_dataframe_is_the_tip_and_metrics_table(run_folder):
     assert np.allclose(df["d3z"], tip["d3z"], rtol=1e-11, atol=1e-13)
 
 
-def test_equilibrium_log_is_exported():
-    res = simulate(load_scenario("fig7-G0.25-Cgrav1", {"time.end": 0.2, "rod.nodes": 21}))
+def test_equilibrium_log_is_exported(tmp_path):
+    """The equilibrium log is in the dataset on ``step``, the same from a run folder
+    (tropism export) as in memory, to the 12 digits mechanics.csv prints."""
+    from tropism.cli import main
+
+    res = simulate(load_scenario("fig7-G0.25-Cgrav1", {"time.end": 0.2, "rod.nodes": 21}),
+                   tmp_path / "run")
     ds = res.to_xarray()
     assert ds["residual"].dims == ("step",)
     assert ds.sizes["step"] == res.equilibrium["t"].size
+    assert main(["export", str(tmp_path / "run"), "--format", "netcdf",
+                 "-o", str(tmp_path / "a.nc")]) == 0
+    with xr.open_dataset(tmp_path / "a.nc") as back:
+        back.load()
+    for k in ("equilibrium_t", "residual", "iterations", "contact_S", "contact_force"):
+        assert back[k].dims == ("step",), k
+        assert np.allclose(back[k].values, ds[k].values, rtol=5e-12, atol=0.0,
+                           equal_nan=True), k
+    assert back.attrs["events"] == ds.attrs["events"]
 
 
 def test_repr_is_short(run_folder):

@@ -6,7 +6,7 @@ import pytest
 
 from coupling import ScenarioError
 from rod import Pole, proximity
-from tropism import load_scenario, simulate
+from tropism import load_run, load_scenario, simulate
 from tropism.analytical import fitted_order
 
 # The equilibrium solver converges to |F| <= 1e-10 max|m| (rod/_equilibrium.py); a
@@ -135,17 +135,60 @@ def test_heun_order_with_self_weight():
     assert abs(fitted_order(dts, errs) - 2) < 0.2
 
 
-def test_mechanics_outputs(tmp_path):
-    simulate(load_scenario("pole-dance", {"time.end": 3.2, "mechanics.self_weight": 0.01}),
-             tmp_path)
-    rows = (tmp_path / "mechanics.csv").read_text().splitlines()
+# mechanics.csv prints 12 significant digits (RunWriter, f"{v:.12g}"): a value read back
+# is within half a unit of the 12th digit of the one in memory, 5e-12 relative
+CSV_RTOL = 5e-12
+
+
+@pytest.fixture(scope="module")
+def dance(tmp_path_factory):
+    """A pole dance past its first contact (t ~ 2.91), with self-weight, into a folder."""
+    out = tmp_path_factory.mktemp("dance")
+    res = simulate(load_scenario("pole-dance", {"time.end": 3.1,
+                                                "mechanics.self_weight": 0.01}), out)
+    return out, res
+
+
+def test_mechanics_outputs(dance):
+    """mechanics.csv is the equilibrium log: a row per accepted step and one at the end
+    (the steps are half the output interval here, so it has about twice the rows of
+    tip.csv); events.json holds the contact."""
+    out, res = dance
+    rows = (out / "mechanics.csv").read_text().splitlines()
     assert rows[0] == ("t,residual,iterations,contact_S,contact_force,contact_count,"
                        "contact_S_min,contact_S_max,contact_total,winding")
-    assert len(rows) == len((tmp_path / "tip.csv").read_text().splitlines())
+    assert len(rows) - 1 == res.equilibrium["t"].size
+    assert len(rows) > 1.9 * len((out / "tip.csv").read_text().splitlines())
     import json
 
-    ev = json.loads((tmp_path / "events.json").read_text())
+    ev = json.loads((out / "events.json").read_text())
     assert ev and ev[0]["type"] == "contact"
+
+
+def test_load_run_gives_the_events_and_equilibrium_of_the_run(dance):
+    """A run folder read back holds the run's contact events (exactly: JSON keeps every
+    digit) and its equilibrium log, every column, to the CSV's 12 digits."""
+    out, res = dance
+    back = load_run(out)
+    assert res.events and res.events[0]["type"] == "contact"
+    assert back.events == res.events
+    assert back.equilibrium is not None
+    assert list(back.equilibrium) == list(res.equilibrium)
+    for k, v in res.equilibrium.items():
+        w = back.equilibrium[k]
+        assert w.shape == v.shape, k
+        assert np.allclose(w, v, rtol=CSV_RTOL, atol=0.0, equal_nan=True), k
+    assert np.isnan(res.equilibrium["contact_S"]).any()  # before the contact: none
+    assert (res.equilibrium["contact_count"] > 0).any()
+
+
+def test_a_run_without_loads_loads_without_equilibrium_or_events(tmp_path):
+    res = simulate(load_scenario("fig5-Q1-C2.5", {"time.end": 0.2, "rod.nodes": 21}), tmp_path)
+    assert not (tmp_path / "mechanics.csv").exists()
+    assert not (tmp_path / "events.json").exists()
+    back = load_run(tmp_path)
+    assert res.equilibrium is None and back.equilibrium is None
+    assert res.events == back.events == []
 
 
 def test_a_jump_between_equilibria_stops_the_run():

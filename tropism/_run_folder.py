@@ -26,7 +26,6 @@ from coupling import (
     Scenario,
     ScenarioError,
     Simulation,
-    contact_summary,
     stem_grid,
 )
 from coupling import output_times as _output_times
@@ -138,6 +137,7 @@ class RunWriter:
         self._met.write("t,length,alignment,curvature,torsion\n")
         self._pvd: list[tuple[float, str]] = []
         self._mech = None
+        self._logged = 0  # entries of the equilibrium log written to mechanics.csv
         self._n_events = 0
         self._tissue_pvd: list[tuple[float, str]] = []
         self.tissue = scenario.output.tissue and scenario.transport.model == "fem"
@@ -160,7 +160,7 @@ class RunWriter:
         """Everything of one output time."""
         self.write(frame)
         if sim.mechanics.loaded:
-            self.write_mechanics(frame.t, sim.mechanics.last)
+            self.write_mechanics(sim.mechanics.log)
         self.write_events(sim.events)
         if sim.sources and self.tissue_due():
             st = self.stations_of(frame.shape)
@@ -168,6 +168,10 @@ class RunWriter:
                               sim.tissue_fields(frame, st))
 
     def close(self, sim=None, result=None) -> None:
+        if sim is not None:  # the log's last entry, at the end time; a last event
+            if sim.mechanics.loaded:
+                self.write_mechanics(sim.mechanics.log)
+            self.write_events(sim.events)
         try:
             self._wait_tissue()
         finally:
@@ -252,15 +256,18 @@ class RunWriter:
         if pending is not None:
             pending.result()
 
-    def write_mechanics(self, t: float, st) -> None:
-        """``mechanics.csv``: equilibrium residual, Newton iterations and the contact
-        (the strongest contact's ``S`` and force; all contacts' count, ``S`` range, total
-        force and winding angle about the pole), one row per output time."""
+    def write_mechanics(self, log: list[tuple]) -> None:
+        """``mechanics.csv``: the equilibrium log (:data:`~coupling.EQUILIBRIUM_LOG`, as
+        ``Result.equilibrium`` holds it): residual, Newton iterations and the contact (the
+        strongest contact's ``S`` and force; all contacts' count, ``S`` range, total force
+        and winding angle about the pole), a row per accepted step and one at the end;
+        the entries of ``log`` not yet written are appended."""
         if self._mech is None:
             self._mech = open(self.outdir / "mechanics.csv", "w", buffering=1)
             self._mech.write(",".join(EQUILIBRIUM_LOG) + "\n")
-        row = (t, *contact_summary(st))
-        self._mech.write(",".join(f"{v:.12g}" for v in row) + "\n")
+        for row in log[self._logged:]:
+            self._mech.write(",".join(f"{v:.12g}" for v in row) + "\n")
+        self._logged = len(log)
 
     def write_events(self, events: list) -> None:
         """``events.json``: contact events so far (rewritten when one is added)."""
@@ -327,7 +334,9 @@ def _tissue_static(x: np.ndarray, S: np.ndarray, wedges: np.ndarray):
 
 def load_run(outdir: str | Path) -> Result:
     """Read a run folder back into a :class:`~coupling.Result` (from ``scenario.toml``,
-    ``metrics.csv`` and the ``rod.pvd`` series; needs ``output.vtk = true``)."""
+    ``metrics.csv`` and the ``rod.pvd`` series; needs ``output.vtk = true``), with its
+    contact events (``events.json``) and, with loads, its equilibrium log
+    (``mechanics.csv``, to the 12 significant digits it holds)."""
     outdir = Path(outdir)
     if not (outdir / "scenario.toml").is_file():
         raise ScenarioError(str(outdir), "is not a run folder (no scenario.toml)")
@@ -358,5 +367,34 @@ def _read_frames(outdir: Path, sc: Scenario) -> Result:
         tau=data["tau"],
         metrics={k: np.asarray(met[k])[:m] for k in ("length", "alignment", "curvature",
                                                       "torsion")},
-        outdir=outdir,
+        outdir=outdir, equilibrium=_read_equilibrium(outdir / "mechanics.csv"),
+        events=_read_events(outdir / "events.json"),
     )
+
+
+def _read_equilibrium(path: Path) -> dict[str, np.ndarray] | None:
+    """The equilibrium log of ``mechanics.csv`` as columns (``None`` without the file:
+    a run without loads)."""
+    if not path.is_file():
+        return None
+    text = path.read_text()
+    lines = text.splitlines()
+    if lines and not text.endswith("\n"):
+        lines.pop()  # a row a killed run left half written
+    if not lines or lines[0].split(",") != list(EQUILIBRIUM_LOG):
+        raise ValueError(f"mechanics.csv: the header is not {','.join(EQUILIBRIUM_LOG)}")
+    rows = [[float(v) for v in line.split(",")] for line in lines[1:] if line]
+    if any(len(r) != len(EQUILIBRIUM_LOG) for r in rows):
+        raise ValueError(f"mechanics.csv: a row without {len(EQUILIBRIUM_LOG)} values")
+    log = np.array(rows, dtype=float).reshape(-1, len(EQUILIBRIUM_LOG))
+    return {k: log[:, i] for i, k in enumerate(EQUILIBRIUM_LOG)}
+
+
+def _read_events(path: Path) -> list:
+    """The contact events of ``events.json`` (none without the file)."""
+    if not path.is_file():
+        return []
+    events = json.loads(path.read_text())
+    if not isinstance(events, list) or not all(isinstance(e, dict) for e in events):
+        raise ValueError("events.json: not a list of events")
+    return events
