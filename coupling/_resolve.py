@@ -11,6 +11,7 @@ stimuli), which it reads, to keep each module under ~450 lines.
 from __future__ import annotations
 
 import dataclasses
+import os
 
 import numpy as np
 
@@ -206,7 +207,11 @@ def resolve(sc: Scenario) -> Scenario:
     - nutation ``source``: the tip, ``rod.length``;
     - thigmotropism ``wrap``: ``"contact"`` with a pole, else ``"freeze"`` with a
       ``pole_radius``, else none (nothing limits the curvature);
-    - a pole's ``axis``: vertical, against gravity.
+    - a pole's ``axis``: vertical, against gravity;
+    - ``rod.section.mesh``: a relative path made absolute against the current folder,
+      where the run reads it (a scenario file's own relative path is made absolute
+      against the file's folder when it is loaded, before this), so that the resolved
+      scenario reads the same file from anywhere.
 
     Idempotent; the values are those a run uses, so a resolved scenario runs the same.
     """
@@ -228,4 +233,9 @@ def resolve(sc: Scenario) -> Scenario:
     time = sc.time
     if time.output_every is None:
         time = dataclasses.replace(time, output_every=time.output_interval)
-    return dataclasses.replace(sc, stimulus=tuple(stimuli), obstacle=obstacles, time=time)
+    rod = sc.rod
+    if rod.section.mesh is not None and not os.path.isabs(rod.section.mesh):
+        rod = dataclasses.replace(rod, section=dataclasses.replace(
+            rod.section, mesh=os.path.abspath(rod.section.mesh)))
+    return dataclasses.replace(sc, rod=rod, stimulus=tuple(stimuli), obstacle=obstacles,
+                               time=time)

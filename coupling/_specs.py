@@ -113,7 +113,10 @@ class SectionSpec:
                             doc="disk (radius rod.radius), ellipse (a, b) or mesh (a file)")
     a: float | None = spec_field(None, check=positive, doc="ellipse semi-axis along d1")
     b: float | None = spec_field(None, check=positive, doc="ellipse semi-axis along d2")
-    mesh: str | None = spec_field(None, doc="a triangle mesh file meshio reads (shape = 'mesh')")
+    mesh: str | None = spec_field(None, doc="a triangle mesh file meshio reads (shape = 'mesh'); "
+                                  "a relative path is read from the scenario file's folder "
+                                  "(from the current folder in a preset, a table or --set), "
+                                  "and written absolute to the run folder's scenario.toml")
 
     def __post_init__(self):
         if self.shape == "ellipse":

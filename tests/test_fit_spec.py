@@ -232,3 +232,19 @@ def test_a_start_that_fails_in_the_model_says_why(tmp_path, capsys):
     assert main(["fit", str(tmp_path / "fit.toml"), "-o", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "the model run failed" in err[0] and "time steps" in err[0], err
+
+
+def test_a_relative_mesh_of_the_fitted_scenario_file_is_read_next_to_it(tmp_path,
+                                                                        monkeypatch):
+    """The scenario file a fit names keeps its relative rod.section.mesh pointing next to
+    itself, not to the folder the fit is started from."""
+    table = copy.deepcopy(TABLE)
+    table.setdefault("rod", {})["section"] = {"shape": "mesh", "mesh": "sec.vtu"}
+    (tmp_path / "fit").mkdir()
+    path = _folder(tmp_path / "fit")
+    (tmp_path / "fit" / "scenario.toml").write_text(tomli_w.dumps(table))
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    spec = load_fit(path)
+    assert spec.table["rod"]["section"]["mesh"] == str(tmp_path / "fit" / "sec.vtu")

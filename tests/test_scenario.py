@@ -142,3 +142,77 @@ def test_invalid_toml(tmp_path):
 
 def test_python_version_has_toml():
     assert sys.version_info >= (3, 10)
+
+
+def _mesh_scenario(folder, mesh: str):
+    """``folder/s.toml``: a small fem run on the section read from ``mesh``, and the disk
+    section it names written as ``folder/sec.vtu``."""
+    import meshio
+
+    import tissue
+
+    folder.mkdir(parents=True, exist_ok=True)
+    s = tissue.disk(0.02, 0.005)
+    meshio.write_points_cells(folder / "sec.vtu",
+                              np.column_stack([s.x1, s.x2, np.zeros(s.n_dofs)]),
+                              [("triangle", s.mesh.t.T)])
+    (folder / "s.toml").write_text(f"""name = "meshed"
+[rod]
+nodes = 11
+[rod.section]
+shape = "mesh"
+mesh = "{mesh}"
+[time]
+end = 0.1
+dt = 0.05
+output_every = 0.05
+[transport]
+model = "fem"
+[[stimulus]]
+type = "gravitropism"
+C = 1.0
+""")
+    return folder / "s.toml"
+
+
+def test_a_relative_mesh_is_read_next_to_its_scenario_file(tmp_path, monkeypatch):
+    """rod.section.mesh = "sec.vtu" in sub/s.toml is sub/sec.vtu wherever the run starts;
+    the run folder's scenario.toml names it by its absolute path, so running that file
+    from another folder repeats the run (the same tip, to the last bit)."""
+    from tropism.cli import main
+
+    path = _mesh_scenario(tmp_path / "sub", "sec.vtu")
+    monkeypatch.chdir(tmp_path)
+    sc = load_scenario("sub/s.toml")
+    assert sc.rod.section.mesh == str(tmp_path / "sub" / "sec.vtu")
+    assert main(["run", "sub/s.toml", "-q", "-o", "a"]) == 0
+    monkeypatch.chdir(path.parent)
+    assert main(["run", "s.toml", "-q", "-o", str(tmp_path / "b")]) == 0
+    written = tomllib.loads((tmp_path / "b" / "scenario.toml").read_text())
+    assert written["rod"]["section"]["mesh"] == str(tmp_path / "sub" / "sec.vtu")
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    assert main(["run", str(tmp_path / "b" / "scenario.toml"), "-q", "-o", "c"]) == 0
+    tips = [np.loadtxt(d / "tip.csv", delimiter=",", skiprows=1)
+            for d in (tmp_path / "a", tmp_path / "b", elsewhere / "c")]
+    assert np.array_equal(tips[0], tips[1]) and np.array_equal(tips[1], tips[2])
+
+
+def test_a_relative_mesh_from_a_table_or_set_is_read_from_the_current_folder(tmp_path,
+                                                                            monkeypatch):
+    """A table (or a preset) has no folder of its own, and a --set is typed where the
+    command runs: their relative mesh is the current folder's, made absolute."""
+    path = _mesh_scenario(tmp_path / "sub", "sec.vtu")
+    monkeypatch.chdir(tmp_path)
+    table = tomllib.loads(path.read_text())
+    table["rod"]["section"]["mesh"] = "sub/sec.vtu"
+    want = str(tmp_path / "sub" / "sec.vtu")
+    assert load_scenario(table).rod.section.mesh == want
+    other = _mesh_scenario(tmp_path / "other", "nowhere.vtu")
+    assert load_scenario(other, {"rod.section.mesh": "sub/sec.vtu"}).rod.section.mesh == want
+    with pytest.raises(ScenarioError) as err:
+        simulate(load_scenario(other))
+    assert err.value.key == "rod.section.mesh"
+    assert str(tmp_path / "other" / "nowhere.vtu") in err.value.detail
+

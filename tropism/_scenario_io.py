@@ -36,6 +36,7 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 __all__ = [
+    "anchor_paths",
     "load_scenario",
     "scenario_from_table",
     "scenario_table",
@@ -220,7 +221,10 @@ def load_scenario(source: str | os.PathLike | dict | Scenario,
     elif isinstance(source, dict):
         table = source
     elif isinstance(source, (str, os.PathLike)):
-        table = parse_toml(*read_source(source))
+        text, origin, folder = read_source(source)
+        table = parse_toml(text, origin)
+        if folder is not None:
+            table = anchor_paths(table, folder)
     else:
         raise ScenarioError("scenario", "must be a file, a preset name, a table or a "
                                         f"Scenario, got {show(source)}")
@@ -255,14 +259,31 @@ def read_text_file(path: Path, what: str = "scenario file") -> str:
                                        f"0x{data[err.start]:02x} at offset {err.start})") from None
 
 
-def read_source(source) -> tuple[str, str]:
-    """``(text, origin)`` of a scenario file or a preset name."""
+def read_source(source) -> tuple[str, str, Path | None]:
+    """``(text, origin, folder)`` of a scenario file (``folder``: the file's) or a preset
+    name (``folder``: ``None``)."""
     path = Path(source)
     if path.is_file() or path.is_dir():
-        return read_text_file(path), str(path)
+        return read_text_file(path), str(path), path.parent
     if path.suffix == ".toml" or os.sep in str(source):
         raise ScenarioError(str(source), "no scenario file at this path")
-    return preset_text(str(source)), f"preset {source}"
+    return preset_text(str(source)), f"preset {source}", None
+
+
+def anchor_paths(table: dict, folder: str | os.PathLike) -> dict:
+    """``table`` (a scenario file's) with its relative file paths (``rod.section.mesh``)
+    made absolute against ``folder``, the file's own folder: a scenario file names the
+    files next to it, wherever it is run from. Anything not a path is left for
+    validation to name."""
+    section = table.get("rod", {}).get("section") if isinstance(table.get("rod"), dict) \
+        else None
+    mesh = section.get("mesh") if isinstance(section, dict) else None
+    if not isinstance(mesh, str) or os.path.isabs(mesh):
+        return table
+    table = copy.copy(table)
+    table["rod"] = {**table["rod"], "section": {**section,
+                                                "mesh": os.path.abspath(Path(folder) / mesh)}}
+    return table
 
 
 def scenario_table(sc: Scenario) -> dict:

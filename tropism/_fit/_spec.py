@@ -17,6 +17,7 @@ import numpy as np
 from coupling import ScenarioError
 
 from .._scenario_io import (
+    anchor_paths,
     apply_overrides,
     load_scenario,
     parse_toml,
@@ -241,7 +242,7 @@ def _scenario_source(src, base: Path) -> tuple[str, dict]:
         except UnicodeDecodeError as err:
             raise FitError("scenario", f"{path}: not a UTF-8 TOML file ({err})") from None
         try:
-            return str(path.resolve()), parse_toml(text, str(path))
+            return str(path.resolve()), anchor_paths(parse_toml(text, str(path)), path.parent)
         except ScenarioError as err:
             raise FitError("scenario", f"{path}: {err.detail}") from None
     if path.suffix == ".toml" or os.sep in src or "/" in src:
