@@ -27,6 +27,8 @@ def run_cli(*args, cwd=None):
      "stimulus.0.light"),
     (["run", "fig5-Q1-C2.5", "--set", "stimulus.0.U=0"], "stimulus.0.U"),
     (["run", "fig5-Q1-C2.5", "--set", "rod.colour=1"], "rod.colour"),
+    (["validate", "fig5-Q1-C2.5", "--set", "rod.initial_curvature.2=1"],
+     "rod.initial_curvature.2: index 2 out of range"),
     (["run", "fig5-Q1-C2.5", "--set", "transport.D=-1"], "transport.D"),
     (["run", "fig5-Q1-C2.5", "--set", "time.end=nan"], "time.end"),
     (["run", "no-such-preset"], "no-such-preset"),

@@ -216,3 +216,40 @@ def test_a_relative_mesh_from_a_table_or_set_is_read_from_the_current_folder(tmp
     assert err.value.key == "rod.section.mesh"
     assert str(tmp_path / "other" / "nowhere.vtu") in err.value.detail
 
+
+def test_set_indexes_a_vector_left_to_its_default():
+    """An index into a vector the file does not spell out sets that entry of the default
+    (rod.initial_curvature, rod.base.position: the spec's) or of the value resolved from
+    the other keys (a pole's axis: against gravity), the other entries kept; the same as
+    setting the whole vector."""
+    sc = load_scenario("fig5-Q1-C2.5", ["rod.initial_curvature.1=0.5"])
+    assert sc.rod.initial_curvature == (0.0, 0.5)
+    assert sc == load_scenario("fig5-Q1-C2.5", {"rod.initial_curvature": [0.0, 0.5]})
+    t = apply_overrides(base_table(), {"rod.base.position.2": 0.3, "rod.length": 2.0})
+    assert t["rod"] == {"base": {"position": [0.0, 0.0, 0.3]}, "length": 2.0}
+    assert load_scenario(t).rod.base.position == (0.0, 0.0, 0.3)
+    # two entries of one default vector: the second sets into the list the first made
+    sc = load_scenario("fig5-Q1-C2.5", {"rod.initial_curvature.0": 0.2,
+                                        "rod.initial_curvature.1": 0.5})
+    assert sc.rod.initial_curvature == (0.2, 0.5)
+    assert load_scenario("pole-dance").obstacle[0].axis == (0.0, 0.0, 1.0)
+    sc = load_scenario("pole-dance", {"obstacle.0.axis.0": 0.1})
+    assert sc.obstacle[0].axis == (0.1, 0.0, 1.0)
+
+
+@pytest.mark.parametrize("override, key, words", [
+    ("rod.initial_curvature.2=1", "rod.initial_curvature.2",
+     "out of range: the list has 2 entries (0 to 1)"),
+    ("stimulus.0.light.position.3=1", "stimulus.0.light.position.3",
+     "out of range: the list has 3 entries (0 to 2)"),
+    ("stimulus.0.light.direction.0=1", "stimulus.0.light.direction",
+     "set the whole list"),
+    ("stimulus.1.C=1", "stimulus.1", "out of range: the list has 1 entry (0)"),
+    ("mechanics.poisson.0=1", "mechanics.poisson", "is a value, not a list"),
+    ("time.end.0=1", "time.end", "is a value, not a table"),
+    ("rod.colour.0=1", "rod.colour", "unknown key"),
+])
+def test_set_index_out_of_range_or_into_nothing_names_the_key(override, key, words):
+    with pytest.raises(ScenarioError) as err:
+        load_scenario("fig5-Q1-C2.5", [override])
+    assert err.value.key == key and words in err.value.detail, err.value

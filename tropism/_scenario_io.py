@@ -14,6 +14,8 @@ import dataclasses
 import difflib
 import os
 import sys
+import types
+import typing
 from importlib import resources
 from pathlib import Path
 
@@ -87,20 +89,98 @@ def _parse_value(text: str):
         return text
 
 
+def _is_index(part: str) -> bool:
+    return part.isascii() and part.isdigit()
+
+
 def _index(part: str, node: list, where: str) -> int:
     """The list index a key part names (``0``, ``12``; ASCII digits only)."""
-    if not (part.isascii() and part.isdigit()) or int(part) >= len(node):
-        raise ScenarioError(where, f"no entry {toml_key(part)} (the list has {len(node)})")
+    n = len(node)
+    if not _is_index(part):
+        raise ScenarioError(where, f"{toml_key(part)} is not a list index (the list has {n} "
+                                   f"entr{'y' if n == 1 else 'ies'})")
+    if int(part) >= n:
+        held = f"{n} entr{'y' if n == 1 else 'ies'}" + (
+            "" if not n else " (0)" if n == 1 else f" (0 to {n - 1})")
+        raise ScenarioError(where, f"index {int(part)} out of range: the list has {held}")
     return int(part)
+
+
+_UNKNOWN = object()  # a key the spec does not have (validation names it)
+
+
+def _spec_default(table: dict, parts: list[str]):
+    """The default the scenario's spec gives the key ``parts``, as a list if it is a
+    tuple (a vector, or an array of tables: ``[]``); ``None`` where it takes none or one
+    resolved from the other keys; :data:`_UNKNOWN` for a key the spec does not have (or
+    in a stimulus of no known type). ``table`` tells a stimulus' type."""
+    cls, node, i = Scenario, table, 0
+    while i < len(parts) and dataclasses.is_dataclass(cls):
+        fields = {f.metadata.get("key") or f.name: f for f in dataclasses.fields(cls)
+                  if f.init}
+        f = fields.get(parts[i])
+        if f is None:
+            return _UNKNOWN
+        node = node.get(parts[i]) if isinstance(node, dict) else None
+        if i == len(parts) - 1:
+            if f.default is dataclasses.MISSING:
+                return None
+            return list(f.default) if isinstance(f.default, tuple) else f.default
+        if cls is Scenario and parts[i] in ("stimulus", "obstacle"):
+            # an entry of an array of tables: its class (a stimulus' by its type)
+            if not _is_index(parts[i + 1]) or not isinstance(node, list) \
+                    or int(parts[i + 1]) >= len(node):
+                return None
+            node = node[int(parts[i + 1])]
+            kind = node.get("type") if isinstance(node, dict) else None
+            cls = Obstacle if parts[i] == "obstacle" else STIMULI.get(kind) \
+                if isinstance(kind, str) else None
+            i += 2
+            continue
+        tp = typing.get_type_hints(cls)[f.name]
+        if typing.get_origin(tp) in (typing.Union, types.UnionType):
+            tp = next(a for a in typing.get_args(tp) if a is not type(None))
+        cls = tp
+        i += 1
+    return _UNKNOWN
+
+
+def _default_list(table: dict, parts: list[str], where: str) -> list | dict:
+    """The value a list key ``parts`` takes when the table leaves it out, so that an
+    index into it (``rod.initial_curvature.1``) sets one entry: the spec's default, or
+    else the value resolved from the other keys (a pole's ``axis``: against gravity).
+    A key the spec does not have gets an empty table, for validation to name."""
+    value = _spec_default(table, parts)
+    if value is _UNKNOWN:
+        return {}
+    if value is None:
+        try:
+            value = _scenario_table(scenario_from_table(copy.deepcopy(table)))
+            for part in parts:
+                value = value[int(part)] if isinstance(value, list) else value.get(part)
+        except ScenarioError as err:
+            raise ScenarioError(where, f"takes its value from the other keys, which are not "
+                                       f"valid yet ({err.key}: {err.detail}); set the whole "
+                                       "list") from None
+        except (AttributeError, IndexError, ValueError):
+            value = None
+    if value is not None and not isinstance(value, list):
+        raise ScenarioError(where, "is a value, not a list")
+    if not isinstance(value, list):
+        raise ScenarioError(where, "has no value to index (none is given and none is the "
+                                   f"default); set the whole list ({where}=[...])")
+    return copy.deepcopy(value)
 
 
 def apply_overrides(table: dict, overrides: list[str] | dict | None) -> dict:
     """Return a copy of ``table`` with ``KEY=VALUE`` overrides applied (dotted keys).
 
-    A key part that is a number indexes a list (``stimulus.0.C``); a part that does not
-    exist yet is created as a table, so that a new key reaches validation (which names
-    it if it is unknown). Setting a key inside a value, or replacing a list entry
-    whole, is refused naming the key.
+    A key part that is a number indexes a list (``stimulus.0.C``); a list the table
+    leaves out (a vector left to its default) is filled in first with the value it
+    takes, so that ``rod.initial_curvature.1=0.5`` sets one entry of the default. A part
+    that does not exist yet is created as a table, so that a new key reaches validation
+    (which names it if it is unknown). An index past the end, setting a key inside a
+    value, or replacing a list entry whole, is refused naming the key.
     """
     check_depth(table, "scenario")
     table = copy.deepcopy(table)
@@ -130,7 +210,10 @@ def apply_overrides(table: dict, overrides: list[str] | dict | None) -> dict:
                 node = node[_index(part, node, where)]
             else:
                 nxt = node.get(part)
-                if nxt is None:
+                if nxt is None and _is_index(parts[j + 1]):
+                    # a vector left to its default: filled in, so the index sets one entry
+                    nxt = node[part] = _default_list(table, parts[: j + 1], where)
+                elif nxt is None:
                     nxt = node[part] = {}
                 node = nxt
             if not isinstance(node, (dict, list)):
