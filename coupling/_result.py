@@ -120,7 +120,7 @@ class Result:
         With loads: per accepted step and at the end, the columns of
         :data:`~coupling.EQUILIBRIUM_LOG` (``t, residual, iterations, contact_S,
         contact_force``, ...; ``nan`` without contact), each ``(steps + 1,)``; ``None``
-        without loads. A run folder's ``mechanics.csv`` holds the same log.
+        without loads. A run folder's ``equilibrium.csv`` holds the same log.
     events
         Contact events: ``{"t", "type", "S", "psi", "point"}`` dicts.
     warnings

@@ -78,7 +78,7 @@ def test_dataframe_is_the_tip_and_metrics_table(run_folder):
 
 def test_equilibrium_log_is_exported(tmp_path):
     """The equilibrium log is in the dataset on ``step``, the same from a run folder
-    (tropism export) as in memory, to the 12 digits mechanics.csv prints."""
+    (tropism export) as in memory, to the 12 digits equilibrium.csv prints."""
     from tropism.cli import main
 
     res = simulate(load_scenario("fig7-G0.25-Cgrav1", {"time.end": 0.2, "rod.nodes": 21}),

@@ -135,7 +135,7 @@ def test_heun_order_with_self_weight():
     assert abs(fitted_order(dts, errs) - 2) < 0.2
 
 
-# mechanics.csv prints 12 significant digits (RunWriter, f"{v:.12g}"): a value read back
+# equilibrium.csv prints 12 significant digits (RunWriter, f"{v:.12g}"): a value read back
 # is within half a unit of the 12th digit of the one in memory, 5e-12 relative
 CSV_RTOL = 5e-12
 
@@ -150,15 +150,21 @@ def dance(tmp_path_factory):
 
 
 def test_mechanics_outputs(dance):
-    """mechanics.csv is the equilibrium log: a row per accepted step and one at the end
-    (the steps are half the output interval here, so it has about twice the rows of
-    tip.csv); events.json holds the contact."""
+    """mechanics.csv has a row per output time (as tip.csv); equilibrium.csv is the
+    equilibrium log, a row per accepted step and one at the end (the steps are half the
+    output interval here, so about twice the rows); events.json holds the contact."""
     out, res = dance
-    rows = (out / "mechanics.csv").read_text().splitlines()
-    assert rows[0] == ("t,residual,iterations,contact_S,contact_force,contact_count,"
-                       "contact_S_min,contact_S_max,contact_total,winding")
-    assert len(rows) - 1 == res.equilibrium["t"].size
-    assert len(rows) > 1.9 * len((out / "tip.csv").read_text().splitlines())
+    header = ("t,residual,iterations,contact_S,contact_force,contact_count,"
+              "contact_S_min,contact_S_max,contact_total,winding")
+    per_output = (out / "mechanics.csv").read_text().splitlines()
+    log = (out / "equilibrium.csv").read_text().splitlines()
+    tip = (out / "tip.csv").read_text().splitlines()
+    assert per_output[0] == header and log[0] == header
+    assert len(per_output) == len(tip)
+    assert [float(r.split(",")[0]) for r in per_output[1:]] == \
+        [float(r.split(",")[0]) for r in tip[1:]]
+    assert len(log) - 1 == res.equilibrium["t"].size
+    assert len(log) > 1.9 * len(tip)
     import json
 
     ev = json.loads((out / "events.json").read_text())
@@ -185,6 +191,7 @@ def test_load_run_gives_the_events_and_equilibrium_of_the_run(dance):
 def test_a_run_without_loads_loads_without_equilibrium_or_events(tmp_path):
     res = simulate(load_scenario("fig5-Q1-C2.5", {"time.end": 0.2, "rod.nodes": 21}), tmp_path)
     assert not (tmp_path / "mechanics.csv").exists()
+    assert not (tmp_path / "equilibrium.csv").exists()
     assert not (tmp_path / "events.json").exists()
     back = load_run(tmp_path)
     assert res.equilibrium is None and back.equilibrium is None

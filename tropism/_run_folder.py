@@ -1,6 +1,6 @@
 """The run folder: ``scenario.toml``, ``tip.csv``, ``metrics.csv``, ``mechanics.csv``,
-``events.json``, ``rod.pvd`` (and ``tissue.pvd`` in fem mode), written by an observer of
-the time loop, and read back by :func:`load_run`.
+``equilibrium.csv``, ``events.json``, ``rod.pvd`` (and ``tissue.pvd`` in fem mode),
+written by an observer of the time loop, and read back by :func:`load_run`.
 
 Rows are flushed and VTK files written atomically as the run goes, so that a run that is
 killed keeps every output time it finished.
@@ -26,6 +26,7 @@ from coupling import (
     Scenario,
     ScenarioError,
     Simulation,
+    contact_summary,
     stem_grid,
 )
 from coupling import output_times as _output_times
@@ -45,8 +46,8 @@ from ._vtk import (
 __all__ = ["RunWriter", "load_run", "prepare_run_folder", "write_tissue"]
 
 # what a run writes into its folder (removed before a run that overwrites it)
-_RUN_FILES = ("tip.csv", "metrics.csv", "mechanics.csv", "events.json", "rod.pvd",
-              "tissue.pvd", "status.json")
+_RUN_FILES = ("tip.csv", "metrics.csv", "mechanics.csv", "equilibrium.csv", "events.json",
+              "rod.pvd", "tissue.pvd", "status.json")
 _RUN_FRAMES = (("rod", "rod_*.vtp"), ("tissue", "tissue_*.vtu"))
 _RUN_FOLDERS = ("plots", "render")  # written from a run by tropism plot / render
 # temporary files of the atomic writes (tropism._vtk): ".NAME.tmpPID" and ".STEM.tmpPID.vtu"
@@ -137,7 +138,8 @@ class RunWriter:
         self._met.write("t,length,alignment,curvature,torsion\n")
         self._pvd: list[tuple[float, str]] = []
         self._mech = None
-        self._logged = 0  # entries of the equilibrium log written to mechanics.csv
+        self._log = None
+        self._logged = 0  # entries of the equilibrium log written to equilibrium.csv
         self._n_events = 0
         self._tissue_pvd: list[tuple[float, str]] = []
         self.tissue = scenario.output.tissue and scenario.transport.model == "fem"
@@ -160,7 +162,8 @@ class RunWriter:
         """Everything of one output time."""
         self.write(frame)
         if sim.mechanics.loaded:
-            self.write_mechanics(sim.mechanics.log)
+            self.write_mechanics(frame.t, sim.mechanics.last)
+            self.write_log(sim.mechanics.log)
         self.write_events(sim.events)
         if sim.sources and self.tissue_due():
             st = self.stations_of(frame.shape)
@@ -170,7 +173,7 @@ class RunWriter:
     def close(self, sim=None, result=None) -> None:
         if sim is not None:  # the log's last entry, at the end time; a last event
             if sim.mechanics.loaded:
-                self.write_mechanics(sim.mechanics.log)
+                self.write_log(sim.mechanics.log)
             self.write_events(sim.events)
         try:
             self._wait_tissue()
@@ -180,8 +183,9 @@ class RunWriter:
                 self._writer = None
         self._tip.close()
         self._met.close()
-        if self._mech is not None:
-            self._mech.close()
+        for f in (self._mech, self._log):
+            if f is not None:
+                f.close()
 
     # -- the files ----------------------------------------------------------------------
 
@@ -256,18 +260,30 @@ class RunWriter:
         if pending is not None:
             pending.result()
 
-    def write_mechanics(self, log: list[tuple]) -> None:
-        """``mechanics.csv``: the equilibrium log (:data:`~coupling.EQUILIBRIUM_LOG`, as
-        ``Result.equilibrium`` holds it): residual, Newton iterations and the contact (the
-        strongest contact's ``S`` and force; all contacts' count, ``S`` range, total force
-        and winding angle about the pole), a row per accepted step and one at the end;
-        the entries of ``log`` not yet written are appended."""
+    def write_mechanics(self, t: float, st) -> None:
+        """``mechanics.csv``: equilibrium residual, Newton iterations and the contact
+        (the strongest contact's ``S`` and force; all contacts' count, ``S`` range, total
+        force and winding angle about the pole), one row per output time."""
         if self._mech is None:
-            self._mech = open(self.outdir / "mechanics.csv", "w", buffering=1)
-            self._mech.write(",".join(EQUILIBRIUM_LOG) + "\n")
+            self._mech = self._csv("mechanics.csv")
+        row = (t, *contact_summary(st))
+        self._mech.write(",".join(f"{v:.12g}" for v in row) + "\n")
+
+    def write_log(self, log: list[tuple]) -> None:
+        """``equilibrium.csv``: the equilibrium log (``Result.equilibrium``, the columns of
+        ``mechanics.csv``), a row per accepted step (the equilibrium at its start) and one
+        at the end time; the entries of ``log`` not yet written are appended."""
+        if self._log is None:
+            self._log = self._csv("equilibrium.csv")
         for row in log[self._logged:]:
-            self._mech.write(",".join(f"{v:.12g}" for v in row) + "\n")
+            self._log.write(",".join(f"{v:.12g}" for v in row) + "\n")
         self._logged = len(log)
+
+    def _csv(self, name: str):
+        """A line-buffered CSV file of the run folder with the equilibrium log's header."""
+        f = open(self.outdir / name, "w", buffering=1)
+        f.write(",".join(EQUILIBRIUM_LOG) + "\n")
+        return f
 
     def write_events(self, events: list) -> None:
         """``events.json``: contact events so far (rewritten when one is added)."""
@@ -336,7 +352,7 @@ def load_run(outdir: str | Path) -> Result:
     """Read a run folder back into a :class:`~coupling.Result` (from ``scenario.toml``,
     ``metrics.csv`` and the ``rod.pvd`` series; needs ``output.vtk = true``), with its
     contact events (``events.json``) and, with loads, its equilibrium log
-    (``mechanics.csv``, to the 12 significant digits it holds)."""
+    (``equilibrium.csv``, to the 12 significant digits it holds)."""
     outdir = Path(outdir)
     if not (outdir / "scenario.toml").is_file():
         raise ScenarioError(str(outdir), "is not a run folder (no scenario.toml)")
@@ -367,13 +383,13 @@ def _read_frames(outdir: Path, sc: Scenario) -> Result:
         tau=data["tau"],
         metrics={k: np.asarray(met[k])[:m] for k in ("length", "alignment", "curvature",
                                                       "torsion")},
-        outdir=outdir, equilibrium=_read_equilibrium(outdir / "mechanics.csv"),
+        outdir=outdir, equilibrium=_read_equilibrium(outdir / "equilibrium.csv"),
         events=_read_events(outdir / "events.json"),
     )
 
 
 def _read_equilibrium(path: Path) -> dict[str, np.ndarray] | None:
-    """The equilibrium log of ``mechanics.csv`` as columns (``None`` without the file:
+    """The equilibrium log of ``equilibrium.csv`` as columns (``None`` without the file:
     a run without loads)."""
     if not path.is_file():
         return None
@@ -382,10 +398,10 @@ def _read_equilibrium(path: Path) -> dict[str, np.ndarray] | None:
     if lines and not text.endswith("\n"):
         lines.pop()  # a row a killed run left half written
     if not lines or lines[0].split(",") != list(EQUILIBRIUM_LOG):
-        raise ValueError(f"mechanics.csv: the header is not {','.join(EQUILIBRIUM_LOG)}")
+        raise ValueError(f"{path.name}: the header is not {','.join(EQUILIBRIUM_LOG)}")
     rows = [[float(v) for v in line.split(",")] for line in lines[1:] if line]
     if any(len(r) != len(EQUILIBRIUM_LOG) for r in rows):
-        raise ValueError(f"mechanics.csv: a row without {len(EQUILIBRIUM_LOG)} values")
+        raise ValueError(f"{path.name}: a row without {len(EQUILIBRIUM_LOG)} values")
     log = np.array(rows, dtype=float).reshape(-1, len(EQUILIBRIUM_LOG))
     return {k: log[:, i] for i, k in enumerate(EQUILIBRIUM_LOG)}
 
