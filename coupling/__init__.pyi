@@ -10,8 +10,10 @@ from ._errors import TropismError as TropismError
 from ._errors import one_line as one_line
 from ._events import ONSET_TOL as ONSET_TOL
 from ._events import ContactEvents as ContactEvents
+from ._fast import STARTUP_COLD as STARTUP_COLD
 from ._fast import batch_key as batch_key
 from ._fast import batchable as batchable
+from ._fast import cache_is_warm as cache_is_warm
 from ._fast import run_batch as run_batch
 from ._growth import GrowthField as GrowthField
 from ._growth import SectionMoments as SectionMoments
@@ -81,9 +83,11 @@ __all__ = [
     "ORTHO_TOL",
     "batch_key",
     "batchable",
+    "cache_is_warm",
     "run_batch",
     "EQUILIBRIUM_LOG",
     "ONSET_TOL",
+    "STARTUP_COLD",
     "STIMULI",
     "AuxinSource",
     "AxialSource",

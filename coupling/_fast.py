@@ -44,7 +44,8 @@ from ._result import notify as _notify
 from ._signals import BREAKPOINT_SNAP
 
 __all__ = ["FastStepper", "ineligible", "worth_compiling", "kernels", "batch_key",
-           "batchable", "run_batch", "STARTUP_WARM", "STARTUP_COLD", "REFERENCE_STAGE"]
+           "batchable", "run_batch", "STARTUP_WARM", "STARTUP_COLD", "REFERENCE_STAGE",
+           "cache_is_warm"]
 
 # seconds: import numba and load the cached frame and stage kernels (bench_start.py:
 # 0.35 s on the 2-core machine, shared)
@@ -106,7 +107,7 @@ def _steps(sim) -> int:
                    for a, b in zip(times[:-1], times[1:], strict=True)))
 
 
-def _cache_is_warm() -> bool:
+def cache_is_warm() -> bool:
     """Whether the stage kernels look compiled in numba's cache next to this module (a
     cache index newer than the source), judged without importing numba."""
     src = Path(__file__).with_name("_fast_kernels.py")
@@ -130,7 +131,7 @@ def worth_compiling(sim, compiled: bool | None = None) -> bool:
     if compiled is False or ineligible(sim) is not None:
         return False
     if compiled is None:
-        price = STARTUP_WARM if _cache_is_warm() else STARTUP_COLD
+        price = STARTUP_WARM if cache_is_warm() else STARTUP_COLD
         if _estimate(sim) < price:
             return False
     return kernels() is not None

@@ -61,13 +61,19 @@ def test_table_schema_and_failure(swept):
     assert "growth stretch" in failed[0]["error"]
 
 
-def test_resume_runs_only_unfinished_points(swept, capsys):
+def test_resume_runs_only_unfinished_points(swept, capsys, monkeypatch):
+    """(With numba's cache taken as cold, the sweep says why the first points are slow:
+    a first sweep printed nothing for minutes while every worker compiled.)"""
+    import tropism.sweep
+
     sw, table = swept
     st0 = (sw.output / "points" / "p0000" / "status.json").stat().st_mtime_ns
     (sw.output / "points" / "p0001" / "status.json").unlink()
+    monkeypatch.setattr(tropism.sweep, "cache_is_warm", lambda: False)
     run_sweep(sw, workers=1, progress=True)
     err = capsys.readouterr().err
     assert "1 already done, 2 to run" in err  # p0001 (removed) and p0002 (failed) rerun
+    assert "numba's cache looks cold" in err
     assert (sw.output / "points" / "p0000" / "status.json").stat().st_mtime_ns == st0
     st1 = json.loads((sw.output / "points" / "p0001" / "status.json").read_text())
     assert st1["status"] == "done"

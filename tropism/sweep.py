@@ -33,7 +33,7 @@ import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from coupling import ResolutionWarning, ScenarioError, one_line
+from coupling import STARTUP_COLD, ResolutionWarning, ScenarioError, cache_is_warm, one_line
 
 from ._api import simulate, simulate_many
 from ._dask import close_quietly as _close_quietly
@@ -276,6 +276,10 @@ def run_sweep(sweep: Sweep, scheduler: str | None = None, workers: int = 2,
             link = dashboard_address(client)
             print(f"sweep: Dask dashboard at {link}" if link else
                   "sweep: no Dask dashboard (pip install bokeh for one)", file=sys.stderr)
+            if not cache_is_warm():
+                print(f"sweep: numba's cache looks cold: a worker's first points may take "
+                      f"~{STARTUP_COLD:.0f} s longer (compiling the kernels, once per "
+                      "machine)", file=sys.stderr)
         try:
             futures = {client.submit(run_points, sweep.scenario,
                                      [({**sweep.common, **sweep.points[i]}, str(folders[i]))
