@@ -248,6 +248,10 @@ def test_set_indexes_a_vector_left_to_its_default():
     ("mechanics.poisson.0=1", "mechanics.poisson", "is a value, not a list"),
     ("time.end.0=1", "time.end", "is a value, not a table"),
     ("rod.colour.0=1", "rod.colour", "unknown key"),
+    # a vector left to its default, with a part that is not an index (said "must be a
+    # list, got {'x': 1}" of the whole key before)
+    ("rod.initial_curvature.x=1", "rod.initial_curvature.x",
+     "x is not a list index (the list has 2 entries)"),
 ])
 def test_set_index_out_of_range_or_into_nothing_names_the_key(override, key, words):
     with pytest.raises(ScenarioError) as err:

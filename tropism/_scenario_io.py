@@ -214,6 +214,9 @@ def apply_overrides(table: dict, overrides: list[str] | dict | None) -> dict:
                     # a vector left to its default: filled in, so the index sets one entry
                     nxt = node[part] = _default_list(table, parts[: j + 1], where)
                 elif nxt is None:
+                    default = _spec_default(table, parts[: j + 1])
+                    if isinstance(default, list):  # a vector: its parts are indices
+                        _index(parts[j + 1], default, ".".join(shown[: j + 2]))
                     nxt = node[part] = {}
                 node = nxt
             if not isinstance(node, (dict, list)):
