@@ -9,20 +9,24 @@ import math
 
 from coupling import ScenarioError
 
-__all__ = ["MAX_SIDE", "check_count", "check_size", "check_material_points", "check_times"]
+__all__ = ["MAX_SIDE", "check_count", "check_size", "check_material_points", "check_times",
+           "finite"]
 
 # The largest side of a picture: 4096 x 4096 RGB is 50 MB per frame held in memory (a
 # render's peak is ~280 MB at 800 x 600); the smallest that fits the title and colour bar.
 MAX_SIDE, MIN_SIDE = 4096, 16
 
 
-def _finite(key: str, v) -> float:
+def finite(key: str, v, what: str = "", error: type[ScenarioError] = ScenarioError) -> float:
+    """``v`` as a finite float, or ``error(key, ...)`` saying what it is (``what``: the
+    part of ``key`` it is, e.g. a fit parameter's "lower bound")."""
+    name = f"{what} " if what else ""
     try:
         x = float(v)
     except (TypeError, ValueError):
-        raise ScenarioError(key, f"must be a number, got {v!r}") from None
+        raise error(key, f"{name}must be a number, got {v!r}") from None
     if not math.isfinite(x):
-        raise ScenarioError(key, f"must be finite, got {v!r}")
+        raise error(key, f"{name}must be finite, got {v!r}")
     return x
 
 
@@ -34,7 +38,7 @@ def check_times(res, key: str, times) -> None:
     t0, t1 = float(res.t[0]), float(res.t[-1])
     tol = 1e-9 * max(t1 - t0, 1.0)
     for v in (times if hasattr(times, "__len__") else [times]):
-        x = _finite(key, v)
+        x = finite(key, v)
         if not t0 - tol <= x <= t1 + tol:
             raise ScenarioError(key, f"{x:g} is outside the run's output times "
                                      f"[{t0:g}, {t1:g}]")
@@ -46,7 +50,7 @@ def check_material_points(res, key: str, points) -> None:
         return
     L = float(res.S[-1])
     for v in points:
-        x = _finite(key, v)
+        x = finite(key, v)
         if not 0.0 <= x <= L * (1 + 1e-12):
             raise ScenarioError(key, f"S = {x:g} is not on the stem (0 <= S <= {L:g})")
 
@@ -59,7 +63,7 @@ def check_size(key: str, size) -> tuple[int, int]:
         raise ScenarioError(key, f"must be (width, height), got {size!r}") from None
     out = []
     for v in (w, h):
-        if isinstance(v, bool) or not float(_finite(key, v)).is_integer():
+        if isinstance(v, bool) or not float(finite(key, v)).is_integer():
             raise ScenarioError(key, f"must be whole pixels, got {size!r}")
         if not MIN_SIDE <= int(v) <= MAX_SIDE:
             raise ScenarioError(key, f"each side from {MIN_SIDE} to {MAX_SIDE} pixels, "
@@ -70,7 +74,7 @@ def check_size(key: str, size) -> tuple[int, int]:
 
 def check_count(key: str, n, lo: int, hi: int | None = None) -> int:
     """An integer option from ``lo`` (to ``hi``)."""
-    if isinstance(n, bool) or not float(_finite(key, n)).is_integer():
+    if isinstance(n, bool) or not float(finite(key, n)).is_integer():
         raise ScenarioError(key, f"must be an integer, got {n!r}")
     if n < lo or (hi is not None and n > hi):
         rng = f">= {lo}" if hi is None else f"from {lo} to {hi}"

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from coupling import ScenarioError
+
+from .._options import finite
 
 __all__ = ["FitError", "Parameter"]
 
@@ -24,13 +25,7 @@ class FitError(ScenarioError):
 
 
 def _finite(key: str, name: str, v) -> float:
-    try:
-        f = float(v)
-    except (TypeError, ValueError):
-        raise FitError(key, f"{name} must be a number, got {v!r}") from None
-    if not math.isfinite(f):
-        raise FitError(key, f"{name} must be finite, got {v!r}")
-    return f
+    return finite(key, v, name, FitError)
 
 
 @dataclass(frozen=True)
