@@ -141,10 +141,7 @@ def _check_clear_of_stem(sc: Scenario) -> None:
 
         from ._mechanics import obstacle
 
-        up = tuple(0.0 - float(x) for x in sc.mechanics.g)  # a pole's default axis (resolve)
-        for i, spec in enumerate(sc.obstacle):
-            if spec.type == "pole" and spec.axis is None:
-                spec = dataclasses.replace(spec, axis=up)
+        for i, spec in enumerate(_with_pole_axes(sc)):
             ob = obstacle(spec)
             gap = clearance(shape, [ob], 1.0, a)
             if not gap < -_TOUCH:
@@ -164,21 +161,25 @@ def _check_clear_of_stem(sc: Scenario) -> None:
             raise ScenarioError(f"obstacle.{i}.point", f"the block x <= {px:g}, y >= {py:g} "
                                 f"overlaps the stem at t = 0 ({where} is {-gap:.3g} inside "
                                 "it)")
+    if not lights:
+        return
+    from rod import nearest_on_polyline
+
     r = shape.r
-    seg = np.diff(r, axis=0)
-    ss = np.einsum("ij,ij->i", seg, seg)
-    ss = np.where(ss > 0, ss, 1.0)  # a zero-length segment: its start point
     lo, hi = r.min(axis=0) - a, r.max(axis=0) + a  # the stem's box, fattened by a
     for i, pts in lights:
-        dist = np.inf
-        near = np.all((pts >= lo) & (pts <= hi), axis=1)
-        for p in pts[near]:  # one position at a time, only those in the box: O(nodes)
-            w = p - r[:-1]
-            t = np.clip(np.einsum("ij,ij->i", w, seg) / ss, 0.0, 1.0)
-            dist = min(dist, float(np.min(np.linalg.norm(w - t[:, None] * seg, axis=1))))
+        near = pts[np.all((pts >= lo) & (pts <= hi), axis=1)]  # only those in the box
+        dist = float(nearest_on_polyline(r, near)[1].min()) if near.size else np.inf
         if dist <= a:
             raise ScenarioError(f"stimulus.{i}.light", f"is inside the stem (distance "
                                 f"{dist:.3g} <= radius {a})")
+
+
+def _with_pole_axes(sc: Scenario) -> tuple:
+    """The obstacles with a pole's default axis filled in: vertical, against gravity."""
+    up = tuple(0.0 - float(x) for x in sc.mechanics.g)  # 0.0 - x: no -0.0 in the file
+    return tuple(dataclasses.replace(ob, axis=up) if ob.type == "pole" and ob.axis is None
+                 else ob for ob in sc.obstacle)
 
 
 def inradius(sc: Scenario) -> float:
@@ -227,9 +228,7 @@ def resolve(sc: Scenario) -> Scenario:
             wrap = "contact" if poles else ("freeze" if st.pole_radius is not None else None)
             st = dataclasses.replace(st, wrap=wrap)
         stimuli.append(st)
-    up = tuple(0.0 - float(x) for x in sc.mechanics.g)  # 0.0 - x: no -0.0 in the file
-    obstacles = tuple(dataclasses.replace(ob, axis=up) if ob.type == "pole" and ob.axis is None
-                      else ob for ob in sc.obstacle)
+    obstacles = _with_pole_axes(sc)
     time = sc.time
     if time.output_every is None:
         time = dataclasses.replace(time, output_every=time.output_interval)

@@ -8,6 +8,7 @@ from ._contact import Contact as Contact
 from ._contact import ContactSet as ContactSet
 from ._contact import Proximity as Proximity
 from ._contact import clearance as clearance
+from ._contact import nearest_on_polyline as nearest_on_polyline
 from ._contact import proximity as proximity
 from ._equilibrium import Equilibrium as Equilibrium
 from ._equilibrium import EquilibriumState as EquilibriumState
@@ -44,6 +45,7 @@ __all__ = [
     "RodShape",
     "RodShapes",
     "clearance",
+    "nearest_on_polyline",
     "disk_stiffness",
     "frenet",
     "helix_on_pole",

@@ -16,7 +16,7 @@ import numpy as np
 
 from ._frames import RodShape
 
-__all__ = ["Proximity", "Contact", "ContactSet", "proximity", "clearance"]
+__all__ = ["Proximity", "Contact", "ContactSet", "proximity", "clearance", "nearest_on_polyline"]
 
 
 @dataclass(frozen=True)
@@ -183,3 +183,24 @@ def clearance(shape: RodShape, obstacles, gamma=1.0, radius: float = 0.0) -> flo
         at = float(ob.node_gaps(pr.point[None], radius)[0])
         out = min(out, float(ob.node_gaps(shape.r, radius).min()), at)
     return out
+
+
+def nearest_on_polyline(r: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The nearest point of the polyline ``r`` ``(n, 3)`` to each of ``points`` ``(k, 3)``
+    and its distance: ``(k, 3)``, ``(k,)``.
+
+    Each point is projected on every segment (the parameter clamped to ``[0, 1]``) and
+    the closest projection kept; the distance is continuous in the points and the nodes,
+    smooth except where two segments are equally close.
+    """
+    a, b = r[:-1], r[1:]  # (n-1, 3) segment ends
+    ab = b - a
+    L2 = np.einsum("ij,ij->i", ab, ab)
+    L2 = np.where(L2 > 0, L2, 1.0)
+    ap = points[:, None, :] - a[None, :, :]  # (k, n-1, 3)
+    s = np.clip(np.einsum("kij,ij->ki", ap, ab) / L2, 0.0, 1.0)
+    proj = a[None] + s[..., None] * ab[None]
+    d2 = np.einsum("kij,kij->ki", points[:, None, :] - proj, points[:, None, :] - proj)
+    j = np.argmin(d2, axis=1)
+    k = np.arange(points.shape[0])
+    return proj[k, j], np.sqrt(d2[k, j])

@@ -17,7 +17,8 @@ import numpy as np
 import pytest
 
 import tropism
-from tropism._fit._observables import TimePlan, curve_at, nearest_on_polyline, plan_times
+from rod import nearest_on_polyline
+from tropism._fit._observables import TimePlan, curve_at, plan_times
 from tropism.cli import main
 
 from .synthetic_fit import angle_data, run_angle, shoot, write_csv, write_fit

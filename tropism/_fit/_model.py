@@ -10,11 +10,12 @@ from collections.abc import Callable
 import numpy as np
 
 from coupling import ResolutionWarning, Result, Scenario, TropismError, one_line
+from rod import nearest_on_polyline
 
 from .._api import simulate
 from .._scenario_io import apply_overrides, load_scenario
 from ._data import Data
-from ._observables import TimePlan, curve_at, nearest_on_polyline, plan_times, tip_angle
+from ._observables import TimePlan, curve_at, plan_times, tip_angle
 from ._spec import Observable
 
 __all__ = ["ScenarioModel", "prepare"]

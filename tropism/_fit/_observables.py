@@ -11,7 +11,7 @@ import numpy as np
 
 from coupling import Result
 
-__all__ = ["TimePlan", "plan_times", "tip_angle", "nearest_on_polyline", "curve_at",
+__all__ = ["TimePlan", "plan_times", "tip_angle", "curve_at",
            "GRID_TOL", "MAX_OUTPUTS"]
 
 # Data times within this fraction of the output interval of a multiple of it count as on
@@ -104,22 +104,3 @@ def tip_angle(res: Result, zero, towards) -> np.ndarray:
     return np.degrees(np.unwrap(a))
 
 
-def nearest_on_polyline(r: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The nearest point of the polyline ``r`` ``(n, 3)`` to each of ``points`` ``(k, 3)``
-    and its distance: ``(k, 3)``, ``(k,)``.
-
-    Each point is projected on every segment (the parameter clamped to ``[0, 1]``) and
-    the closest projection kept; the distance is continuous in the points and the nodes,
-    smooth except where two segments are equally close.
-    """
-    a, b = r[:-1], r[1:]  # (n-1, 3) segment ends
-    ab = b - a
-    L2 = np.einsum("ij,ij->i", ab, ab)
-    L2 = np.where(L2 > 0, L2, 1.0)
-    ap = points[:, None, :] - a[None, :, :]  # (k, n-1, 3)
-    s = np.clip(np.einsum("kij,ij->ki", ap, ab) / L2, 0.0, 1.0)
-    proj = a[None] + s[..., None] * ab[None]
-    d2 = np.einsum("kij,kij->ki", points[:, None, :] - proj, points[:, None, :] - proj)
-    j = np.argmin(d2, axis=1)
-    k = np.arange(points.shape[0])
-    return proj[k, j], np.sqrt(d2[k, j])
