@@ -10,7 +10,6 @@ file behind.
 from __future__ import annotations
 
 import base64
-import functools
 import os
 import zlib
 from collections.abc import Mapping
@@ -105,14 +104,10 @@ _VTK_CELLS = {"vertex": 1, "line": 3, "triangle": 5, "quad": 9, "tetra": 10,
               "hexahedron": 12, "wedge": 13, "pyramid": 14}
 
 
-@functools.lru_cache(maxsize=16)
 def _zlib_base64(raw: bytes) -> str:
     """``raw`` as a compressed binary ``DataArray``'s text: the base64 UInt32 header
     (blocks, block size, last block's size, compressed sizes), then the base64 blocks.
-
-    Cached: a run's tissue frames repeat their cells and section coordinates, most of
-    each file's bytes and ~90% of the compression time (zlib's output is a function of
-    its input, so a hit writes the same bytes)."""
+    (Arrays that recur in every frame are encoded once by their writer: :class:`Encoded`.)"""
     blocks = [zlib.compress(raw[i:i + _ZLIB_BLOCK], _ZLIB_LEVEL)
               for i in range(0, len(raw), _ZLIB_BLOCK)]
     last = len(raw) - (len(blocks) - 1) * _ZLIB_BLOCK
@@ -176,8 +171,8 @@ def write_vtu(path, points: np.ndarray, cells: np.ndarray, cell_type: str,
     The layout is the one meshio 5.3 writes (the file read back by meshio, VTK, pyvista):
     UInt32 block headers, blocks of 32 KiB, the field data as ASCII before the piece; the
     blocks are compressed at zlib's level 1 (``_ZLIB_LEVEL``; meshio uses the default, 6).
-    Arrays that recur from frame to frame (the cells, the section coordinates) are
-    compressed once (:func:`_zlib_base64`).
+    Arrays that recur from frame to frame (the cells, the section coordinates) are passed
+    :class:`Encoded`, compressed once per run.
     """
     fdt = np.float32 if compact else np.float64
     idt = np.int32 if compact else np.int64
