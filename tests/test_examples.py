@@ -2,7 +2,6 @@
 kept in the repository without outputs."""
 
 import json
-import time
 from pathlib import Path
 
 import pytest
@@ -27,6 +26,6 @@ def test_notebook_runs(path, tmp_path):
     nb = nbformat.read(path, as_version=4)
     client = nbclient.NotebookClient(nb, timeout=120, kernel_name="python3",
                                      resources={"metadata": {"path": str(tmp_path)}})
-    t0 = time.perf_counter()
-    client.execute()  # raises CellExecutionError with the cell and its traceback
-    assert time.perf_counter() - t0 < 60, "an example notebook should run in under a minute"
+    # raises CellExecutionError with the cell and its traceback; a cell that hangs stops
+    # at nbclient's timeout (how long a notebook takes is the benchmarks' business)
+    client.execute()
