@@ -124,6 +124,33 @@ def test_a_section_solve_loads_neither_the_rod_nor_the_time_loop():
     assert '"M0"' in out[0] and out[-1] == "[]", out
 
 
+def test_the_command_defers_the_numpy_modules_scipys_namespace_copy_would_import():
+    """``import scipy.sparse`` copies numpy's namespace (its vendored array-api-compat),
+    which would run ``numpy.f2py`` and ``numpy.testing``: the command registers them to
+    load on first use (``tropism._startup``), so a section solve does not run them, and
+    whoever uses one afterwards gets the real module. A Python program that imports
+    ``tropism`` keeps numpy as it is: there, scipy's copy runs them as usual."""
+    ran = "print(sorted(m for m in ('numpy.f2py.crackfortran', 'numpy.testing._private.utils')" \
+          " if m in sys.modules))\n"
+    code = ("import sys; from tropism.cli import main\n"
+            "main(['section', '--radius', '1', '--h', '0.25', '--k', '1', '--f', '0', '-1',"
+            " '--D', '0.1', '--Q', '1', '--r0', '0.5', '--c-in', '1', '--c-out', '0.5',"
+            " '--json'])\n" + ran +
+            "import numpy, numpy.testing as nt\n"
+            "from numpy.f2py import crackfortran\n"
+            "nt.assert_equal(numpy.testing.assert_allclose(1.0, 1.0), None)\n"
+            "assert numpy.testing is sys.modules['numpy.testing'] is nt\n"
+            "assert numpy.f2py.crackfortran is crackfortran\n" + ran)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.strip().splitlines()
+    ran_all = "['numpy.f2py.crackfortran', 'numpy.testing._private.utils']"
+    assert '"M0"' in out[0] and out[1:] == ["[]", ran_all], out
+    code = "import sys, tropism, scipy.sparse\n" + ran
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    assert out == ran_all, out
+
+
 def test_every_exported_name_resolves():
     """The stubs (``__init__.pyi``) name every export; each must load from its module."""
     import importlib

@@ -35,6 +35,7 @@ from ._cli_parts import (
 from ._cmd_fit import register as register_fit
 from ._cmd_section import register as register_section
 from ._options import check_not_empty
+from ._startup import defer_unused_numpy_modules
 
 __all__ = ["main"]
 
@@ -425,6 +426,7 @@ def main(argv: list[str] | None = None) -> int:
     """The ``tropism`` command: returns the exit status (0 success, 1 a run that
     stopped, 2 bad input, 3 an internal error, 130 interrupted, 143 terminated by
     SIGTERM)."""
+    defer_unused_numpy_modules()
     parser = build_parser()
     args = parser.parse_args(argv)
     debug = getattr(args, "debug", False)
