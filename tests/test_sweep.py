@@ -262,6 +262,32 @@ def test_a_changed_scenario_reruns_its_points(tmp_path, capsys):
     assert not any(_is_done_now(sw, i) for i in range(2))
 
 
+def test_a_meshed_sections_digest_covers_the_mesh_file(tmp_path):
+    """A meshed section is part of the scenario a point ran: the digest hashes the mesh
+    file's bytes, so a mesh rewritten under the same name (the resolved TOML unchanged)
+    no longer counts as done; the same file keeps the same digest."""
+    import meshio
+    import numpy as np
+
+    from tropism.sweep import scenario_digest
+
+    mesh = tmp_path / "sec.vtu"
+
+    def write(scale):
+        meshio.write_points_cells(mesh, scale * np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0.0]]),
+                                  [("triangle", np.array([[0, 1, 2]]))])
+
+    write(0.02)
+    over = {"transport.model": "fem", "rod.section.shape": "mesh",
+            "rod.section.mesh": str(mesh)}
+    first = scenario_digest(load_scenario("fig5-Q1-C2.5", over))
+    assert scenario_digest(load_scenario("fig5-Q1-C2.5", over)) == first
+    write(0.03)
+    again = load_scenario("fig5-Q1-C2.5", over)
+    assert scenario_digest(again) != first
+    assert scenario_digest(again) != scenario_digest(load_scenario("fig5-Q1-C2.5"))
+
+
 def test_set_and_swept_keys_in_one_table_are_not_a_clash(tmp_path):
     """[set] rod.length (unquoted: the table rod) and a point's rod.nodes set different
     keys: accepted (they were refused as "set.rod is also swept")."""

@@ -25,11 +25,13 @@ Sec. 5 metrics; a failed point has one row with its error.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import hashlib
 import itertools
 import json
 import math
+import os
 import sys
 import time
 import warnings
@@ -208,8 +210,17 @@ def scenario_digest(sc) -> str:
     """The SHA-256 of a scenario's resolved TOML (:func:`scenario_to_toml`, every default
     filled in, floats written as ``repr`` does: the same text for the same scenario in
     every process): what a point ran, recorded in its ``status.json``. A point counts as
-    done only if it ran the scenario it would run now."""
-    return hashlib.sha256(scenario_to_toml(sc).encode()).hexdigest()
+    done only if it ran the scenario it would run now. A meshed section's file is part of
+    the scenario: its bytes are hashed too, so a mesh rewritten under the same name runs
+    the points again (a file that is not a regular file is left to the run to refuse)."""
+    digest = hashlib.sha256(scenario_to_toml(sc).encode())
+    mesh = sc.rod.section.mesh
+    if mesh is not None and os.path.isfile(mesh):
+        digest.update(b"\0mesh\0")
+        with contextlib.suppress(OSError), open(mesh, "rb") as fh:  # (unreadable: the run says)
+            for block in iter(lambda: fh.read(1 << 20), b""):
+                digest.update(block)
+    return digest.hexdigest()
 
 
 def _label(point: dict) -> str:
