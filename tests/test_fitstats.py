@@ -443,7 +443,10 @@ def test_bad_parameter_is_refused_naming_the_key(kwargs, key):
     ({"params": []}, "param"),
     ({"data": [1.0, math.nan, 2.0, 3.0]}, "data"),
     ({"data": [1.0]}, "data"),
+    ({"data": [1.0, 2e12, 2.0, 3.0]}, "data"),  # beyond the data file's 1e12
     ({"sigma": [1.0, 0.0, 1.0, 1.0]}, "sigma"),
+    ({"sigma": [1.0, 1e-13, 1.0, 1.0]}, "sigma"),  # outside the file's [1e-12, 1e12]
+    ({"sigma": 2e12}, "sigma"),
     ({"sigma": [1.0, 1.0]}, "sigma"),
     ({"loss": "l2"}, "loss"),
     ({"f_scale": 0.0}, "f_scale"),
@@ -504,11 +507,13 @@ def test_autocorrelated_residuals_are_flagged(rng):
 
 
 def test_a_numerical_failure_at_the_optimum_is_a_fit_error():
-    """Residuals of 1e155 (the engine takes any finite data): the SVD of the covariance
-    did not converge, an internal LinAlgError (exit 3 through tropism fit); now a
-    FitError naming the fit, as when every start fails."""
-    y = np.array([0.0, 1e155, 17.0, 24.0, 30.0])
+    """Residuals of 1e155 (data of 1e155 did it; data are now at most 1e12, and a model
+    far from its data still does): the SVD of the covariance did not converge, an
+    internal LinAlgError (exit 3 through tropism fit); now a FitError naming the fit, as
+    when every start fails."""
+    y = np.array([0.0, 1.0, 17.0, 24.0, 30.0])
+    far = np.array([0.0, 1e155, 0.0, 0.0, 0.0])
     with np.errstate(all="ignore"), pytest.raises(FitError) as info:
-        fit_least_squares(lambda v: v[0] * np.arange(5.0), y, [Parameter("a", 0.1, 10.0)],
-                          profile=False)
+        fit_least_squares(lambda v: v[0] * np.arange(5.0) + far, y,
+                          [Parameter("a", 0.1, 10.0)], profile=False)
     assert info.value.key == "fit" and "covariance" in info.value.detail

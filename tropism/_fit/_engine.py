@@ -26,6 +26,8 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
+from coupling import MAX_MAGNITUDE, MIN_POSITIVE
+
 from ._params import FitError, Parameter
 from ._problem import _AT_BOUND, _covariance, _fd_jacobian, _multistart, _Problem
 from ._profiles import _profiles
@@ -58,6 +60,11 @@ def _check_inputs(data, sigma, params, loss, f_scale, starts, sampler, confidenc
     y = np.asarray(data, float).ravel()
     if not np.all(np.isfinite(y)):
         raise FitError("data", f"{int(np.sum(~np.isfinite(y)))} non-finite value(s)")
+    big = np.abs(y) > MAX_MAGNITUDE
+    if np.any(big):  # (the data file's limit, tropism._fit._data.read_data)
+        raise FitError("data", f"{int(np.sum(big))} value(s) beyond {MAX_MAGNITUDE:g} in "
+                               f"magnitude (the largest {float(np.max(np.abs(y))):.3g}): the "
+                               "squares and products of the residuals would overflow")
     if y.size <= len(params):
         raise FitError("data", f"{y.size} data for {len(params)} parameters: at least "
                                f"{len(params) + 1} needed (dof = n - p > 0)")
@@ -69,6 +76,10 @@ def _check_inputs(data, sigma, params, loss, f_scale, starts, sampler, confidenc
         sg = np.broadcast_to(sg, y.shape).copy()
         if not np.all(np.isfinite(sg) & (sg > 0)):
             raise FitError("sigma", "every sigma must be finite and > 0")
+        if not np.all((sg >= MIN_POSITIVE) & (sg <= MAX_MAGNITUDE)):
+            raise FitError("sigma", f"every sigma must lie in [{MIN_POSITIVE:g}, "
+                                    f"{MAX_MAGNITUDE:g}] (the residuals are divided by it), "
+                                    f"got {float(np.min(sg)):.3g} to {float(np.max(sg)):.3g}")
     if loss not in LOSSES:
         raise FitError("loss", f"must be one of {', '.join(LOSSES)}, got {loss!r}")
     if not (math.isfinite(float(f_scale)) and f_scale > 0):
@@ -119,13 +130,14 @@ def fit_least_squares(
         the prediction ``(n,)`` of every datum (replicates: repeat the prediction).
         Must be picklable when ``map`` sends work to other processes.
     data
-        The observations ``y``, ``(n,)``.
+        The observations ``y``, ``(n,)``: finite and at most 1e12 in magnitude (as in a
+        data file).
     params
         The fitted parameters.
     sigma
         Standard error of each datum (scalar or ``(n,)``): residuals are weighted by
         ``1/sigma`` and the noise scale is taken as known (``s^2 = 1``). Without it the
-        noise variance is estimated as ``s^2 = SSR/(n - p)``.
+        noise variance is estimated as ``s^2 = SSR/(n - p)``. Each in [1e-12, 1e12].
     loss, f_scale
         scipy's loss (``"linear"``, ``"soft_l1"``, ``"huber"``, ``"cauchy"``,
         ``"arctan"``) and its soft threshold in units of the (weighted) residual.
