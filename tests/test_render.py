@@ -186,6 +186,15 @@ def test_a_still_or_movie_file_name_is_checked_and_its_folder_made(light_run, tm
     assert pytest.raises(ScenarioError, render_run, light_run, tmp_path / "r",
                          movie="avi").value.key == "movie"
     assert not (tmp_path / "r").exists()
+    # a refusal after the name's check leaves no folder behind (one was made first)
+    for call in (render_still, render_movie):
+        name = "s.png" if call is render_still else "m.gif"
+        assert pytest.raises(ScenarioError, call, light_run, tmp_path / "no" / name,
+                             size=(0, 48)).value.key == "--size"
+        assert not (tmp_path / "no").exists()
+    assert pytest.raises(ScenarioError, render_movie, light_run, tmp_path / "no" / "m.gif",
+                         fps=0).value.key == "--fps"
+    assert not (tmp_path / "no").exists()
     still = render_still(light_run, tmp_path / "new" / "deep" / "s.PNG", size=(64, 48))
     assert still.is_file() and still.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     movie = render_movie(light_run, tmp_path / "new2" / "m.gif", size=(64, 48),

@@ -125,10 +125,13 @@ def output_target(key: str, path, what: str = "a") -> Path:
     return target
 
 
-def check_output_file(key: str, path, suffixes: tuple[str, ...], what: str) -> Path:
+def check_output_file(key: str, path, suffixes: tuple[str, ...], what: str, *,
+                      make: bool = True) -> Path:
     """The file a picture or a movie is written to: a name ending in one of ``suffixes``
-    (``what`` the file is, e.g. "a PNG") that is not a folder. Its folder is created if
-    missing (as ``tropism render`` creates its ``-o`` folder)."""
+    (``what`` the file is, e.g. "a PNG") that is not a folder. With ``make``, its folder
+    is created if missing (as ``tropism render`` creates its ``-o`` folder): a caller
+    with more checks to make checks with ``make=False`` first, so that a refusal leaves
+    no folder behind, and makes it when it writes."""
     try:
         path = Path(path)
     except TypeError:
@@ -137,6 +140,8 @@ def check_output_file(key: str, path, suffixes: tuple[str, ...], what: str) -> P
         raise ScenarioError(key, f"{str(path)!r} is not {what} file name: end it in "
                                  f"{' or '.join(suffixes)}")
     path = output_target(key, path, what)
+    if not make:
+        return path
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
     except OSError as err:

@@ -78,7 +78,7 @@ def render_still(res, path: str | Path, index: int | None = None, scalars: str =
         Naming ``path`` (not a ``.png`` name, a folder) or the option at fault, before
         anything is drawn.
     """
-    path = check_output_file("path", path, PNG, "a PNG")
+    path = check_output_file("path", path, PNG, "a PNG", make=False)  # (save makes it)
     scene = Scene(res, scalars, size, clip=clip, sections=sections)
     try:
         i = scene.index(time) if index is None else index % len(res.t)
@@ -109,10 +109,11 @@ def render_movie(res, path: str | Path, scalars: str = "kappa", size=(640, 480),
         Naming ``path`` (another suffix, a folder) or the option at fault, before
         anything is drawn.
     """
-    path = check_output_file("path", path, MOVIES, "a movie (GIF or MP4)")
+    path = check_output_file("path", path, MOVIES, "a movie (GIF or MP4)", make=False)
     fps, max_frames = _movie_options(fps, max_frames)
     scene = Scene(res, scalars, size, clip=clip, sections=sections, antialias=False)
     try:
+        path = check_output_file("path", path, MOVIES, "a movie (GIF or MP4)")
         return _movie(scene, path, fps, max_frames)
     finally:
         scene.close()
