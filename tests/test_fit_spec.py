@@ -384,3 +384,29 @@ def test_a_fit_into_an_empty_path_is_refused(tmp_path):
     with pytest.raises(FitError) as info:
         tropism.fit(path, "")
     assert info.value.key == "outdir" and "is empty" in info.value.detail
+    result = tropism.fit(path)  # (written nowhere)
+    for bad in ("", " "):  # FitResult.write("") wrote into the working folder
+        with pytest.raises(FitError) as info:
+            result.write(bad)
+        assert info.value.key == "outdir" and "is empty" in info.value.detail
+
+
+def test_fit_arguments_of_the_wrong_type_are_refused_naming_them(tmp_path):
+    """fit(..., overwrite="no") replaced a previous fit (a string is true; simulate
+    refuses it); a number or None for a path was pathlib's TypeError."""
+    import tropism
+
+    path = _folder(tmp_path)
+    out = tmp_path / "out"
+    for kwargs, key in (({"overwrite": "no"}, "overwrite"), ({"base": 5}, "base")):
+        with pytest.raises(FitError) as info:
+            tropism.fit(path, out, **kwargs)
+        assert info.value.key == key, info.value
+    assert not out.exists()
+    for source, outdir, key in ((None, out, "source"), (path, 5, "outdir")):
+        with pytest.raises(FitError) as info:
+            tropism.fit(source, outdir)
+        assert info.value.key == key, info.value
+    with pytest.raises(FitError) as info:
+        tropism.fit(path).write(out, overwrite="no")
+    assert info.value.key == "overwrite" and not out.exists()

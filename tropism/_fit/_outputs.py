@@ -9,6 +9,7 @@ import hashlib
 import io
 import json
 import math
+import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -49,6 +50,10 @@ def prepare_fit_folder(out: str | Path, overwrite: bool = False, clear: bool = T
     from .._options import check_not_empty
     from ._params import FitError
 
+    if not isinstance(overwrite, bool):  # (a string such as "no" is true)
+        raise FitError("overwrite", f"must be True or False, got {overwrite!r}")
+    if not isinstance(out, str | os.PathLike):
+        raise FitError("outdir", f"must be a folder name, got {out!r}")
     check_not_empty(out, "outdir", "name the fit folder (or None for the fit file's)",
                     FitError)
     out = Path(out)
@@ -275,8 +280,9 @@ class FitResult:
         ``runs/fit-<name>``); return the folder. A folder holding a previous fit (its
         ``fit.json``) is refused unless ``overwrite``, which first removes that fit's
         outputs (:func:`prepare_fit_folder`)."""
-        out = Path(outdir) if outdir is not None else self.spec.output
-        prepare_fit_folder(out, overwrite)
+        out = outdir if outdir is not None else self.spec.output
+        prepare_fit_folder(out, overwrite)  # (refuses "", which Path makes ".")
+        out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
         atomic_write_text(out / "fit.json", json.dumps(self.to_json(), indent=1,
                                                        allow_nan=False) + "\n")

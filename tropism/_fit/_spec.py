@@ -358,9 +358,13 @@ def load_fit(source: str | os.PathLike | dict, output: str | os.PathLike | None 
     FitError
         Naming the key (or the file, row and column) of the first problem found.
     """
+    if base is not None and not isinstance(base, str | os.PathLike):
+        raise FitError("base", f"must be a folder name, got {base!r}")
     if isinstance(source, dict):
         spec_table, path = source, None
         root = Path(base) if base is not None else Path.cwd()
+    elif not isinstance(source, str | os.PathLike):
+        raise FitError("source", f"must be a fit file's name or its table, got {source!r}")
     else:
         path = Path(source)
         spec_table = _read_toml(path)
