@@ -81,6 +81,11 @@ DEFAULTS = {"--radius": ["1"], "--k": ["0.05"], "--f": ["0", "1"], "--Q": ["1"],
     ({"--mesh": ["any.msh"], "--radius": None, "--h": ["0.1"]}, "--h"),
     ({"--mesh": ["any.msh"], "--radius": None, "--shape": ["ellipse"]}, "--shape"),
     ({"--mesh": ["any.msh"], "--radius": None, "--shape": ["disk"]}, "--shape"),
+    # a drift this far beyond the turnover gave a negative M0 (exit 0): the solve's mass
+    # balance Q M0 = C_in - C_out, kept to round-off when the solve is sound, is checked
+    ({"--k": ["1e12"]}, "--Q"),
+    # the wall layer overflowed to 0 (k h / 2k) and the error blamed --h
+    ({"--k": ["1e308"]}, "--Q"),
 ])
 def test_bad_input_is_one_line_naming_the_option(capsys, change, option):
     opts = {**DEFAULTS, **change}
@@ -88,6 +93,13 @@ def test_bad_input_is_one_line_naming_the_option(capsys, change, option):
     assert main(["section", *argv, "--json"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("tropism: error: ") and option in err[0], err
+
+
+def test_text_output_with_a_huge_turnover(capsys):
+    """The text output's closed form squared Q (OverflowError past 1e154: exit 3)."""
+    argv = [x for k, v in {**DEFAULTS, "--Q": ["1e200"]}.items() for x in (k, *v)]
+    assert main(["section", *argv]) == 0
+    assert "M0 = 6e-201" in capsys.readouterr().out
 
 
 def test_command_line_exit_status_and_no_traceback():

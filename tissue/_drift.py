@@ -84,6 +84,17 @@ __all__ = ["DriftParams", "DriftSolution", "DriftOperator", "solve_drift", "wall
 # The operator's smallest eigenvalue is ~Q, its largest ~D/h^2 + k/h: below this ratio of Q
 # to the transport rate the factorisation has no correct digit left.
 _MIN_TURNOVER = 1e-13
+# Above that ratio digits are still lost as the ratio falls, and the solve is checked
+# after the fact by the mass balance the Galerkin solution keeps to round-off, Q int A =
+# int (sources) (the test function 1: the drift and diffusion terms vanish under the
+# no-flux wall). On a disk of radius 1 with Q = 1 (h = 0.05) its error relative to the
+# sources' magnitude was measured to grow as ~k eps x 1e3: 1e-13 at k = 1, 2e-9 at
+# k = 1e3, 3e-7 at 1e6, 8e-4 at 1e9, 1.2 (a negative mass) at 1e12, for P1 and P2 alike. A
+# small loss is mostly the near-null mode's scale, not the field's shape: at Q = 1e-10,
+# k = 1, D = 0.1 (the Boltzmann test) the balance is off by 5e-6 while M2/M0 converges at
+# the elements' order. Beyond this bound (k >~ 1e9 Q a there) the field itself is wrong,
+# by percents to hundreds of percents, and is refused rather than returned.
+_BALANCE = 1e-3
 
 
 @dataclass(frozen=True)
@@ -364,6 +375,7 @@ class DriftOperator:
         with np.errstate(over="ignore", invalid="ignore"):
             A = sum(w * self._lu(f, d).solve(rhs) for d, w in zip(Ds, ws, strict=True))
         _check_finite(A, self.params)
+        _check_balance(self.params, self.w[0] @ A, rhs)
         return A
 
     def solve(self, f) -> DriftSolution:
@@ -380,6 +392,7 @@ class DriftOperator:
             m = self.w @ A
             boundary = self.wall @ A
         _check_finite(np.concatenate([A, wf, m, boundary]), self.params)
+        _check_balance(self.params, m[0], self.load)
         return DriftSolution(A=A, M0=float(m[0]), M1=float(m[1]), M2=float(m[2]),
                              boundary=boundary, wall_flux=wf, f=f, D_solved=Ds)
 
@@ -388,6 +401,19 @@ def _check_finite(A: np.ndarray, p: DriftParams) -> None:
     if not np.all(np.isfinite(A)):
         raise TissueError("Q", f"the drift solution overflows (C_in = {p.C_in:g}, C_out = "
                                f"{p.C_out:g}, Q = {p.Q:g}: M0 = (C_in - C_out)/Q)")
+
+
+def _check_balance(p: DriftParams, M0: float, load: np.ndarray) -> None:
+    """Refuse a solution that lost the mass balance ``Q M0 = sum(load)`` (see
+    ``_BALANCE``): the drift outruns the turnover by more than double precision holds."""
+    scale = float(np.sum(np.abs(load)))
+    error = abs(p.Q * M0 - float(np.sum(load)))
+    if error > _BALANCE * scale:
+        raise TissueError("Q", f"the solve lost its precision: Q M0 = {p.Q * M0:.6g} against "
+                               f"the sources' {float(np.sum(load)):.6g} (relative error "
+                               f"{error / scale:.2g}, more than {_BALANCE:g}); the turnover "
+                               f"Q = {p.Q:g} is too slow next to the drift k = {p.k:g} and "
+                               f"diffusion D = {p.D:g}: raise Q or lower k")
 
 
 def _wall_scales(section: Section) -> tuple[float, float]:

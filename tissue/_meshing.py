@@ -345,4 +345,6 @@ def wall_layer(D: float, k: float, h: float) -> float | None:
     D, k, h = vals["D"], vals["k"], vals["h"]
     if k == 0.0:
         return None
+    if not math.isfinite(_LAYER_FACTOR * k * h):  # (k near the float range: divide first)
+        return min(h, max(D / k, h / _PECLET_WALL) / _LAYER_FACTOR)
     return min(h, max(D, k * h / _PECLET_WALL) / (_LAYER_FACTOR * k))

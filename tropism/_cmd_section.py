@@ -141,7 +141,7 @@ def _cmd_section(args) -> int:
         print(json.dumps(out))
     else:
         dC = params.C_in - params.C_out
-        closed = params.k * dC / params.Q**2
+        closed = params.k * dC / params.Q / params.Q  # (Q**2 raises past 1e154)
         print(f"{section.kind}: {sol.dofs} dofs, area {section.area:.6g}, "
               f"I1 {section.I1:.6g}, I2 {section.I2:.6g}")
         print(f"M0 = {sol.M0:.10g}   (C_in - C_out)/Q = {dC / params.Q:.10g}")
