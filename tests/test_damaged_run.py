@@ -231,3 +231,59 @@ def test_a_per_time_csv_that_does_not_match_rod_pvd_is_refused(loads_folder, tmp
         assert main(command) == 2
         lines = capsys.readouterr().err.splitlines()
         assert lines == [f"tropism: error: {err}"], lines
+
+
+def _relist(out, old: str, new: str) -> None:
+    """rod.pvd listing the frame ``new`` where it listed ``old``."""
+    pvd = out / "rod.pvd"
+    pvd.write_text(pvd.read_text().replace(f'"{old}"', f'"{new}"'))
+
+
+def _nudge_tip(path) -> None:
+    """tip.csv's row of t = 0.1 with its x moved by 1e-3 (a frame from another run)."""
+    lines = _lines(path)
+    cells = lines[6].split(",")
+    cells[1] = repr(float(cells[1]) + 1e-3)
+    lines[6] = ",".join(cells)
+    path.write_text("".join(lines))
+
+
+# damage to the rod frames: (how, the file the message names, words of the message)
+ROD_DAMAGE = {
+    # load_run took the frame of t = 0.08 for t = 0.1 (the row beside it: t = 0.1's tip)
+    "a frame listed at another time": (
+        lambda out: _relist(out, "rod/rod_00005.vtp", "rod/rod_00004.vtp"),
+        "rod/rod_00004.vtp", "is the frame of t = 0.08 (its TimeValue) where rod.pvd lists "
+                             "it at t = 0.1"),
+    # Result.scenario said 31 nodes, its arrays held 21
+    "scenario.toml of another node count": (
+        lambda out: (out / "scenario.toml").write_text(
+            (out / "scenario.toml").read_text().replace("nodes = 21", "nodes = 31")),
+        "rod/rod_00000.vtp", "has 21 points where scenario.toml has rod.nodes = 31"),
+    # a frame of the same size and times from another run: its tip is not tip.csv's
+    "tip.csv not the frames' tips": (
+        lambda out: _nudge_tip(out / "tip.csv"), "tip.csv",
+        "line 7 (t = 0.1) is not the tip of the rod frame"),
+    # "its run files cannot be read (ParseError: no element found ...)" named the folder
+    "an empty frame": (lambda out: (out / "rod/rod_00005.vtp").write_bytes(b""),
+                       "rod/rod_00005.vtp", "cannot be read as a rod frame"),
+    "a frame without its curvatures": (
+        lambda out: (out / "rod/rod_00005.vtp").write_text(
+            (out / "rod/rod_00005.vtp").read_text().replace('Name="kappa"', 'Name="k"')),
+        "rod/rod_00005.vtp", "has no point data 'kappa'"),
+}
+
+
+@pytest.mark.parametrize("damage", list(ROD_DAMAGE))
+def test_a_rod_frame_that_is_not_this_runs_is_refused_naming_it(loads_folder, tmp_path,
+                                                                capsys, damage):
+    """load_run read any frame rod.pvd listed: one of another time or run loaded (export
+    wrote the t = 0.08 tip beside the t = 0.1 metrics, exit 0), a damaged one named the
+    folder only. Each frame must be this run's at its time: refused naming the file."""
+    out = _copy(loads_folder, tmp_path)
+    damage_it, name, words = ROD_DAMAGE[damage]
+    damage_it(out)
+    err = pytest.raises(ScenarioError, load_run, out).value
+    assert str(out / name) in str(err) and words in str(err), err
+    assert main(["export", str(out), "--format", "csv"]) == 2
+    assert capsys.readouterr().err.splitlines() == [f"tropism: error: {err}"]

@@ -674,7 +674,9 @@ def test_a_damaged_run_folder_is_named(tmp_path, damage):
     else:
         (out / "metrics.csv").unlink()
     err = pytest.raises(ScenarioError, load_run, out).value
-    assert err.key == str(out) and "cannot be read" in err.detail
+    named = {"pvd": out / "rod.pvd", "vtp": out / "rod" / "rod_00001.vtp",
+             "empty": out / "rod.pvd", "metrics": out}[damage]  # (the file, where known)
+    assert err.key == str(named) and "cannot be read" in err.detail
 
 
 def test_a_pole_through_the_stem_is_refused():

@@ -38,7 +38,7 @@ from ._vtk import (
     encode_cells,
     encode_point_data,
     read_pvd,
-    read_vtk_arrays,
+    read_vtp_frame,
     read_vtu,
     write_pvd,
     write_vtp_polyline,
@@ -455,7 +455,10 @@ def load_run(outdir: str | Path) -> Result:
     between two of these (SIGKILL, Ctrl-C) is read back with its ``N`` finished output
     times; a last row without its newline (cut mid-write) is not counted. Anything else
     (fewer rows, more, a row that is not numbers, other times: a file truncated, edited
-    or from another run) is refused naming the file and both counts.
+    or from another run) is refused naming the file and both counts. Each rod frame must
+    be this run's at the time rod.pvd lists it: its arrays, ``rod.nodes`` points, its
+    own ``TimeValue`` that time, and its last node the tip ``tip.csv`` holds then; else
+    it (or ``tip.csv``) is refused by name.
 
     Raises
     ------
@@ -494,14 +497,21 @@ _TIME_TOL = 1e-9
 
 
 def _read_frames(outdir: Path, sc: Scenario) -> Result:
-    entries = read_pvd(outdir / "rod.pvd")
+    pvd = outdir / "rod.pvd"
+    try:
+        entries = read_pvd(pvd)
+    except (ET.ParseError, OSError, ValueError) as err:
+        raise ScenarioError(str(pvd), f"cannot be read ({type(err).__name__}: {err})") \
+            from None
     if not entries:
-        raise ValueError("rod.pvd lists no output time")
-    frames = [read_vtk_arrays(outdir / f) for _, f in entries]
+        raise ScenarioError(str(pvd), "cannot be read: it lists no output time")
     t = np.array([e[0] for e in entries])
-    data = {k: np.array([d[k] for _, d in frames]) for k in frames[0][1]}
+    tol = _TIME_TOL * max(float(t[-1] - t[0]), 1.0)
+    frames = [_rod_frame(outdir / f, ti, sc.rod.nodes, tol) for ti, f in entries]
+    data = {k: np.array([d[k] for _, d in frames]) for k in _ROD_ARRAYS}
     R = np.stack([data["d1"], data["d2"], data["d3"]], axis=-1)
     tables = {name: _read_per_time(outdir / name, t) for name in _PER_TIME}
+    _check_tips(outdir / "tip.csv", tables["tip.csv"], frames)
     met = tables["metrics.csv"]
     return Result(
         scenario=sc, t=t, S=data["S"][0], s=data["s"], r=np.array([p for p, _ in frames]),
@@ -513,6 +523,48 @@ def _read_frames(outdir: Path, sc: Scenario) -> Result:
         events=_read_list(outdir / "events.json", dict, "events"),
         warnings=_read_list(outdir / "warnings.json", str, "warnings"),
     )
+
+
+# the point data of a rod frame (RunWriter.output) that load_run reads
+_ROD_ARRAYS = ("S", "s", "d1", "d2", "d3", "u", "uhat", "gamma", "kappa", "tau")
+
+
+def _rod_frame(path: Path, t: float, nodes: int, tol: float):
+    """The points and point data of the rod frame ``path`` that rod.pvd lists at ``t``,
+    refused naming it unless it is a frame of this run's: its arrays, ``nodes`` points
+    (scenario.toml's ``rod.nodes``) and its own time (``TimeValue``) that time."""
+    try:
+        points, data, field = read_vtp_frame(path)
+    except (ET.ParseError, OSError, ValueError, KeyError, AttributeError, TypeError) as err:
+        raise ScenarioError(str(path), f"cannot be read as a rod frame ({type(err).__name__}: "
+                                       f"{err})") from None
+    missing = [k for k in _ROD_ARRAYS if k not in data]
+    if missing:
+        raise ScenarioError(str(path), f"has no point data {missing[0]!r}: not a rod frame "
+                                       "of this project's")
+    if points.shape != (nodes, 3) or any(len(data[k]) != nodes for k in _ROD_ARRAYS):
+        raise ScenarioError(str(path), f"has {len(points)} points where scenario.toml has "
+                                       f"rod.nodes = {nodes}: damaged, or from another run")
+    own = field.get("TimeValue")
+    if own is not None and not (own.size == 1 and abs(float(own[0]) - t) <= tol):
+        shown = f"{float(own[0]):.12g}" if own.size == 1 else repr(own.tolist())
+        raise ScenarioError(str(path), f"is the frame of t = {shown} (its TimeValue) where "
+                                       f"rod.pvd lists it at t = {t:.12g}: not this time's "
+                                       "frame")
+    return points, data
+
+
+def _check_tips(path: Path, rows: np.ndarray, frames) -> None:
+    """tip.csv's tip (x, y, z, d3), written with 12 significant digits, must be each rod
+    frame's last node: a frame of the same size and times from another run is refused,
+    naming ``path`` and the time."""
+    for i, (points, data) in enumerate(frames):
+        tip = np.concatenate([points[-1], data["d3"][-1]])
+        scale = max(float(np.max(np.abs(points))), 1.0)
+        if not np.all(np.abs(rows[i, 1:] - tip) <= 1e-9 * scale):
+            raise ScenarioError(str(path), f"line {i + 2} (t = {rows[i, 0]:.12g}) is not the "
+                                           "tip of the rod frame rod.pvd lists then: the "
+                                           "frames are from another run, or damaged")
 
 
 def _read_per_time(path: Path, t: np.ndarray) -> np.ndarray | None:

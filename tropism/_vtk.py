@@ -18,9 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["write_vtp_polyline", "write_vtu", "write_pvd", "read_vtk_arrays", "read_pvd",
-           "read_vtu", "atomic_write_text", "atomic_write_bytes", "Encoded", "encode_cells",
-           "encode_point_data"]
+__all__ = ["write_vtp_polyline", "write_vtu", "write_pvd", "read_vtk_arrays", "read_vtp_frame",
+           "read_pvd", "read_vtu", "atomic_write_text", "atomic_write_bytes", "Encoded",
+           "encode_cells", "encode_point_data"]
 
 _VTK_TYPES = {
     np.dtype(np.float64): "Float64",
@@ -270,17 +270,30 @@ def read_vtu(path):
 def read_vtk_arrays(path) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """Points ``(n, 3)`` and point data of a ``.vtp`` written by this module, or of any
     ``.vtu`` (:func:`read_vtu`)."""
-    import xml.etree.ElementTree as ET
-
     if Path(path).suffix == ".vtu":
         mesh = read_vtu(path)
         return mesh.points, dict(mesh.point_data)
+
+    points, data, _ = read_vtp_frame(path)
+    return points, data
+
+
+def read_vtp_frame(path) -> tuple[np.ndarray, dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """Points ``(n, 3)``, point data and field data (``TimeValue``) of a ``.vtp`` written
+    by this module.
+
+    Raises
+    ------
+    xml.etree.ElementTree.ParseError, OSError, ValueError, KeyError, AttributeError
+        Not such a file (not XML, no piece, an array that does not decode)."""
+    import xml.etree.ElementTree as ET
 
     root = ET.parse(path).getroot()
     piece = root.find(".//Piece")
     points = _decode(piece.find("./Points/DataArray"))
     data = {a.get("Name"): _decode(a) for a in piece.findall("./PointData/DataArray")}
-    return points, data
+    field = {a.get("Name"): _decode(a) for a in root.findall(".//FieldData/DataArray")}
+    return points, data, field
 
 
 def read_pvd(path) -> list[tuple[float, str]]:
