@@ -123,3 +123,29 @@ def test_the_api_refuses_times_and_points_outside_the_run_as_the_cli_does(nutati
 
     for kw, key in (({"S": 2.0}, "--section"), ({"S": 0.5, "time": t1 + 1.0}, "--time")):
         assert pytest.raises(ScenarioError, fig_section, res, **kw).value.key == key
+
+
+def test_the_figures_folder_and_formats_are_checked(nutation_run, tmp_path, monkeypatch,
+                                                    capsys):
+    """plot_run(res, "") wrote its figures into the working folder (and tropism plot
+    -o "" into RUN/plots), a file for the folder was FileExistsError, and formats="png"
+    was iterated ("p": matplotlib's ValueError). Now: refused naming the argument,
+    before anything is drawn; one format may be given as a string."""
+    from coupling import ScenarioError
+    from tropism.cli import main
+
+    res = load_run(nutation_run)
+    monkeypatch.chdir(tmp_path)
+    for bad, key in (("", "outdir"), (" ", "outdir"), (5, "outdir"),
+                     (nutation_run / "tip.csv", "outdir")):
+        assert pytest.raises(ScenarioError, plot_run, res, bad).value.key == key
+    assert pytest.raises(ScenarioError, plot_run, res, tmp_path / "f",
+                         formats=("png", "jpg")).value.key == "formats"
+    assert list(tmp_path.iterdir()) == []
+    files = plot_run(res, tmp_path / "f", formats="png")
+    assert sorted(f.suffix for f in files) == [".png"] * 5
+    for command in ("plot", "render"):
+        assert main([command, str(nutation_run), "-o", ""]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("tropism: error: -o: is empty") and err.count("\n") == 1, err
+    assert not (nutation_run / "plots").exists() and not (nutation_run / "render").exists()

@@ -186,6 +186,9 @@ def test_a_still_or_movie_file_name_is_checked_and_its_folder_made(light_run, tm
     assert pytest.raises(ScenarioError, render_run, light_run, tmp_path / "r",
                          movie="avi").value.key == "movie"
     assert not (tmp_path / "r").exists()
+    for bad in ("", tmp_path / "a.txt"):  # (render_run("") wrote into the working folder)
+        (tmp_path / "a.txt").write_text("not a folder")
+        assert pytest.raises(ScenarioError, render_run, light_run, bad).value.key == "outdir"
     # a refusal after the name's check leaves no folder behind (one was made first)
     for call in (render_still, render_movie):
         name = "s.png" if call is render_still else "m.gif"

@@ -7,13 +7,14 @@ hang in VTK."""
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 
 from coupling import ScenarioError
 
 __all__ = ["MAX_SIDE", "check_count", "check_material_points", "check_not_empty",
-           "check_output_file", "check_size", "check_times", "file_problem", "finite",
-           "output_target"]
+           "check_output_folder", "check_output_file", "check_size", "check_times",
+           "file_problem", "finite", "output_target"]
 
 # The largest side of a picture: 4096 x 4096 RGB is 50 MB per frame held in memory (a
 # render's peak is ~280 MB at 800 x 600); the smallest that fits the title and colour bar.
@@ -94,6 +95,19 @@ def check_not_empty(value, key: str, what: str, error=ScenarioError) -> None:
     ``what`` says what to give instead."""
     if value is not None and not str(value).strip():
         raise error(key, f"is empty: {what}")
+
+
+def check_output_folder(key: str, path, what: str) -> Path:
+    """The folder figures or renders are written to: a path (not a number), not empty
+    (``Path("")`` is the working folder) and not an existing file. Not made here: the
+    caller makes it when it writes, after its other checks."""
+    if not isinstance(path, str | os.PathLike):
+        raise ScenarioError(key, f"must be a folder name, got {path!r}")
+    check_not_empty(path, key, what)
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise ScenarioError(key, f"{str(path)!r} exists and is not a folder")
+    return path
 
 
 def file_problem(path: Path, what: str) -> str | None:

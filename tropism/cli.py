@@ -142,8 +142,10 @@ def _cmd_plot(args) -> int:
                             ("--field", args.field != "auxin")):
             if given:
                 raise ScenarioError(flag, "applies to a cross-section: give --section S")
+    check_not_empty(args.output, "-o", "name the figures' folder (or leave -o out for "
+                                       "RUN/plots)")
     res = load_run(args.run)
-    out = Path(args.output) if args.output else Path(args.run) / "plots"
+    out = Path(args.output) if args.output is not None else Path(args.run) / "plots"
     files = plot_run(res, out, times=args.times, formats=tuple(args.format),
                      sections=args.section, section_time=args.time, field=args.field)
     print(f"{len(files)} files -> {out}")
@@ -154,8 +156,10 @@ def _cmd_render(args) -> int:
     from ._run_folder import load_run
     from .render import render_run
 
+    check_not_empty(args.output, "-o", "name the renders' folder (or leave -o out for "
+                                       "RUN/render)")
     res = load_run(args.run)
-    out = Path(args.output) if args.output else Path(args.run) / "render"
+    out = Path(args.output) if args.output is not None else Path(args.run) / "render"
     color = args.color or ("auxin" if args.clip or args.sections else "kappa")
     files = render_run(res, out, scalars=color, size=tuple(args.size), time=args.time,
                        movie=None if args.no_movie else args.movie_format, fps=args.fps,

@@ -15,9 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from coupling import Phototropism
+from coupling import Phototropism, ScenarioError
 
-from ._options import check_material_points, check_times
+from ._options import check_material_points, check_output_folder, check_times
 from ._plot_scene import (
     _draw_scene_2d,
     _equal_3d,
@@ -39,6 +39,9 @@ __all__ = [
     "fig_section",
     "plot_run",
 ]
+
+# the figure formats plot_run writes (tropism plot --format)
+FORMATS = ("png", "pdf", "svg")
 
 _NOTE = "all quantities nondimensional"
 # the SI Sec. 5 metrics: averages over S of (d3 . up)^2, |(u1, u2)| and the squared
@@ -383,11 +386,16 @@ def plot_run(res, outdir: str | Path, times=None, formats=("png", "pdf"),
     list of Path
         The files written.
     """
+    outdir = check_output_folder("outdir", outdir, "name the figures' folder")
+    if isinstance(formats, str):  # (one format: iterated, "png" was "p", "n", "g")
+        formats = (formats,)
+    for fmt in formats:
+        if fmt not in FORMATS:
+            raise ScenarioError("formats", f"{fmt!r} is not one of {', '.join(FORMATS)}")
     check_times(res, "--times", times)
     check_material_points(res, "--section", sections)
     check_times(res, "--time", section_time)
     plt = _mpl()
-    outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     written = []
     if sections:

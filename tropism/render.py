@@ -34,7 +34,7 @@ import numpy as np
 from coupling import ScenarioError
 
 from ._movie import _gif_palette, _write_gif, _write_mp4
-from ._options import check_count, check_output_file
+from ._options import check_count, check_output_file, check_output_folder
 from ._render_scene import MOVIES, PNG, Scene
 from ._render_scene import ROD_ARRAYS as ROD_ARRAYS
 from ._render_scene import TISSUE_ARRAYS as TISSUE_ARRAYS
@@ -150,10 +150,10 @@ def render_run(res, outdir: str | Path, scalars: str = "kappa", size=(800, 600),
         raise ScenarioError("movie", f"must be 'gif', 'mp4' or None, got {movie!r}")
     if movie:
         fps, max_frames = _movie_options(fps, max_frames)
-    outdir = Path(outdir)
-    outdir.mkdir(parents=True, exist_ok=True)
+    outdir = check_output_folder("outdir", outdir, "name the renders' folder")
     scene = Scene(res, scalars, size, clip=clip, sections=sections, antialias=False)
     try:
+        outdir.mkdir(parents=True, exist_ok=True)
         scene.show(scene.index(time))
         files = [scene.save(outdir / "still.png")]
         if movie:
