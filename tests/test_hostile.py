@@ -855,6 +855,20 @@ def test_simulate_many_refuses_two_scenarios_in_one_folder(tmp_path):
     assert not (tmp_path / "m").exists()
 
 
+def test_simulate_many_refuses_a_single_path_and_an_uncallable_on_done(tmp_path):
+    """``simulate_many([sc], "/tmp/x")`` said "12 outdirs for 1 scenarios" (the string's
+    characters); ``on_done=5`` ran the whole batch and wrote its folders, then raised
+    "'int' object is not callable"."""
+    import tropism
+
+    sc = tropism.load_scenario("fig8a-nutation", {"time.end": 0.1})
+    with pytest.raises(TypeError, match="the single path"):
+        tropism.simulate_many([sc], str(tmp_path / "x"))
+    with pytest.raises(TypeError, match="on_done must be callable"):
+        tropism.simulate_many([sc], [tmp_path / "x"], on_done=5)
+    assert not (tmp_path / "x").exists()
+
+
 @pytest.mark.parametrize("end,every,n", [(10.0, 1e10, 2), (0.2, 1e12, 2), (1.0, 1.0, 2),
                                          (1.0, 0.1, 11), (1.0, 0.3, 5), (1.0, 1 + 1e-10, 2),
                                          (1.0, 1 - 1e-10, 2), (3.0, 1.0 + 1e-12, 4)])

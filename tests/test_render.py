@@ -189,6 +189,15 @@ def test_a_still_or_movie_file_name_is_checked_and_its_folder_made(light_run, tm
     for bad in ("", tmp_path / "a.txt"):  # (render_run("") wrote into the working folder)
         (tmp_path / "a.txt").write_text("not a folder")
         assert pytest.raises(ScenarioError, render_run, light_run, bad).value.key == "outdir"
+    # an output time's index: 999 was taken modulo the count, 1.5 was numpy's IndexError,
+    # and an index beside a time was silently preferred
+    n = len(light_run.t)
+    for bad in (n, -n - 1, 1.5, True):
+        assert pytest.raises(ScenarioError, render_still, light_run, tmp_path / "i.png",
+                             index=bad, size=(64, 48)).value.key == "index"
+    assert pytest.raises(ScenarioError, render_still, light_run, tmp_path / "i.png", index=1,
+                         time=0.0, size=(64, 48)).value.key == "index"
+    assert not (tmp_path / "i.png").exists()
     # a refusal after the name's check leaves no folder behind (one was made first)
     for call in (render_still, render_movie):
         name = "s.png" if call is render_still else "m.gif"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -118,6 +119,12 @@ def simulate_many(scenarios: Sequence[Scenario], outdirs: Sequence | None = None
     if errors not in ("raise", "return"):
         raise ValueError(f"errors must be 'raise' or 'return', not {errors!r}")
     scenarios = list(scenarios)
+    if isinstance(outdirs, str | os.PathLike):  # (a string is a sequence of characters)
+        raise TypeError(f"outdirs must be a sequence of run folders (one per scenario, or "
+                        f"None each), got the single path {str(outdirs)!r}")
+    if on_done is not None and not callable(on_done):  # (found only when a batch ended)
+        raise TypeError(f"on_done must be callable as on_done(indices, results), got "
+                        f"{on_done!r}")
     outdirs = list(outdirs) if outdirs is not None else [None] * len(scenarios)
     if len(outdirs) != len(scenarios):
         raise ValueError(f"{len(outdirs)} outdirs for {len(scenarios)} scenarios")

@@ -27,6 +27,7 @@ Mesa's llvmpipe context with libLLVM (~120 MB) and VTK's libraries.
 
 from __future__ import annotations
 
+import numbers
 from pathlib import Path
 
 import numpy as np
@@ -81,7 +82,7 @@ def render_still(res, path: str | Path, index: int | None = None, scalars: str =
     path = check_output_file("path", path, PNG, "a PNG", make=False)  # (save makes it)
     scene = Scene(res, scalars, size, clip=clip, sections=sections)
     try:
-        i = scene.index(time) if index is None else index % len(res.t)
+        i = scene.index(time) if index is None else _output_index(index, time, len(res.t))
         scene.show(i)
         path = scene.save(path)
     finally:
@@ -161,6 +162,18 @@ def render_run(res, outdir: str | Path, scalars: str = "kappa", size=(800, 600),
     finally:
         scene.close()
     return files
+
+
+def _output_index(index, time, n: int) -> int:
+    """``index`` of one of ``n`` output times (negative from the end), without ``time``:
+    999 was taken modulo n, 1.5 was numpy's IndexError, both with a time silently."""
+    if time is not None:
+        raise ScenarioError("index", "give index or time, not both")
+    if isinstance(index, bool) or not isinstance(index, numbers.Integral) \
+            or not -n <= index < n:
+        raise ScenarioError("index", f"must be the index of an output time, an integer from "
+                                     f"{-n} to {n - 1}, got {index!r}")
+    return int(index) % n
 
 
 def _movie_options(fps, max_frames) -> tuple[int, int]:
