@@ -410,3 +410,23 @@ def test_fit_arguments_of_the_wrong_type_are_refused_naming_them(tmp_path):
     with pytest.raises(FitError) as info:
         tropism.fit(path).write(out, overwrite="no")
     assert info.value.key == "overwrite" and not out.exists()
+
+
+def test_a_fit_table_from_python_takes_tuples_arrays_numpy_scalars_and_paths(tmp_path):
+    """load_scenario takes them; the fit table refused them ("bounds: must be [lower,
+    upper] ..., got (0.01, 2.0)", "starts: must be an integer ..., got np.int64(2)", "data:
+    must be the name of a CSV file, got PosixPath(...)"). The same fit as with lists."""
+    from pathlib import Path
+
+    _folder(tmp_path)
+    want = load_fit(copy.deepcopy(GOOD), base=tmp_path)
+    given = copy.deepcopy(GOOD)
+    given["data"] = Path("data.csv")
+    given["observable"]["zero"] = np.array([1.0, 0.0, 0.0])
+    given["param"][0]["bounds"] = (0.1, 5.0)
+    given["param"][1]["bounds"] = [np.float64(0.0), np.float32(2.0)]
+    given["param"][1]["log"] = np.bool_(False)
+    given["options"]["starts"] = np.int64(1)
+    got = load_fit(given, base=tmp_path)
+    assert got.params == want.params and got.options == want.options
+    assert got.data_path == want.data_path and got.observable == want.observable

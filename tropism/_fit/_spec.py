@@ -341,6 +341,23 @@ def _materialise(table: dict, resolved: dict, keys) -> dict:
     return out
 
 
+def _plain(v):
+    """A fit table given from Python in the types a TOML file gives: tuples and arrays
+    as lists, numpy scalars as Python's, paths as strings (they were refused as "must be
+    [lower, upper] ..., got (0.01, 2.0)")."""
+    if isinstance(v, dict):
+        return {k: _plain(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [_plain(x) for x in v]
+    if isinstance(v, np.ndarray):
+        return _plain(v.tolist())
+    if isinstance(v, np.generic):
+        return v.item()
+    if isinstance(v, os.PathLike):
+        return os.fspath(v)
+    return v
+
+
 def load_fit(source: str | os.PathLike | dict, output: str | os.PathLike | None = None,
              base: str | os.PathLike | None = None) -> FitSpec:
     """Read and validate a fit file (or its table) and its data.
@@ -361,7 +378,7 @@ def load_fit(source: str | os.PathLike | dict, output: str | os.PathLike | None 
     if base is not None and not isinstance(base, str | os.PathLike):
         raise FitError("base", f"must be a folder name, got {base!r}")
     if isinstance(source, dict):
-        spec_table, path = source, None
+        spec_table, path = _plain(source), None
         root = Path(base) if base is not None else Path.cwd()
     elif not isinstance(source, str | os.PathLike):
         raise FitError("source", f"must be a fit file's name or its table, got {source!r}")
