@@ -129,6 +129,16 @@ def test_trust_says_which_intervals_to_use():
     y = rise(TRUTH) + ar1_noise(rng, T.size, 0.0, 0.03)
     profiled = trust_text(fit_least_squares(rise, y, params(), profile=True))
     assert "use ci95 (profile likelihood)" in profiled
+    # every datum at one time: no lag-1 autocorrelation (it said "nan ... the residuals
+    # look independent (... within 2/sqrt(1) = 2.00 of 0)")
+    from tropism._fit._report import stats_text
+
+    one = fit_least_squares(lambda v: np.full(6, v[0]), 1.0 + 0.1 * rng.normal(size=6),
+                            [params()[0]], profile=False, times=np.ones(6))
+    assert np.isnan(one.autocorr)
+    assert "cannot be checked" in trust_text(one) and "look independent" not in \
+        trust_text(one)
+    assert "nan" not in stats_text(one)
 
 
 def test_serial_count_counts_distinct_times_per_block():

@@ -99,6 +99,9 @@ CASES = {
     "missing column": (None, "t,angle\n0,1\n1,2\n", "column value"),
     "non-finite value": (None, "t,value\n0,1\n1,nan\n2,3\n", "line 3, column value"),
     "not a number": (None, "t,value\n0,1\n1,abc\n2,3\n", "line 3, column value"),
+    # Python's float reads "5_4" as 54
+    "digits with an underscore": (None, "t,value\n0,1\n1,5_4\n2,3\n",
+                                  "line 3, column value: '5_4' is not a number"),
     "negative time": (None, "t,value\n-1,1\n1,2\n2,3\n", "line 2, column t"),
     "ragged row": (None, "t,value\n0,1\n1,2,3\n", "line 3"),
     "sigma zero": (None, "t,value,sigma\n0,1,1\n1,2,0\n2,3,1\n", "column sigma"),
@@ -116,6 +119,10 @@ CASES = {
                           "line 3, column sigma"),
     "too few points in a series": (None, ROWS + "0.4,1,b\n0.8,2,b\n", "series 'b'"),
     "empty data": (None, "", "data.csv"),
+    # data times / time_scale beyond what a run may last: "every start failed ...
+    # (time.end: ...)", naming a key the fit sets, not the user
+    "time_scale too small": (_edit(observable__time_scale=1e-13), None,
+                             "observable.time_scale: the data's times / time_scale"),
 }
 
 
@@ -277,7 +284,8 @@ def test_example_template_is_valid(tmp_path, capsys):
 def test_a_start_that_fails_in_the_model_says_why(tmp_path, capsys):
     """A data time far beyond what a run can reach (1e7: 4e7 time steps) made every start
     fail with least_squares' 'Residuals are not finite in the initial point', naming
-    neither the data nor the limit; the model run's own error is reported now."""
+    neither the data nor the limit; then "the model run failed (time.dt: ...)" named a key
+    the fit sets; now the data, before any start."""
     from tropism._fit import EXAMPLE
 
     (tmp_path / "fit.toml").write_text(EXAMPLE)
@@ -285,7 +293,7 @@ def test_a_start_that_fails_in_the_model_says_why(tmp_path, capsys):
                                         "value": np.array([0.0, 5.0, 9.0, 10.0])})
     assert main(["fit", str(tmp_path / "fit.toml"), "-o", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "the model run failed" in err[0] and "time steps" in err[0], err
+    assert len(err) == 1 and "data: the data's times" in err[0] and "time steps" in err[0], err
 
 
 def test_a_relative_mesh_of_the_fitted_scenario_file_is_read_next_to_it(tmp_path,

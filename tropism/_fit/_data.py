@@ -74,6 +74,8 @@ def read_data(path: Path, obs) -> dict[str, Data]:
         for c, arr in num.items():
             s = r[cols[c]].strip()
             try:
+                if "_" in s:  # (Python's float reads "5_4" as 54; a CSV number has none)
+                    raise ValueError(s)
                 v = float(s)
             except ValueError:
                 raise FitError(f"{path}: line {line}, column {c}",

@@ -9,7 +9,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from coupling import ResolutionWarning, Result, Scenario, TropismError, one_line
+from coupling import ResolutionWarning, Result, Scenario, ScenarioError, TropismError, one_line
 from rod import nearest_on_polyline
 
 from .._api import simulate
@@ -55,6 +55,17 @@ class ScenarioModel:
         self.table = apply_overrides(table, {"time.end": plan.end,
                                              "time.output_every": plan.output_every,
                                              "time.dt": min(dt, plan.end)})
+        try:  # (else every start failed, naming time.end, which the user did not set)
+            load_scenario(self.table)
+        except ScenarioError as err:
+            if not err.key.startswith("time."):
+                raise
+            from ._params import FitError
+
+            key = "data" if observable.time_scale == 1.0 else "observable.time_scale"
+            raise FitError(key, f"the data's times / time_scale ({observable.time_scale:g}) "
+                                f"make a run to t = {plan.end:g}, which the scenario cannot "
+                                f"hold ({err})") from None
         self.ti = np.searchsorted(plan.tau, data.t / observable.time_scale)
         self.points = data.values if observable.kind == "shape" else None
         self.rows = data.t.size

@@ -25,7 +25,11 @@ def trust_text(s: FitStats) -> str:
     ci = ("ci95 (profile likelihood)" if profiled else
           "ci95 (here the Wald interval: the profiles were not computed)")
     band = 2.0 / math.sqrt(m)
-    if not math.isfinite(rho) or abs(rho) <= band:
+    if not math.isfinite(rho):  # (fewer than 3 times in every series, or no spread)
+        text = ("the residuals' independence cannot be checked (no lag-1 autocorrelation: "
+                "fewer than 3 distinct times in every series, or residuals without spread): "
+                f"{ci} assume independent errors")
+    elif abs(rho) <= band:
         text = (f"the residuals look independent (lag-1 autocorrelation {rho:.2f}, within "
                 f"2/sqrt({m}) = {band:.2f} of 0): use {ci}"
                 + ("; the standard errors give the Wald intervals, close to it when the "
@@ -71,8 +75,13 @@ def stats_text(s: FitStats, profile: bool = True) -> str:
     if s.reduced_chi2 is not None:
         lines.append(f"  chi^2 {s.chi2:.5g}, reduced {s.reduced_chi2:.4g} (near 1 when the "
                      "model and the sigmas are right)")
-    lines.append(f"  residual lag-1 autocorrelation {s.autocorr:.3f}: n_eff = n (1 - rho)/"
-                 f"(1 + rho) = {s.n_eff:.3g}, AR(1) SE factor {math.sqrt(s.inflation):.3g}")
+    if math.isfinite(s.autocorr):
+        lines.append(f"  residual lag-1 autocorrelation {s.autocorr:.3f}: n_eff = n (1 - rho)/"
+                     f"(1 + rho) = {s.n_eff:.3g}, AR(1) SE factor "
+                     f"{math.sqrt(s.inflation):.3g}")
+    else:
+        lines.append("  residual lag-1 autocorrelation: none (fewer than 3 distinct times in "
+                     "every series, or residuals without spread)")
     lines.append(f"  trust: {trust_text(s)}")
     for wmsg in s.warnings:
         lines.append(f"  warning: {wmsg}")
