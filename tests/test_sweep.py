@@ -288,6 +288,35 @@ def test_a_meshed_sections_digest_covers_the_mesh_file(tmp_path):
     assert scenario_digest(again) != scenario_digest(load_scenario("fig5-Q1-C2.5"))
 
 
+def test_an_unquoted_grid_key_sweeps_that_key(tmp_path):
+    """TOML reads stimulus.0.C = [...] unquoted as the table stimulus: [grid] said
+    "grid.stimulus: must be a non-empty list of values" ([set] took it); now its leaves
+    are the swept keys, as the quoted key's."""
+    f = tmp_path / "s.toml"
+    f.write_text('scenario = "fig8a-nutation"\n[grid]\nstimulus.0.C = [1.0, 2.0]\n'
+                 'rod.nodes = [11]\n')
+    quoted = tmp_path / "q.toml"
+    quoted.write_text('scenario = "fig8a-nutation"\n[grid]\n"stimulus.0.C" = [1.0, 2.0]\n'
+                      '"rod.nodes" = [11]\n')
+    assert load_sweep(f).points == load_sweep(quoted).points == (
+        {"stimulus.0.C": 1.0, "rod.nodes": 11}, {"stimulus.0.C": 2.0, "rod.nodes": 11})
+
+
+@pytest.mark.parametrize("body, key", [
+    ('[grid]\n"stimulus.0.C" = [1.0, 2.0, 1]\n', "grid"),
+    ('[[points]]\n"rod.nodes" = 11\n[[points]]\n"rod.nodes" = 21\n[[points]]\n'
+     'rod.nodes = 11\n', "points"),
+])
+def test_a_point_given_twice_is_refused(tmp_path, body, key):
+    """The same scenario twice (a grid value repeated, as 1 and 1.0 too; a point listed
+    twice) ran twice into two folders, silently."""
+    f = tmp_path / "s.toml"
+    f.write_text('scenario = "fig8a-nutation"\n' + body)
+    err = pytest.raises(ScenarioError, load_sweep, f).value
+    assert err.key == key and "points 0 (" in err.detail and "and 2 (" in err.detail, err
+    assert "the same scenario" in err.detail
+
+
 def test_set_and_swept_keys_in_one_table_are_not_a_clash(tmp_path):
     """[set] rod.length (unquoted: the table rod) and a point's rod.nodes set different
     keys: accepted (they were refused as "set.rod is also swept")."""

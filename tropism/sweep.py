@@ -165,9 +165,10 @@ def load_sweep(path: str | Path, output: str | Path | None = None) -> Sweep:
                                     "is also swept ([grid] or [[points]]): the sweep's "
                                     "value would replace it")
     if grid:
+        grid = dict(_grid_leaves(grid))  # (stimulus.0.C unquoted is the table stimulus)
         for k, v in grid.items():
             if not isinstance(v, list) or not v:
-                raise ScenarioError(f"grid.{toml_key(k)}", "must be a non-empty list of values")
+                raise ScenarioError(f"grid.{k}", "must be a non-empty list of values")
         keys = list(grid)
         n = math.prod(len(grid[k]) for k in keys)
         if n > _MAX_POINTS:
@@ -190,8 +191,28 @@ def load_sweep(path: str | Path, output: str | Path | None = None) -> Sweep:
                     f"{Path('runs') / path.stem})")
     out = Path(given) if given is not None else Path("runs") / path.stem
     sweep = Sweep(scenario=src, output=out, common=common, points=points)
-    object.__setattr__(sweep, "digests", _digests(src, common, points))  # (frozen)
+    digests = _digests(src, common, points)
+    first: dict[str, int] = {}
+    for i, d in enumerate(digests):  # (a grid value or a point given twice)
+        if d in first:
+            j = first[d]
+            raise ScenarioError("grid" if grid else "points",
+                                f"points {j} ({_label(points[j])}) and {i} ({_label(points[i])}) "
+                                "are the same scenario: it would run twice")
+        first[d] = i
+    object.__setattr__(sweep, "digests", digests)  # (frozen)
     return sweep
+
+
+def _grid_leaves(table: dict, prefix: str = ""):
+    """``(dotted key, value)`` of a [grid] table: TOML reads an unquoted dotted key
+    (``stimulus.0.C = [1.0, 2.0]``) as nested tables, whose leaves are the swept keys."""
+    for k, v in table.items():
+        key = f"{prefix}{k}"  # (an override's dotted key, as a quoted one is written)
+        if isinstance(v, dict) and v:
+            yield from _grid_leaves(v, key + ".")
+        else:
+            yield key, v
 
 
 def _digests(src: str, common: dict, points) -> tuple[str, ...]:
