@@ -70,6 +70,26 @@ def test_show_works_on_files_as_on_presets(tmp_path, capsys):
     assert "end = 2" in capsys.readouterr().out
 
 
+def test_show_resolved_names_the_defaults_a_run_computes(tmp_path, capsys):
+    """TOML has no null: transport.h (radius/12), D_section and D_axial (D) were left out
+    of "every default filled in" without a word. They are listed as comments, and the
+    text still loads to the same scenario."""
+    from tropism import load_scenario
+
+    assert main(["show", "fig4-s2-C1", "--resolved", "--set", "transport.model=fem"]) == 0
+    text = capsys.readouterr().out
+    tail = text.split("# Not set: computed from other keys when the scenario runs\n")[1]
+    listed = [line.split()[1:] for line in tail.splitlines()]
+    assert ["transport.h", "=", "radius/12"] in listed
+    assert ["transport.D_section", "=", "D"] in listed and ["transport.D_axial", "=", "D"] \
+        in listed
+    f = tmp_path / "resolved.toml"
+    f.write_text(text)
+    assert load_scenario(str(f)) == load_scenario("fig4-s2-C1", {"transport.model": "fem"})
+    assert main(["show", "fig4-s2-C1", "--resolved", "--set", "transport.h=0.01"]) == 0
+    assert "transport.h " not in capsys.readouterr().out  # (set: written as a key)
+
+
 def test_validate_good_and_bad(tmp_path):
     good = tmp_path / "good.toml"
     good.write_text('name = "mine"\n[time]\nend = 1.0\n[[stimulus]]\ntype = "gravitropism"\n'

@@ -461,3 +461,26 @@ def scenario_table(sc: Scenario) -> dict:
 def scenario_to_toml(sc: Scenario) -> str:
     """TOML text of the resolved scenario (loading it gives an equal :class:`Scenario`)."""
     return scenario_toml(sc)
+
+
+def computed_unset(sc: Scenario) -> list[tuple[str, str]]:
+    """``(dotted key, rule)`` of every key left unset whose default a run computes from
+    other keys (``spec_field(computed=...)``: ``transport.h``, ``radius/12``): TOML has no
+    null, so :func:`scenario_to_toml` cannot write them, and ``tropism show --resolved``
+    lists them under the tables instead."""
+    out = []
+
+    def walk(obj, prefix):
+        for f in dataclasses.fields(obj):
+            v = getattr(obj, f.name)
+            key = f"{prefix}{f.name}"
+            if v is None and f.metadata.get("computed"):
+                out.append((key, f.metadata["computed"]))
+            elif dataclasses.is_dataclass(v):
+                walk(v, key + ".")
+            elif isinstance(v, tuple) and v and all(dataclasses.is_dataclass(x) for x in v):
+                for i, x in enumerate(v):
+                    walk(x, f"{key}.{i}.")
+
+    walk(sc, "")
+    return out

@@ -124,12 +124,20 @@ def _cmd_presets(args) -> int:
 
 
 def _cmd_show(args) -> int:
-    from ._scenario_io import load_scenario, read_source, scenario_to_toml
+    from ._scenario_io import computed_unset, load_scenario, read_source, scenario_to_toml
 
     if args.set and not args.resolved:
         raise ScenarioError("--set", "shows its effect with --resolved only")
     sc = load_scenario(args.scenario, args.set)  # a scenario, or one line saying why not
-    sys.stdout.write(scenario_to_toml(sc) if args.resolved else read_source(args.scenario)[0])
+    if not args.resolved:
+        sys.stdout.write(read_source(args.scenario)[0])
+        return 0
+    sys.stdout.write(scenario_to_toml(sc))
+    unset = computed_unset(sc)
+    if unset:  # (TOML has no null: the defaults a run computes, as comments)
+        width = max(len(k) for k, _ in unset)
+        sys.stdout.write("\n# Not set: computed from other keys when the scenario runs\n"
+                         + "".join(f"#   {k:<{width}} = {rule}\n" for k, rule in unset))
     return 0
 
 
@@ -278,7 +286,8 @@ def build_parser() -> argparse.ArgumentParser:
     sh.add_argument("scenario", help="a preset name or a .toml scenario file")
     sh.add_argument("--resolved", action="store_true",
                     help="print the validated scenario with every default filled in (what "
-                         "a run writes to scenario.toml)")
+                         "a run writes to scenario.toml); the defaults a run computes from "
+                         "other keys (transport.h = radius/12) are listed as comments")
     _add_set(sh)
     sh.set_defaults(func=_cmd_show)
 
