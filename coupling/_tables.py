@@ -60,6 +60,9 @@ def _plain(value):
 def scenario_table(sc: Scenario) -> dict:
     """The resolved table of a scenario: every key with its value, defaults included
     (:func:`coupling.resolve`); each stimulus table starts with its ``type``."""
+    if not isinstance(sc, Scenario):  # (a table or a file name: an AttributeError deep in)
+        raise TypeError(f"a Scenario is needed (tropism.load_scenario gives one), "
+                        f"got {type(sc).__name__}")
     sc = resolve(sc)
     table = to_table(sc)
     # the discriminating "type" first, for the reader

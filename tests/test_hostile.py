@@ -996,3 +996,34 @@ def test_a_section_table_override_replaces_the_section_whole(tmp_path):
     back = apply_overrides(tomllib.loads(scenario_to_toml(ell)),
                            {"rod.section": {"shape": "disk"}})
     assert back["rod"]["section"] == {"shape": "disk"}
+
+
+def test_public_functions_refuse_arguments_of_the_wrong_kind_naming_them(tmp_path):
+    """A table, None or a number where a Scenario, a Result, a section or a path goes was
+    an AttributeError deep inside (scenario_to_toml({}), fig_shapes(None),
+    solve_drift(None, ...)) or pathlib's "expected str, bytes or os.PathLike"."""
+    import tissue
+    import tropism
+    from tropism.plot import fig_shapes, fig_tip, plot_run
+    from tropism.render import render_run, render_still
+
+    for call, args, words in (
+            (tropism.scenario_to_toml, ({},), "a Scenario is needed"),
+            (tropism.scenario_table, (5,), "a Scenario is needed"),
+            (fig_shapes, (None,), "fig_shapes takes a Result"),
+            (fig_tip, ("runs/x",), "fig_tip takes a Result"),
+            (plot_run, (None, tmp_path / "p"), "plot_run takes a Result"),
+            (render_still, (None, tmp_path / "s.png"), "render_still takes a Result"),
+            (render_run, ({}, tmp_path / "r"), "render_run takes a Result"),
+            (tropism.export_result, (None, "csv"), "export_result takes a Result"),
+            (tropism.load_run, (None,), "load_run takes a run folder's path"),
+            (tropism.simulate, (_grav(), 5), "outdir must be a run folder's path")):
+        with pytest.raises(TypeError, match=words):
+            call(*args)
+    assert list(tmp_path.iterdir()) == []
+    p = tissue.DriftParams(k=1.0, Q=1.0, r0=0.5, C_in=1.0, C_out=0.5, D=0.1)
+    for args, key in (((None, p, (0.0, 1.0)), "section"),
+                      ((tissue.disk(1.0, 0.3, ring=0.5), {}, (0.0, 1.0)), "params")):
+        with pytest.raises(tissue.TissueError) as info:
+            tissue.solve_drift(*args)
+        assert info.value.key == key

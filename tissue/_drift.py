@@ -233,6 +233,9 @@ class DriftOperator:
 
     def __init__(self, section: Section, params: DriftParams, *, cache: int = 8,
                  order: int = 1):
+        for key, v, cls in (("section", section, Section), ("params", params, DriftParams)):
+            if not isinstance(v, cls):  # (else an AttributeError deep in the assembly)
+                raise TissueError(key, f"must be a {cls.__name__}, got {type(v).__name__}")
         if order not in (1, 2):
             raise TissueError("order", f"must be 1 (P1) or 2 (P2), got {order!r}")
         self.section = section

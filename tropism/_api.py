@@ -223,6 +223,8 @@ def _check_observers(observers) -> list:
 def _check_outdir(name: str, outdir) -> None:
     """A run folder given as an empty path would be the current folder: refused, as
     ``run -o ""`` is."""
+    if outdir is not None and not isinstance(outdir, str | os.PathLike):
+        raise TypeError(f"{name} must be a run folder's path or None, got {outdir!r}")
     check_not_empty(outdir, name, "name the run folder, or None for none")
 
 

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from coupling import Result, ScenarioError
 
-from ._options import output_target
+from ._options import output_target, takes_result
 from ._run_folder import is_run_file
 from ._scenario_io import plain_name
 from ._vtk import atomic_path
@@ -31,6 +31,7 @@ def _need(module: str, extra: str = "export"):
             from err
 
 
+@takes_result
 def export_result(res: Result, fmt: str, path: str | Path | None = None) -> Path:
     """Write ``res`` as one file.
 

@@ -6,6 +6,7 @@ hang in VTK."""
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 from pathlib import Path
@@ -14,7 +15,7 @@ from coupling import ScenarioError
 
 __all__ = ["MAX_SIDE", "check_count", "check_material_points", "check_not_empty",
            "check_output_folder", "check_output_file", "check_size", "check_times",
-           "file_problem", "finite", "output_target"]
+           "file_problem", "finite", "output_target", "takes_result"]
 
 # The largest side of a picture: 4096 x 4096 RGB is 50 MB per frame held in memory (a
 # render's peak is ~280 MB at 800 x 600); the smallest that fits the title and colour bar.
@@ -95,6 +96,22 @@ def check_not_empty(value, key: str, what: str, error=ScenarioError) -> None:
     ``what`` says what to give instead."""
     if value is not None and not str(value).strip():
         raise error(key, f"is empty: {what}")
+
+
+def takes_result(fn):
+    """``fn(res, ...)`` refusing, with a TypeError naming it, a first argument that is not
+    a :class:`coupling.Result` (``fig_shapes(None)`` was an AttributeError deep in)."""
+
+    @functools.wraps(fn)
+    def checked(res, *args, **kwargs):
+        from coupling import Result
+
+        if not isinstance(res, Result):
+            raise TypeError(f"{fn.__name__} takes a Result (tropism.run, simulate or "
+                            f"load_run gives one), got {type(res).__name__}")
+        return fn(res, *args, **kwargs)
+
+    return checked
 
 
 def check_output_folder(key: str, path, what: str) -> Path:

@@ -32,6 +32,7 @@ from coupling import (
 from coupling import output_times as _output_times
 from tissue import TissueError
 
+from ._options import check_not_empty
 from ._scenario_io import load_scenario, scenario_to_toml
 from ._vtk import (
     atomic_write_text,
@@ -466,6 +467,9 @@ def load_run(outdir: str | Path) -> Result:
         Naming the folder (no ``scenario.toml``, no ``rod.pvd``, a file that cannot be
         read) or the CSV file that does not match ``rod.pvd``.
     """
+    if not isinstance(outdir, str | os.PathLike):
+        raise TypeError(f"load_run takes a run folder's path, got {outdir!r}")
+    check_not_empty(outdir, "outdir", "name the run folder")
     outdir = Path(outdir)
     if not (outdir / "scenario.toml").is_file():
         raise ScenarioError(str(outdir), "is not a run folder (no scenario.toml)")

@@ -17,7 +17,7 @@ import numpy as np
 
 from coupling import Phototropism, ScenarioError
 
-from ._options import check_material_points, check_output_folder, check_times
+from ._options import check_material_points, check_output_folder, check_times, takes_result
 from ._plot_scene import (
     _draw_scene_2d,
     _equal_3d,
@@ -65,6 +65,7 @@ def _pick_times(res, times, count: int = 6) -> list[int]:
     return sorted(set(np.linspace(0, len(res.t) - 1, count).round().astype(int).tolist()))
 
 
+@takes_result
 def fig_shapes(res, times=None):
     """Shapes at chosen output times: a planar run in its plane, else 3D and three
     projections (two side views and the view from above), each titled.
@@ -129,6 +130,7 @@ def fig_shapes(res, times=None):
     return fig
 
 
+@takes_result
 def fig_tip(res):
     """Tip trajectory: a planar run in its plane, else in 3D and in a side view and from
     above; coloured by time."""
@@ -181,6 +183,7 @@ def fig_tip(res):
     return fig
 
 
+@takes_result
 def fig_metrics(res):
     """SI Sec. 5 metrics against time (as in SI Fig. 4)."""
     plt = _mpl()
@@ -198,6 +201,7 @@ def fig_metrics(res):
     return fig
 
 
+@takes_result
 def fig_tip_curvature(res):
     """Curvature at the tip and tip angle from the vertical against time (SI Fig. 9A)."""
     plt = _mpl()
@@ -218,6 +222,7 @@ def fig_tip_curvature(res):
     return fig
 
 
+@takes_result
 def fig_tip_pattern(res):
     """Tip pattern seen from above (SI Figs. 8, 9B)."""
     plt = _mpl()
@@ -273,6 +278,7 @@ def _tissue_section(res, S: float, time: float | None):
     return float(times[k]), s_sec, xy, tri, fields
 
 
+@takes_result
 def fig_section(res, S: float, time: float | None = None, field: str = "auxin"):
     """The auxin (or ``g``) on the cross-section at material point ``S`` (fem mode).
 
@@ -372,6 +378,7 @@ def fig_section(res, S: float, time: float | None = None, field: str = "auxin"):
     return fig
 
 
+@takes_result
 def plot_run(res, outdir: str | Path, times=None, formats=("png", "pdf"),
              sections=None, section_time: float | None = None,
              field: str = "auxin") -> list[Path]:

@@ -35,7 +35,7 @@ import numpy as np
 from coupling import ScenarioError
 
 from ._movie import _gif_palette, _write_gif, _write_mp4
-from ._options import check_count, check_output_file, check_output_folder
+from ._options import check_count, check_output_file, check_output_folder, takes_result
 from ._render_scene import MOVIES, PNG, Scene
 from ._render_scene import ROD_ARRAYS as ROD_ARRAYS
 from ._render_scene import TISSUE_ARRAYS as TISSUE_ARRAYS
@@ -50,6 +50,7 @@ MAX_FPS = 100
 # -- the entry points ---------------------------------------------------------------------
 
 
+@takes_result
 def render_still(res, path: str | Path, index: int | None = None, scalars: str = "kappa",
                  size=(800, 600), time: float | None = None, clip: bool = False,
                  sections: int = 0) -> Path:
@@ -90,6 +91,7 @@ def render_still(res, path: str | Path, index: int | None = None, scalars: str =
     return path
 
 
+@takes_result
 def render_movie(res, path: str | Path, scalars: str = "kappa", size=(640, 480),
                  fps: int = 15, max_frames: int = 200, clip: bool = False,
                  sections: int = 0) -> Path:
@@ -120,6 +122,7 @@ def render_movie(res, path: str | Path, scalars: str = "kappa", size=(640, 480),
         scene.close()
 
 
+@takes_result
 def render_run(res, outdir: str | Path, scalars: str = "kappa", size=(800, 600),
                time: float | None = None, movie: str | None = "gif", fps: int = 15,
                max_frames: int = 200, clip: bool = False, sections: int = 0) -> list[Path]:
