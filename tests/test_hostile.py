@@ -1027,3 +1027,14 @@ def test_public_functions_refuse_arguments_of_the_wrong_kind_naming_them(tmp_pat
         with pytest.raises(tissue.TissueError) as info:
             tissue.solve_drift(*args)
         assert info.value.key == key
+    # strings and bools where numbers go: float("1") and float(True) took them, where
+    # DriftParams and a scenario refuse them
+    sec = tissue.disk(1.0, 0.3, ring=0.5)
+    for call, key in ((lambda: tissue.disk("1", 0.1), "radius"),
+                      (lambda: tissue.disk(True, 0.1), "radius"),
+                      (lambda: tissue.solve_drift(sec, p, ("0", "1")), "f"),
+                      (lambda: tissue.solve_drift(sec, p, (0.0, 1.0), order=True), "order"),
+                      (lambda: tissue.DriftOperator(sec, p).field((0.0, 1.0), D="0.1"), "D")):
+        with pytest.raises(tissue.TissueError) as info:
+            call()
+        assert info.value.key == key

@@ -112,7 +112,8 @@ def test_the_api_refuses_times_and_points_outside_the_run_as_the_cli_does(nutati
 
     res = load_run(nutation_run)
     t1 = float(res.t[-1])
-    for bad in ([0, 5, 10], [t1 * (1 + 1e-6) + 1e-6], [float("nan")], -1.0):
+    # a string was iterated ("must be a number, got '.'"); True was taken as 1
+    for bad in ([0, 5, 10], [t1 * (1 + 1e-6) + 1e-6], [float("nan")], -1.0, "0.5", [True]):
         err = pytest.raises(ScenarioError, fig_shapes, res, times=bad).value
         assert err.key == "--times", err
     import matplotlib.pyplot as plt

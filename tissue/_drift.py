@@ -181,6 +181,9 @@ class DriftSolution:
 
 
 def _as_f(f) -> np.ndarray:
+    if isinstance(f, str | bytes) or (isinstance(f, list | tuple) and any(
+            isinstance(x, str | bytes | bool) for x in f)):  # (numpy reads "0" and True)
+        raise TissueError("f", f"must be two finite numbers, got {f!r}")
     try:
         f = np.asarray(f, dtype=float).reshape(-1)
     except (TypeError, ValueError):
@@ -236,7 +239,7 @@ class DriftOperator:
         for key, v, cls in (("section", section, Section), ("params", params, DriftParams)):
             if not isinstance(v, cls):  # (else an AttributeError deep in the assembly)
                 raise TissueError(key, f"must be a {cls.__name__}, got {type(v).__name__}")
-        if order not in (1, 2):
+        if isinstance(order, bool) or order not in (1, 2):  # (True == 1)
             raise TissueError("order", f"must be 1 (P1) or 2 (P2), got {order!r}")
         self.section = section
         self.params = params

@@ -22,7 +22,9 @@ def as_number(key: str, value, *, minimum: float | None = None, strict: bool = F
               maximum: float | None = None) -> float:
     """``float(value)``, checked: finite, ``>= minimum`` (``>`` if ``strict``), ``<=
     maximum``; anything else (a string, ``None``, a list, NaN, inf) is a
-    :class:`TissueError` naming ``key``."""
+    :class:`TissueError` naming ``key``: ``float`` would read ``"1"`` and ``True``."""
+    if isinstance(value, str | bytes | bool):
+        raise TissueError(key, f"must be a number, got {value!r}")
     try:
         v = float(value)
     except (TypeError, ValueError):

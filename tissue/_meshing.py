@@ -46,6 +46,8 @@ _PECLET_WALL = 40.0
 
 
 def _check_positive(key: str, value) -> float:
+    if isinstance(value, str | bytes | bool):  # (float reads "1" and True)
+        raise TissueError(key, f"must be a positive number, got {value!r}")
     try:
         value = float(value)
     except (TypeError, ValueError):

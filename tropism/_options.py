@@ -26,6 +26,8 @@ def finite(key: str, v, what: str = "", error: type[ScenarioError] = ScenarioErr
     """``v`` as a finite float, or ``error(key, ...)`` saying what it is (``what``: the
     part of ``key`` it is, e.g. a fit parameter's "lower bound")."""
     name = f"{what} " if what else ""
+    if isinstance(v, str | bytes | bool):  # (float("0.5") and float(True) would take them,
+        raise error(key, f"{name}must be a number, got {v!r}")  # as scenarios do not)
     try:
         x = float(v)
     except (TypeError, ValueError):
@@ -42,7 +44,7 @@ def check_times(res, key: str, times) -> None:
         return
     t0, t1 = float(res.t[0]), float(res.t[-1])
     tol = 1e-9 * max(t1 - t0, 1.0)
-    for v in (times if hasattr(times, "__len__") else [times]):
+    for v in (times if hasattr(times, "__len__") and not isinstance(times, str) else [times]):
         x = finite(key, v)
         if not t0 - tol <= x <= t1 + tol:
             raise ScenarioError(key, f"{x:g} is outside the run's output times "
