@@ -467,7 +467,7 @@ def computed_unset(sc: Scenario) -> list[tuple[str, str]]:
     """``(dotted key, rule)`` of every key left unset whose default a run computes from
     other keys (``spec_field(computed=...)``: ``transport.h``, ``radius/12``): TOML has no
     null, so :func:`scenario_to_toml` cannot write them, and ``tropism show --resolved``
-    lists them under the tables instead."""
+    lists them at its end, as comments."""
     out = []
 
     def walk(obj, prefix):
