@@ -383,10 +383,13 @@ def test_a_fit_into_a_folder_holding_a_fit_is_refused_unless_overwrite(tmp_path,
     assert tropism.fit(path, out, overwrite=True).stats.n == 11
 
 
-def test_a_fit_into_an_empty_path_is_refused(tmp_path):
+def test_a_fit_into_an_empty_path_is_refused(tmp_path, monkeypatch):
     """tropism.fit(src, "") and FitResult.write("") wrote the fit into the working folder
-    (Path("") is "."); -o "" and simulate(sc, "") were refused."""
+    (Path("") is "."); -o "" and simulate(sc, "") were refused. (Run in tmp_path: where a
+    regression writes.)"""
     import tropism
+
+    monkeypatch.chdir(tmp_path)
 
     path = _folder(tmp_path)
     with pytest.raises(FitError) as info:

@@ -168,7 +168,8 @@ def test_render_loads_no_plotting_layer(tmp_path, light_run):
     assert (tmp_path / "still.png").is_file()
 
 
-def test_a_still_or_movie_file_name_is_checked_and_its_folder_made(light_run, tmp_path):
+def test_a_still_or_movie_file_name_is_checked_and_its_folder_made(light_run, tmp_path,
+                                                                   monkeypatch):
     """render_still(res, "x") raised Pillow's ValueError ("unknown file extension"), a
     missing folder FileNotFoundError, and render_movie wrote a GIF under any name: now a
     ScenarioError naming ``path`` before anything is drawn, and the folder is made (as
@@ -176,6 +177,7 @@ def test_a_still_or_movie_file_name_is_checked_and_its_folder_made(light_run, tm
     from coupling import ScenarioError
     from tropism.render import render_movie, render_run, render_still
 
+    monkeypatch.chdir(tmp_path)  # (where render_run(res, "") wrote: kept out of the tree)
     (tmp_path / "a.png").mkdir()
     for bad in ("x", tmp_path / "x.jpg", tmp_path / "a.png", None):
         err = pytest.raises(ScenarioError, render_still, light_run, bad).value
