@@ -317,6 +317,16 @@ def test_a_point_given_twice_is_refused(tmp_path, body, key):
     assert "the same scenario" in err.detail
 
 
+def test_a_sweep_key_written_after_set_is_named_as_such(tmp_path):
+    """TOML puts a key written after [set] into it: points = [...] there was refused as
+    "point 0 (base): points: unknown key", a scenario key."""
+    f = tmp_path / "s.toml"
+    f.write_text('scenario = "fig8a-nutation"\n[set]\n"rod.nodes" = 11\n'
+                 'points = [{"time.end" = 0.1}]\n')
+    err = pytest.raises(ScenarioError, load_sweep, f).value
+    assert err.key == "set.points" and "write points above it" in err.detail, err
+
+
 def test_set_and_swept_keys_in_one_table_are_not_a_clash(tmp_path):
     """[set] rod.length (unquoted: the table rod) and a point's rod.nodes set different
     keys: accepted (they were refused as "set.rod is also swept")."""

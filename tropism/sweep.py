@@ -145,6 +145,13 @@ def load_sweep(path: str | Path, output: str | Path | None = None) -> Sweep:
             raise ScenarioError(k, f"must be {'a table' if kind is dict else 'an array of tables'}"
                                    f", got {show(v)}")
     common = dict(common)
+    for table_name, sub in (("set", common), ("grid", grid)):
+        for k in {"scenario", "set", "grid", "points"} & set(sub):  # (no scenario's keys:
+            # points = [...] written after [set] is set.points)
+            raise ScenarioError(f"{table_name}.{toml_key(k)}",
+                                f"is a sweep key inside [{table_name}]: TOML puts every key "
+                                f"after a [{table_name}] header into that table; write "
+                                f"{toml_key(k)} above it")
     if grid and listed:
         raise ScenarioError("grid", "give either [grid] or [[points]], not both")
     if "points" in table and not listed:
