@@ -421,6 +421,9 @@ def test_fit_arguments_of_the_wrong_type_are_refused_naming_them(tmp_path):
     with pytest.raises(FitError) as info:
         tropism.fit(path).write(out, overwrite="no")
     assert info.value.key == "overwrite" and not out.exists()
+    from tropism._fit._outputs import prepare_fit_folder
+
+    assert prepare_fit_folder(out, np.True_) == out  # (numpy's bool is a bool)
 
 
 def test_a_fit_table_from_python_takes_tuples_arrays_numpy_scalars_and_paths(tmp_path):

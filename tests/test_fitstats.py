@@ -443,7 +443,7 @@ def test_bad_parameter_is_refused_naming_the_key(kwargs, key):
     ({"params": []}, "param"),
     ({"data": [1.0, math.nan, 2.0, 3.0]}, "data"),
     ({"data": [1.0]}, "data"),
-    ({"data": [1.0, 2e12, 2.0, 3.0]}, "data"),  # beyond the data file's 1e12
+    ({"data": [1.0, 3e12, 2.0, 3.0]}, "data"),  # beyond twice the data file's 1e12
     ({"sigma": [1.0, 0.0, 1.0, 1.0]}, "sigma"),
     ({"sigma": [1.0, 1e-13, 1.0, 1.0]}, "sigma"),  # outside the file's [1e-12, 1e12]
     ({"sigma": 2e12}, "sigma"),

@@ -120,6 +120,7 @@ def test_the_api_refuses_times_and_points_outside_the_run_as_the_cli_does(nutati
 
     plt.close(fig_shapes(res, times=np.array([0.0, t1])))  # the ends (to 1e-9 of the span)
     plt.close(fig_shapes(res, times=0.0))
+    plt.close(fig_shapes(res, times=np.array(0.0)))  # (a 0-d array: "iteration over" it)
     from tropism.plot import fig_section
 
     for kw, key in (({"S": 2.0}, "--section"), ({"S": 0.5, "time": t1 + 1.0}, "--time")):
@@ -141,7 +142,7 @@ def test_the_figures_folder_and_formats_are_checked(nutation_run, tmp_path, monk
                      (nutation_run / "tip.csv", "outdir")):
         assert pytest.raises(ScenarioError, plot_run, res, bad).value.key == key
     assert pytest.raises(ScenarioError, plot_run, res, tmp_path / "f",
-                         formats=("png", "jpg")).value.key == "formats"
+                         formats=("png", "docx")).value.key == "formats"
     assert list(tmp_path.iterdir()) == []
     files = plot_run(res, tmp_path / "f", formats="png")
     assert sorted(f.suffix for f in files) == [".png"] * 5

@@ -317,6 +317,30 @@ def test_a_point_given_twice_is_refused(tmp_path, body, key):
     assert "the same scenario" in err.detail
 
 
+def test_a_grid_key_given_quoted_and_unquoted_is_refused(tmp_path):
+    """rod.nodes = [21, 41] and "rod.nodes" = [61] in one [grid] kept the last: the 21 and
+    41 points were dropped without a word."""
+    f = tmp_path / "s.toml"
+    f.write_text('scenario = "fig8a-nutation"\n[grid]\nrod.nodes = [21, 41]\n'
+                 '"rod.nodes" = [61]\n')
+    err = pytest.raises(ScenarioError, load_sweep, f).value
+    assert err.key == "grid.rod.nodes" and "given twice" in err.detail, err
+
+
+def test_a_sweep_made_by_hand_with_a_point_twice_is_refused_before_writing(tmp_path):
+    """run_sweep recomputes the digests of a sweep made or changed by hand: a point given
+    twice there ran twice too."""
+    import dataclasses
+
+    f = tmp_path / "s.toml"
+    f.write_text('scenario = "fig8a-nutation"\n[[points]]\n"rod.nodes" = 11\n')
+    sw = load_sweep(f, tmp_path / "out")
+    twice = dataclasses.replace(sw, points=sw.points * 2)
+    err = pytest.raises(ScenarioError, run_sweep, twice).value
+    assert "points 0 (rod.nodes=11) and 1 (rod.nodes=11)" in err.detail, err
+    assert not (tmp_path / "out").exists()
+
+
 def test_a_sweep_key_written_after_set_is_named_as_such(tmp_path):
     """TOML puts a key written after [set] into it: points = [...] there was refused as
     "point 0 (base): points: unknown key", a scenario key."""
@@ -325,6 +349,12 @@ def test_a_sweep_key_written_after_set_is_named_as_such(tmp_path):
                  'points = [{"time.end" = 0.1}]\n')
     err = pytest.raises(ScenarioError, load_sweep, f).value
     assert err.key == "set.points" and "write points above it" in err.detail, err
+    # the sweep's output (a folder's name; a scenario's output is a table)
+    f.write_text('scenario = "fig8a-nutation"\n[set]\n"rod.nodes" = 11\noutput = "runs/x"\n')
+    err = pytest.raises(ScenarioError, load_sweep, f).value
+    assert err.key == "set.output" and "write output above it" in err.detail, err
+    f.write_text('scenario = "fig8a-nutation"\n[set]\noutput.vtk = false\n')
+    assert load_sweep(f).common == {"output": {"vtk": False}}  # (the scenario's table)
 
 
 def test_set_and_swept_keys_in_one_table_are_not_a_clash(tmp_path):

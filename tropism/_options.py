@@ -11,6 +11,8 @@ import math
 import os
 from pathlib import Path
 
+import numpy as np
+
 from coupling import ScenarioError
 
 __all__ = ["MAX_SIDE", "check_count", "check_material_points", "check_not_empty",
@@ -44,7 +46,8 @@ def check_times(res, key: str, times) -> None:
         return
     t0, t1 = float(res.t[0]), float(res.t[-1])
     tol = 1e-9 * max(t1 - t0, 1.0)
-    for v in (times if hasattr(times, "__len__") and not isinstance(times, str) else [times]):
+    one = isinstance(times, str) or np.ndim(times) == 0  # (a 0-d array has __len__)
+    for v in ([times] if one else times):
         x = finite(key, v)
         if not t0 - tol <= x <= t1 + tol:
             raise ScenarioError(key, f"{x:g} is outside the run's output times "

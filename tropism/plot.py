@@ -40,9 +40,6 @@ __all__ = [
     "plot_run",
 ]
 
-# the figure formats plot_run writes (tropism plot --format)
-FORMATS = ("png", "pdf", "svg")
-
 _NOTE = "all quantities nondimensional"
 # the SI Sec. 5 metrics: averages over S of (d3 . up)^2, |(u1, u2)| and the squared
 # Frenet torsion (u2' u1 - u1' u2)/(u1^2 + u2^2)
@@ -396,13 +393,17 @@ def plot_run(res, outdir: str | Path, times=None, formats=("png", "pdf"),
     outdir = check_output_folder("outdir", outdir, "name the figures' folder")
     if isinstance(formats, str):  # (one format: iterated, "png" was "p", "n", "g")
         formats = (formats,)
-    for fmt in formats:
-        if fmt not in FORMATS:
-            raise ScenarioError("formats", f"{fmt!r} is not one of {', '.join(FORMATS)}")
     check_times(res, "--times", times)
     check_material_points(res, "--section", sections)
     check_times(res, "--time", section_time)
     plt = _mpl()
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    known = FigureCanvasBase.get_supported_filetypes()  # (what savefig writes)
+    for fmt in formats:
+        if fmt not in known:
+            raise ScenarioError("formats", f"{fmt!r} is not a format matplotlib writes "
+                                           f"({', '.join(sorted(known))})")
     outdir.mkdir(parents=True, exist_ok=True)
     written = []
     if sections:

@@ -146,8 +146,10 @@ def load_sweep(path: str | Path, output: str | Path | None = None) -> Sweep:
                                    f", got {show(v)}")
     common = dict(common)
     for table_name, sub in (("set", common), ("grid", grid)):
-        for k in {"scenario", "set", "grid", "points"} & set(sub):  # (no scenario's keys:
-            # points = [...] written after [set] is set.points)
+        misplaced = {"scenario", "set", "grid", "points"} & set(sub)  # (no scenario's keys:
+        if isinstance(sub.get("output"), str):  # points = [...] after [set] is set.points;
+            misplaced.add("output")  # a scenario's output is a table, the sweep's a name)
+        for k in sorted(misplaced):
             raise ScenarioError(f"{table_name}.{toml_key(k)}",
                                 f"is a sweep key inside [{table_name}]: TOML puts every key "
                                 f"after a [{table_name}] header into that table; write "
@@ -172,7 +174,13 @@ def load_sweep(path: str | Path, output: str | Path | None = None) -> Sweep:
                                     "is also swept ([grid] or [[points]]): the sweep's "
                                     "value would replace it")
     if grid:
-        grid = dict(_grid_leaves(grid))  # (stimulus.0.C unquoted is the table stimulus)
+        leaves = list(_grid_leaves(grid))  # (stimulus.0.C unquoted is the table stimulus)
+        grid = dict(leaves)
+        if len(grid) < len(leaves):  # (quoted and unquoted: the last would replace the first)
+            seen = [k for k, _ in leaves]
+            twice = next(k for k in seen if seen.count(k) > 1)
+            raise ScenarioError(f"grid.{twice}", "is given twice (quoted and unquoted): give "
+                                                 "its values once")
         for k, v in grid.items():
             if not isinstance(v, list) or not v:
                 raise ScenarioError(f"grid.{k}", "must be a non-empty list of values")
@@ -198,16 +206,8 @@ def load_sweep(path: str | Path, output: str | Path | None = None) -> Sweep:
                     f"{Path('runs') / path.stem})")
     out = Path(given) if given is not None else Path("runs") / path.stem
     sweep = Sweep(scenario=src, output=out, common=common, points=points)
-    digests = _digests(src, common, points)
-    first: dict[str, int] = {}
-    for i, d in enumerate(digests):  # (a grid value or a point given twice)
-        if d in first:
-            j = first[d]
-            raise ScenarioError("grid" if grid else "points",
-                                f"points {j} ({_label(points[j])}) and {i} ({_label(points[i])}) "
-                                "are the same scenario: it would run twice")
-        first[d] = i
-    object.__setattr__(sweep, "digests", digests)  # (frozen)
+    object.__setattr__(sweep, "digests", _digests(src, common, points,
+                                                  "grid" if grid else "points"))  # (frozen)
     return sweep
 
 
@@ -222,15 +222,23 @@ def _grid_leaves(table: dict, prefix: str = ""):
             yield key, v
 
 
-def _digests(src: str, common: dict, points) -> tuple[str, ...]:
+def _digests(src: str, common: dict, points, key: str = "points") -> tuple[str, ...]:
     """Each point's :func:`scenario_digest`, validating it (a bad point is refused naming
-    it and the key)."""
-    out = []
+    it and the key), and refusing two points that are the same scenario (a grid value or
+    a point given twice would run twice), naming ``key``."""
+    out: list[str] = []
+    first: dict[str, int] = {}
     for i, p in enumerate(points):
         try:
-            out.append(scenario_digest(load_scenario(src, {**common, **p})))
+            d = scenario_digest(load_scenario(src, {**common, **p}))
         except ScenarioError as err:
             raise ScenarioError(f"point {i} ({_label(p)}): {err.key}", err.detail) from None
+        if d in first:
+            j = first[d]
+            raise ScenarioError(key, f"points {j} ({_label(points[j])}) and {i} ({_label(p)}) "
+                                     "are the same scenario: it would run twice")
+        first[d] = i
+        out.append(d)
     return tuple(out)
 
 
@@ -307,6 +315,7 @@ def run_points(scenario: str, points: list[tuple[dict, str]]) -> list[dict]:
         except Exception as err:  # noqa: BLE001 - recorded in the point's status
             out[i] = _record(folder, overrides, err, 0.0)
     last = [t0]
+    ran = [scenario_digest(sc) for _, sc in todo]  # (before the runs: the mesh they read)
 
     def done(ks, results):  # each point's status as soon as it finished (an interrupt
         now = time.perf_counter()  # then keeps every finished point done)
@@ -314,8 +323,7 @@ def run_points(scenario: str, points: list[tuple[dict, str]]) -> list[dict]:
             i = todo[k][0]
             err = res if isinstance(res, Exception) else None
             out[i] = _record(points[i][1], points[i][0], err, (now - last[0]) / len(ks),
-                             () if err else getattr(res, "warnings", []),
-                             scenario_digest(todo[k][1]))
+                             () if err else getattr(res, "warnings", []), ran[k])
         last[0] = now
 
     try:
@@ -383,16 +391,16 @@ def run_sweep(sweep: Sweep, scheduler: str | None = None, workers: int = 2,
     worker processes, at most :func:`tropism._dask.max_local_workers`); a malformed
     address, or one where no scheduler answers within Dask's connect timeout, is a
     :class:`ScenarioError` naming ``scheduler``."""
-    check_scheduler(scheduler)  # (both before anything is written)
+    check_scheduler(scheduler)  # (these three before anything is written)
     check_workers(workers, scheduler)
+    digests = sweep.digests if len(sweep.digests) == len(sweep.points) else \
+        _digests(sweep.scenario, sweep.common, sweep.points)  # (a sweep made by hand)
     out = sweep.output
     (out / "points").mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "sweep.json", json.dumps(
         {"scenario": sweep.scenario, "set": sweep.common, "points": list(sweep.points)},
         indent=1))
     folders = [out / "points" / f"p{i:04d}" for i in range(len(sweep.points))]
-    digests = sweep.digests if len(sweep.digests) == len(sweep.points) else \
-        _digests(sweep.scenario, sweep.common, sweep.points)
     todo = [i for i, (p, f, d) in enumerate(zip(sweep.points, folders, digests, strict=True))
             if not _is_done(f, {**sweep.common, **p}, d)]
     # done before, but with another scenario or other overrides: rerun

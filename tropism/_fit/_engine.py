@@ -60,9 +60,12 @@ def _check_inputs(data, sigma, params, loss, f_scale, starts, sampler, confidenc
     y = np.asarray(data, float).ravel()
     if not np.all(np.isfinite(y)):
         raise FitError("data", f"{int(np.sum(~np.isfinite(y)))} non-finite value(s)")
-    big = np.abs(y) > MAX_MAGNITUDE
-    if np.any(big):  # (the data file's limit, tropism._fit._data.read_data)
-        raise FitError("data", f"{int(np.sum(big))} value(s) beyond {MAX_MAGNITUDE:g} in "
+    # a data file's values are at most MAX_MAGNITUDE (read_data); a relative observable's
+    # differences from the first time (tropism._fit._model.prepare) at most twice that
+    limit = 2.0 * MAX_MAGNITUDE
+    big = np.abs(y) > limit
+    if np.any(big):
+        raise FitError("data", f"{int(np.sum(big))} value(s) beyond {limit:g} in "
                                f"magnitude (the largest {float(np.max(np.abs(y))):.3g}): the "
                                "squares and products of the residuals would overflow")
     if y.size <= len(params):
@@ -130,8 +133,8 @@ def fit_least_squares(
         the prediction ``(n,)`` of every datum (replicates: repeat the prediction).
         Must be picklable when ``map`` sends work to other processes.
     data
-        The observations ``y``, ``(n,)``: finite and at most 1e12 in magnitude (as in a
-        data file).
+        The observations ``y``, ``(n,)``: finite and at most 2e12 in magnitude (a data
+        file's values are at most 1e12; a relative observable's differences twice that).
     params
         The fitted parameters.
     sigma

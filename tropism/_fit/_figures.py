@@ -81,7 +81,8 @@ def fit_figure(result):
             top.legend(fontsize=8, loc="best")
             top.set_title(f"{result.spec.name}: R^2 {s.r2:.5g}, RMSE {s.rmse:.3g}",
                           fontsize=10, loc="left")
-            rho = f"{s.autocorr:.2f}" if np.isfinite(s.autocorr) else "none (< 3 times)"
+            rho = f"{s.autocorr:.2f}" if np.isfinite(s.autocorr) else \
+                "none (< 3 times, or no spread)"
             bot.set_title(f"lag-1 autocorrelation {rho}", fontsize=8, loc="left")
     return fig
 

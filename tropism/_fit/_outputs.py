@@ -50,8 +50,9 @@ def prepare_fit_folder(out: str | Path, overwrite: bool = False, clear: bool = T
     from .._options import check_not_empty
     from ._params import FitError
 
-    if not isinstance(overwrite, bool):  # (a string such as "no" is true)
+    if not isinstance(overwrite, bool | np.bool_):  # (a string such as "no" is true)
         raise FitError("overwrite", f"must be True or False, got {overwrite!r}")
+    overwrite = bool(overwrite)
     if not isinstance(out, str | os.PathLike):
         raise FitError("outdir", f"must be a folder name, got {out!r}")
     check_not_empty(out, "outdir", "name the fit folder (or None for the fit file's)",
