@@ -366,13 +366,15 @@ def test_ctrl_c_stops_a_fit_on_dask_with_one_line(tmp_path, rng, at_a_terminal):
     t, y = angle_data(rng, table, {"stimulus.0.C": 1.0}, NOISE)
     write_csv(tmp_path / "data.csv", {"t": t, "value": y})
     fit_file = write_fit(tmp_path, table, [{"key": "stimulus.0.C", "bounds": [0.1, 5.0]}],
-                         options={"starts": 400})
+                         options={"starts": 10_000})  # (the most)
     p = subprocess.Popen([sys.executable, "-m", "tropism.cli", "fit", str(fit_file), "-o",
                           str(tmp_path / "out"), "--workers", "2", "--no-progress"],
                          cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                          text=True, start_new_session=True, preexec_fn=at_a_terminal)
-    time.sleep(8.0)  # the cluster up and the starts running (400 of them: minutes)
-    assert p.poll() is None
+    # the cluster up and the starts running. 400 starts ended in under 8 s on a faster
+    # machine: 10,000 (25 times as many) last minutes more than the wait
+    time.sleep(8.0)
+    assert p.poll() is None, p.stderr.read()
     os.killpg(p.pid, signal.SIGINT)
     rest = p.stderr.read()
     assert p.wait(timeout=120) == 130

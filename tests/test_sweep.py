@@ -104,10 +104,12 @@ def test_an_empty_or_contradictory_sweep_is_refused(tmp_path, body, key):
     assert info.value.key == key
 
 
+# points of ~0.25 s of stepping each on a fast machine (0.07 s at dt = 0.002): the
+# "running" case below is interrupted while they run, not after they have ended
 LONG = """
 scenario = "fig5-Q1-C2.5"
 [set]
-"time.dt" = 0.002
+"time.dt" = 0.0005
 "output.vtk" = false
 [grid]
 "stimulus.0.C" = [0.5, 1.0, 2.5, 3.0]
