@@ -181,7 +181,7 @@ def test_a_failing_write_leaves_no_partial_file(run_folder, tmp_path, monkeypatc
     target = tmp_path / "a.nc"
     with pytest.raises(ScenarioError) as info:
         export_result(res, "netcdf", target)
-    assert info.value.key == "--output" and "HDF error" in str(info.value)
+    assert info.value.key == "path" and "HDF error" in str(info.value)
     assert list(tmp_path.iterdir()) == []
 
 

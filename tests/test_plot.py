@@ -104,9 +104,11 @@ def test_section_figure_of_a_fem_run(tmp_path):
                     0.5)
 
 
-def test_the_api_refuses_times_and_points_outside_the_run_as_the_cli_does(nutation_run):
+def test_the_api_refuses_times_and_points_outside_the_run_as_the_cli_does(nutation_run,
+                                                                          tmp_path):
     """fig_shapes drew the nearest output time of t = 5 or 10 in a run to t = 1 without a
-    word (the CLI's --times refused it); now the same check refuses it, naming --times.
+    word (the CLI's --times refused it); now the same check refuses it, naming the
+    argument (``times``; the command's flags are named in tests/test_cli.py).
     A numpy array of times is taken (it raised numpy's "truth value is ambiguous")."""
     from coupling import ScenarioError
 
@@ -115,7 +117,7 @@ def test_the_api_refuses_times_and_points_outside_the_run_as_the_cli_does(nutati
     # a string was iterated ("must be a number, got '.'"); True was taken as 1
     for bad in ([0, 5, 10], [t1 * (1 + 1e-6) + 1e-6], [float("nan")], -1.0, "0.5", [True]):
         err = pytest.raises(ScenarioError, fig_shapes, res, times=bad).value
-        assert err.key == "--times", err
+        assert err.key == "times", err
     import matplotlib.pyplot as plt
 
     plt.close(fig_shapes(res, times=np.array([0.0, t1])))  # the ends (to 1e-9 of the span)
@@ -123,8 +125,14 @@ def test_the_api_refuses_times_and_points_outside_the_run_as_the_cli_does(nutati
     plt.close(fig_shapes(res, times=np.array(0.0)))  # (a 0-d array: "iteration over" it)
     from tropism.plot import fig_section
 
-    for kw, key in (({"S": 2.0}, "--section"), ({"S": 0.5, "time": t1 + 1.0}, "--time")):
+    for kw, key in (({"S": 2.0}, "S"), ({"S": 0.5, "time": t1 + 1.0}, "time")):
         assert pytest.raises(ScenarioError, fig_section, res, **kw).value.key == key
+    # plot_run names its own arguments (and tropism plot its flags: tests/test_cli.py)
+    for kw, key in (({"sections": [2.0]}, "sections"), ({"times": [-1.0]}, "times"),
+                    ({"sections": [0.5], "section_time": t1 + 1.0}, "section_time"),
+                    ({"sections": [0.5]}, "sections")):  # (not a fem run: fig_section's S)
+        assert pytest.raises(ScenarioError, plot_run, res, tmp_path / "p", **kw).value.key == key
+    assert not (tmp_path / "p").exists()  # (made before the first figure: left empty)
 
 
 def test_the_figures_folder_and_formats_are_checked(nutation_run, tmp_path, monkeypatch,

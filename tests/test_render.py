@@ -120,7 +120,7 @@ def test_cuts_need_a_fem_run(light_run):
 
     with pytest.raises(ScenarioError, match="clip"):
         Scene(light_run, "kappa", clip=True)
-    with pytest.raises(ScenarioError, match="color"):
+    with pytest.raises(ScenarioError, match="scalars"):  # (tropism render: --color)
         Scene(light_run, "auxin")
 
 
@@ -204,10 +204,10 @@ def test_a_still_or_movie_file_name_is_checked_and_its_folder_made(light_run, tm
     for call in (render_still, render_movie):
         name = "s.png" if call is render_still else "m.gif"
         assert pytest.raises(ScenarioError, call, light_run, tmp_path / "no" / name,
-                             size=(0, 48)).value.key == "--size"
+                             size=(0, 48)).value.key == "size"
         assert not (tmp_path / "no").exists()
     assert pytest.raises(ScenarioError, render_movie, light_run, tmp_path / "no" / "m.gif",
-                         fps=0).value.key == "--fps"
+                         fps=0).value.key == "fps"
     assert not (tmp_path / "no").exists()
     still = render_still(light_run, tmp_path / "new" / "deep" / "s.PNG", size=(64, 48))
     assert still.is_file() and still.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

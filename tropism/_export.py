@@ -27,7 +27,7 @@ def _need(module: str, extra: str = "export"):
     try:
         return importlib.import_module(module)
     except ImportError as err:
-        raise ScenarioError("--format", f"needs {module}: pip install 'tropism[{extra}]'") \
+        raise ScenarioError("fmt", f"needs {module}: pip install 'tropism[{extra}]'") \
             from err
 
 
@@ -52,18 +52,18 @@ def export_result(res: Result, fmt: str, path: str | Path | None = None) -> Path
         The file written.
     """
     if fmt not in FORMATS:
-        raise ScenarioError("--format", f"must be one of {', '.join(FORMATS)}; got {fmt!r}")
+        raise ScenarioError("fmt", f"must be one of {', '.join(FORMATS)}; got {fmt!r}")
     if path is None:
         folder = Path(res.outdir) if res.outdir is not None else Path(".")
         path = folder / f"{plain_name(res.scenario.name)}{FORMATS[fmt]}"
-    path = output_target("--output", path, "an output")
+    path = output_target("path", path, "an output")
     if res.outdir is not None and is_run_file(Path(res.outdir), path):
-        raise ScenarioError("--output", f"{path} is one of the run's own files; name "
+        raise ScenarioError("path", f"{path} is one of the run's own files; name "
                                         "another file")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
     except OSError as err:
-        raise ScenarioError("--output", f"cannot create {path.parent} "
+        raise ScenarioError("path", f"cannot create {path.parent} "
                                         f"({err.strerror or err})") from None
     for module in {"netcdf": ("xarray", "netCDF4"), "csv": ("pandas",)}.get(
             fmt, ("pandas", "pyarrow")):
@@ -79,5 +79,5 @@ def export_result(res: Result, fmt: str, path: str | Path | None = None) -> Path
                 res.to_dataframe().to_parquet(tmp, index=False)
     except (OSError, RuntimeError) as err:  # (netCDF4 reports a full disk as RuntimeError)
         why = err.strerror if isinstance(err, OSError) and err.strerror else err
-        raise ScenarioError("--output", f"could not write {path} ({why})") from None
+        raise ScenarioError("path", f"could not write {path} ({why})") from None
     return path

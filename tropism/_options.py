@@ -103,6 +103,25 @@ def check_not_empty(value, key: str, what: str, error=ScenarioError) -> None:
         raise error(key, f"is empty: {what}")
 
 
+def renamed_keys(fn, **names):
+    """``fn`` whose ScenarioErrors naming a key of ``names`` name ``names[key]`` instead,
+    the rest of the message kept: the Python API names its arguments (``size``), a
+    command its flags (``--size``), and a caller its own arguments."""
+
+    @functools.wraps(fn)
+    def call(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except ScenarioError as err:
+            if err.key not in names:
+                raise
+            err.key = names[err.key]
+            err.args = (f"{err.key}: {err.detail}",)
+            raise
+
+    return call
+
+
 def takes_result(fn):
     """``fn(res, ...)`` refusing, with a TypeError naming it, a first argument that is not
     a :class:`coupling.Result` (``fig_shapes(None)`` was an AttributeError deep in)."""

@@ -67,20 +67,20 @@ class Scene:
     def __init__(self, res, scalars: str = "kappa", size=(800, 600), clip: bool = False,
                  sections: int = 0, antialias: bool = True):
         if scalars not in ROD_ARRAYS + TISSUE_ARRAYS:
-            raise ScenarioError("color", f"unknown array {scalars!r} (kappa, tau, gamma, S; "
+            raise ScenarioError("scalars", f"unknown array {scalars!r} (kappa, tau, gamma, S; "
                                          "auxin, g in fem mode)")
-        size = check_size("--size", size)
-        sections = check_count("--sections", sections, 0)
+        size = check_size("size", size)
+        sections = check_count("sections", sections, 0)
         self.tissue = _tissue_frames(res) if scalars in TISSUE_ARRAYS else None
         self._n_points = None  # of the tissue frames, once one is read
         if (clip or sections) and self.tissue is None:
-            cut = "--clip" if clip else "--sections"
+            cut = "clip" if clip else "sections"
             raise ScenarioError(cut, "cuts the 3D stem of a fem run (with tissue.pvd), "
                                      "coloured by auxin or g" + (
                                          "" if scalars in TISSUE_ARRAYS else
                                          f", not by {scalars!r}"))
         if scalars in TISSUE_ARRAYS and self.tissue is None:
-            raise ScenarioError("color", f"{scalars!r} needs a fem run with tissue.pvd")
+            raise ScenarioError("scalars", f"{scalars!r} needs a fem run with tissue.pvd")
         self.pv = _pv()
         self.res, self.scalars, self.size = res, scalars, size
         self.clip, self.n_sections = clip, sections
@@ -414,7 +414,7 @@ class Scene:
         fr = self.frames
         if time is None:
             return int(fr[-1])
-        check_times(self.res, "--time", time)
+        check_times(self.res, "time", time)
         return int(fr[np.argmin(np.abs(self.res.t[fr] - time))])
 
     def show(self, i: int) -> None:

@@ -34,7 +34,7 @@ from ._cli_parts import (
 )
 from ._cmd_fit import register as register_fit
 from ._cmd_section import register as register_section
-from ._options import check_not_empty
+from ._options import check_not_empty, renamed_keys
 from ._startup import defer_unused_numpy_modules
 
 __all__ = ["main"]
@@ -154,8 +154,10 @@ def _cmd_plot(args) -> int:
                                        "RUN/plots)")
     res = load_run(args.run)
     out = Path(args.output) if args.output is not None else Path(args.run) / "plots"
-    files = plot_run(res, out, times=args.times, formats=tuple(args.format),
-                     sections=args.section, section_time=args.time, field=args.field)
+    plot = renamed_keys(plot_run, times="--times", formats="--format", sections="--section",
+                        section_time="--time", field="--field")
+    files = plot(res, out, times=args.times, formats=tuple(args.format),
+                 sections=args.section, section_time=args.time, field=args.field)
     print(f"{len(files)} files -> {out}")
     return 0
 
@@ -169,9 +171,12 @@ def _cmd_render(args) -> int:
     res = load_run(args.run)
     out = Path(args.output) if args.output is not None else Path(args.run) / "render"
     color = args.color or ("auxin" if args.clip or args.sections else "kappa")
-    files = render_run(res, out, scalars=color, size=tuple(args.size), time=args.time,
-                       movie=None if args.no_movie else args.movie_format, fps=args.fps,
-                       max_frames=args.frames, clip=args.clip, sections=args.sections)
+    render = renamed_keys(render_run, scalars="--color", size="--size", time="--time",
+                          movie="--movie-format", fps="--fps", max_frames="--frames",
+                          clip="--clip", sections="--sections")
+    files = render(res, out, scalars=color, size=tuple(args.size), time=args.time,
+                   movie=None if args.no_movie else args.movie_format, fps=args.fps,
+                   max_frames=args.frames, clip=args.clip, sections=args.sections)
     for f in files:
         print(f"{f.stem} -> {f}")
     return 0
@@ -181,7 +186,8 @@ def _cmd_export(args) -> int:
     from ._export import export_result
     from ._run_folder import load_run
 
-    path = export_result(load_run(args.run), args.format, args.output)
+    export = renamed_keys(export_result, fmt="--format", path="--output")
+    path = export(load_run(args.run), args.format, args.output)
     print(f"{args.format} -> {path}")
     return 0
 

@@ -17,7 +17,13 @@ import numpy as np
 
 from coupling import Phototropism, ScenarioError
 
-from ._options import check_material_points, check_output_folder, check_times, takes_result
+from ._options import (
+    check_material_points,
+    check_output_folder,
+    check_times,
+    renamed_keys,
+    takes_result,
+)
 from ._plot_scene import (
     _draw_scene_2d,
     _equal_3d,
@@ -54,9 +60,9 @@ def _note(fig) -> None:
 
 
 def _pick_times(res, times, count: int = 6) -> list[int]:
-    """The output times nearest ``times`` (checked: within the run's, as ``--times`` is
-    at the command line), or ``count`` evenly spread."""
-    check_times(res, "--times", times)
+    """The output times nearest ``times`` (checked: within the run's), or ``count``
+    evenly spread."""
+    check_times(res, "times", times)
     if times is not None and np.size(times):
         return sorted({int(np.argmin(np.abs(res.t - t))) for t in np.atleast_1d(times)})
     return sorted(set(np.linspace(0, len(res.t) - 1, count).round().astype(int).tolist()))
@@ -69,7 +75,7 @@ def fig_shapes(res, times=None):
 
     ``times``: the output times nearest these are drawn (default six, evenly spread);
     a time outside the run's output times is refused (a ScenarioError naming
-    ``--times``, as ``tropism plot --times`` is).
+    ``times``; ``tropism plot`` names it ``--times``).
     """
     plt = _mpl()
     h1, h2, up, lab = scene_axes(res.scenario.mechanics.gravity)
@@ -252,7 +258,7 @@ def _tissue_section(res, S: float, time: float | None):
 
     frames = tissue_frames(res.outdir)
     if frames is None:
-        raise ScenarioError("--section", "needs a fem run with tissue.pvd "
+        raise ScenarioError("S", "needs a fem run with tissue.pvd "
                                          "(--set transport.model=fem)")
     times, files = frames
     k = len(times) - 1 if time is None else int(np.argmin(np.abs(times - time)))
@@ -301,17 +307,18 @@ def fig_section(res, S: float, time: float | None = None, field: str = "auxin"):
     Raises
     ------
     ScenarioError
-        Naming the option as ``tropism plot`` has it (``--section``, ``--time``,
-        ``--field``), or a tissue frame that cannot be read.
+        Naming the argument at fault (``S``, ``time``, ``field``; ``tropism plot``
+        names them ``--section``, ``--time``, ``--field``), or a tissue frame that
+        cannot be read.
     """
     from coupling import ScenarioError
 
     plt = _mpl()
-    check_material_points(res, "--section", [S])  # (as plot_run's, at the command line)
-    check_times(res, "--time", time)
+    check_material_points(res, "S", [S])
+    check_times(res, "time", time)
     t, s_sec, xy, tri, fields = _tissue_section(res, S, time)
     if field not in fields:
-        raise ScenarioError("--field", f"unknown field {field!r}; this run has "
+        raise ScenarioError("field", f"unknown field {field!r}; this run has "
                                        f"{', '.join(sorted(fields))}")
     v = fields[field]
     i = int(np.argmin(np.abs(res.t - t)))
@@ -393,9 +400,9 @@ def plot_run(res, outdir: str | Path, times=None, formats=("png", "pdf"),
     outdir = check_output_folder("outdir", outdir, "name the figures' folder")
     if isinstance(formats, str):  # (one format: iterated, "png" was "p", "n", "g")
         formats = (formats,)
-    check_times(res, "--times", times)
-    check_material_points(res, "--section", sections)
-    check_times(res, "--time", section_time)
+    check_times(res, "times", times)
+    check_material_points(res, "sections", sections)
+    check_times(res, "section_time", section_time)
     plt = _mpl()
     from matplotlib.backend_bases import FigureCanvasBase
 
@@ -404,10 +411,11 @@ def plot_run(res, outdir: str | Path, times=None, formats=("png", "pdf"),
         if fmt not in known:
             raise ScenarioError("formats", f"{fmt!r} is not a format matplotlib writes "
                                            f"({', '.join(sorted(known))})")
-    outdir.mkdir(parents=True, exist_ok=True)
     written = []
-    if sections:
-        makers = [(f"section_S{S:g}", lambda S=S: fig_section(res, S, section_time, field))
+    if sections:  # (fig_section's arguments named as plot_run's)
+        makers = [(f"section_S{S:g}",
+                   lambda S=S: renamed_keys(fig_section, S="sections", time="section_time")(
+                       res, S, section_time, field))
                   for S in sections]
     else:
         makers = [("shapes", lambda: fig_shapes(res, times)), ("tip", lambda: fig_tip(res)),
@@ -416,6 +424,7 @@ def plot_run(res, outdir: str | Path, times=None, formats=("png", "pdf"),
                   ("tip_pattern", lambda: fig_tip_pattern(res))]
     for name, make in makers:
         fig = make()
+        outdir.mkdir(parents=True, exist_ok=True)  # (once a figure is drawn: none refused)
         for fmt in formats:
             path = outdir / f"{name}.{fmt}"
             fig.savefig(path, dpi=120)

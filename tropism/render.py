@@ -181,7 +181,7 @@ def _output_index(index, time, n: int) -> int:
 
 def _movie_options(fps, max_frames) -> tuple[int, int]:
     """``fps`` from 1 to ``MAX_FPS`` and ``max_frames`` >= 1, checked before any drawing."""
-    return check_count("--fps", fps, 1, MAX_FPS), check_count("--frames", max_frames, 1)
+    return check_count("fps", fps, 1, MAX_FPS), check_count("max_frames", max_frames, 1)
 
 
 def _movie(scene: Scene, path: Path, fps: int, max_frames: int) -> Path:
