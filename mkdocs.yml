@@ -22,6 +22,7 @@ nav:
   - Sweeps: sweeps.md
   - FEM mode: fem.md
   - Validation: validation.md
+  - Performance: performance.md
   - API reference:
       - tropism: api/tropism.md
       - coupling: api/coupling.md
