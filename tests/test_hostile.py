@@ -518,8 +518,10 @@ def _dead_pid() -> int:
 
 def test_rerun_into_a_run_folder_needs_overwrite(tmp_path):
     """A second run into the same folder is refused naming it; with overwrite the
-    previous run's frames, plots and temporary files of killed runs are cleared."""
+    previous run's frames, plots, default exports and temporary files of killed runs are
+    cleared."""
     from tropism import load_run, simulate
+    from tropism._scenario_io import plain_name
 
     out = tmp_path / "run"
     simulate(_grav(**{"time.end": 0.1}), out)
@@ -536,9 +538,16 @@ def test_rerun_into_a_run_folder_needs_overwrite(tmp_path):
     live.write_text("in use")
     keep = out / "notes.txt"  # not a run's output
     keep.write_text("mine")
+    # tropism export's default files (RUN/NAME.nc|.csv|.parquet) were left beside the new
+    # run, with the old run's times; another scenario's name is not this run's export
+    name = plain_name(_grav().name)
+    exports = [out / f"{name}{suffix}" for suffix in (".nc", ".csv", ".parquet")]
+    other = out / "another-scenario.nc"
+    for f in [*exports, other]:
+        f.write_text("stale export")
     res = simulate(_grav(**{"time.end": 0.04}), out, overwrite=True)
-    assert not any(f.exists() for f in stale)
-    assert live.exists() and keep.exists()
+    assert not any(f.exists() for f in stale + exports)
+    assert live.exists() and keep.exists() and other.exists()
     assert len(list((out / "rod").glob("*.vtp"))) == len(res.t) == 3
     assert len(load_run(out).t) == 3
 

@@ -12,13 +12,14 @@ from pathlib import Path
 from coupling import Result, ScenarioError
 
 from ._options import output_target, takes_result
-from ._run_folder import is_run_file
+from ._run_folder import EXPORT_SUFFIXES, is_run_file
 from ._scenario_io import plain_name
 from ._vtk import atomic_path
 
 __all__ = ["FORMATS", "export_result"]
 
 FORMATS = {"netcdf": ".nc", "csv": ".csv", "parquet": ".parquet"}
+assert tuple(FORMATS.values()) == EXPORT_SUFFIXES  # (which run --overwrite removes)
 
 
 def _need(module: str, extra: str = "export"):

@@ -33,7 +33,7 @@ from coupling import output_times as _output_times
 from tissue import TissueError
 
 from ._options import check_not_empty
-from ._scenario_io import load_scenario, scenario_to_toml
+from ._scenario_io import load_scenario, plain_name, scenario_to_toml, tomllib
 from ._vtk import (
     atomic_write_text,
     encode_cells,
@@ -54,6 +54,8 @@ _RUN_FILES = ("tip.csv", "metrics.csv", "mechanics.csv", "equilibrium.csv", "eve
               "warnings.json", "rod.pvd", "tissue.pvd", "status.json")
 _RUN_FRAMES = (("rod", "rod_*.vtp"), ("tissue", "tissue_*.vtu"))
 _RUN_FOLDERS = ("plots", "render")  # written from a run by tropism plot / render
+# tropism export's default files, RUN/<plain name>.<suffix> (tropism._export.FORMATS)
+EXPORT_SUFFIXES = (".nc", ".csv", ".parquet")
 # temporary files of the atomic writes (tropism._vtk): ".NAME.tmpPID" and ".STEM.tmpPID.vtu"
 _TEMPORARY = re.compile(r"^\..+\.tmp(\d+)(\.\w+)?$")
 
@@ -162,8 +164,8 @@ def check_run_folder(outdir: str | Path, overwrite: bool = False) -> Path:
 
 def prepare_run_folder(outdir: str | Path, overwrite: bool = False) -> Path:
     """Make ``outdir`` ready for a run: refuse it as :func:`check_run_folder` does, then
-    clear a previous run's outputs (csv, json, frames, plots, renders) and the temporary
-    files of killed runs.
+    clear a previous run's outputs (csv, json, frames, plots, renders, the default
+    exports) and the temporary files of killed runs.
 
     The folder is then held for this process until :func:`release_run_folder`.
 
@@ -182,6 +184,8 @@ def prepare_run_folder(outdir: str | Path, overwrite: bool = False) -> Path:
         raise
     previous = (outdir / "scenario.toml").exists()
     if previous:
+        for f in _default_exports(outdir):
+            f.unlink(missing_ok=True)
         for name in _RUN_FILES:
             (outdir / name).unlink(missing_ok=True)
         for sub, pattern in _RUN_FRAMES:
@@ -193,6 +197,20 @@ def prepare_run_folder(outdir: str | Path, overwrite: bool = False) -> Path:
                 shutil.rmtree(outdir / sub)
     remove_stale_temporaries(outdir)
     return outdir
+
+
+def _default_exports(outdir: Path) -> list[Path]:
+    """The files ``tropism export`` writes into the previous run's folder by default,
+    named after its scenario (none when its ``scenario.toml`` does not read)."""
+    try:
+        name = tomllib.loads((outdir / "scenario.toml").read_text("utf-8"))["name"]
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, KeyError, TypeError):
+        return []
+    if not isinstance(name, str):
+        return []
+    stem = plain_name(name)
+    return [outdir / f"{stem}{suffix}" for suffix in EXPORT_SUFFIXES
+            if not is_run_file(outdir, outdir / f"{stem}{suffix}")]
 
 
 class RunWriter:
