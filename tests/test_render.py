@@ -214,3 +214,18 @@ def test_a_still_or_movie_file_name_is_checked_and_its_folder_made(light_run, tm
     movie = render_movie(light_run, tmp_path / "new2" / "m.gif", size=(64, 48),
                          max_frames=2)
     assert movie.read_bytes()[:6] == b"GIF89a"
+
+
+def test_an_mp4_movie_is_written_and_reads_back(light_run, tmp_path):
+    """The MP4 path (imageio-ffmpeg, in the viz and test extras): every frame drawn is
+    in the file, at the size asked for, and the file is an ISO media file."""
+    import imageio.v2 as imageio
+
+    from tropism.render import render_movie
+
+    path = render_movie(light_run, tmp_path / "m.mp4", size=(64, 48), max_frames=3, fps=5)
+    assert path.read_bytes()[4:8] == b"ftyp"
+    with imageio.get_reader(str(path)) as reader:
+        frames = np.stack([f for f in reader])  # (list() sizes itself by len(): inf)
+    assert frames.shape == (3, 48, 64, 3)
+    assert frames.std() > 1.0  # (a picture of the stem, not a blank frame)
