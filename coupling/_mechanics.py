@@ -45,7 +45,7 @@ class StemMechanics:
     ----------
     scenario
         The scenario: rod (grid, base and its rotation), mechanics (self-weight,
-        gravity, stiffness) and the corner obstacles.
+        gravity, stiffness) and the obstacles (corners, poles).
     S
         Material grid ``(n,)``.
     """

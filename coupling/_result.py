@@ -122,7 +122,7 @@ class Result:
         contact_force``, ...; ``nan`` without contact), each ``(steps + 1,)``; ``None``
         without loads. A run folder's ``equilibrium.csv`` holds the same log.
     events
-        Contact events: ``{"t", "type", "S", "psi", "point"}`` dicts.
+        Contact events: ``{"t", "type", "S", "psi", "point", "obstacle"}`` dicts.
     warnings
         Resolution warnings of the run (:class:`~coupling.ResolutionWarning`), one line
         each: a step or a segment beyond what the schemes resolve, and the fix.

@@ -237,8 +237,9 @@ def _poisson(v) -> str | None:
 
 @dataclass(frozen=True)
 class Mechanics:
-    """Loads and stiffness. With ``self_weight > 0`` or a corner obstacle the rod's
-    equilibrium is solved at every step (SI Secs. 1, 6, Eq. 56), else ``u = uhat``.
+    """Loads and stiffness. With ``self_weight > 0`` or an obstacle (a corner, a pole)
+    the rod's equilibrium is solved at every step (SI Secs. 1, 6, Eq. 56), else
+    ``u = uhat``.
 
     Stiffness (SI Eq. 11), nondimensional by the bending stiffness of the disk:
     ``K1 = K2 = 1``, ``K3 = mu J / (E I) = 1/(1 + poisson)``.
@@ -335,7 +336,8 @@ class Obstacle:
     """
 
     type: str = spec_field(check=one_of("corner", "pole"),
-                           doc="'corner' (a canopy x <= px, y >= py) or 'pole' (vertical)",
+                           doc="'corner' (a canopy x <= px, y >= py) or 'pole' (a solid "
+                               "cylinder; vertical unless axis is given)",
                            si="Sec. 6")
     point: Vec3 = spec_field(length=3, doc="the corner, or a point on the pole's axis", si="Sec. 6")
     radius: float | None = spec_field(None, check=positive, doc="the pole's radius")

@@ -148,7 +148,11 @@ def _table(cls, prefix: str, seen: set, nested: list) -> str:
                 a for a in typing.get_args(tp) if dataclasses.is_dataclass(a))
             nested.append((f"{prefix}.{key}" if prefix else key, inner))
         cell = doc.replace("|", "\\|")
-        rows.append(f"| `{key}` | {_type_text(tp, f.metadata)} | {_default_text(cls, f)} | "
+        default = _default_text(cls, f)
+        if prefix == "stimulus.N" and key == "type":  # (the spec's default is its kind: a
+            default = "**required**"                  # file's type chooses the spec)
+            cell = f"{cell}: this table's kind"
+        rows.append(f"| `{key}` | {_type_text(tp, f.metadata)} | {default} | "
                     f"{_check_text(f.metadata.get('check'))} | {cell} | {_si(cls, f, doc)} |")
     return "\n".join(rows)
 
