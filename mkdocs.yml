@@ -20,6 +20,7 @@ nav:
   - Outputs: outputs.md
   - Python: python.md
   - Sweeps: sweeps.md
+  - Fitting: fitting.md
   - FEM mode: fem.md
   - Validation: validation.md
   - Performance: performance.md

@@ -238,8 +238,8 @@ def test_plan_times_lands_on_a_rounded_grid():
 
 def test_plan_times_caps_the_output_times_as_documented():
     """A span of 10000 smallest gaps (a grid past MAX_OUTPUTS = 5000): interpolated from
-    output times every end / 5000, coarser than min(dt, output_every) = 1e-4; the README's
-    "Model times" states the cap (it did not)."""
+    output times every end / 5000, coarser than min(dt, output_every) = 1e-4; the docs'
+    "Model times" (docs/fitting.md) state the cap (they did not)."""
     from pathlib import Path
 
     from tropism._fit._observables import MAX_OUTPUTS
@@ -247,9 +247,9 @@ def test_plan_times_caps_the_output_times_as_documented():
     plan = plan_times(np.array([0.0, 1e-3, 10.0]), 1.0, 1e-4, 1e-4)
     assert plan.mode == "interpolate"
     assert plan.output_every == pytest.approx(10.0 / MAX_OUTPUTS, rel=1e-12)
-    readme = " ".join((Path(__file__).parents[1] / "README.md").read_text().split())
-    assert f"at most {MAX_OUTPUTS} output times (`MAX_OUTPUTS`" in readme
-    assert f"at least `time.end / {MAX_OUTPUTS}`" in readme
+    doc = " ".join((Path(__file__).parents[1] / "docs" / "fitting.md").read_text().split())
+    assert f"at most {MAX_OUTPUTS} output times (`MAX_OUTPUTS`" in doc
+    assert f"at least `time.end / {MAX_OUTPUTS}`" in doc
 
 
 def test_cubic_spline_in_time_is_fourth_order():
