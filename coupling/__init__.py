@@ -15,4 +15,7 @@ the application's (:mod:`tropism`).
 # the time loop and scipy.sparse, and a closed-form run never imports scikit-fem.
 import lazy_loader as _lazy
 
+from ._siblings import pin_siblings as _pin_siblings
+
+_pin_siblings()  # (a run folder's rod/ and tissue/ are not the packages: see the module)
 __getattr__, __dir__, __all__ = _lazy.attach_stub(__name__, __file__)

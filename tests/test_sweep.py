@@ -387,3 +387,51 @@ def _is_done_now(sw, i):
 
     return _is_done(sw.output / "points" / f"p{i:04d}", {**sw.common, **sw.points[i]},
                     sw.digests[i])
+
+
+def test_a_sweep_and_the_api_work_inside_a_run_folder(tmp_path):
+    """A run folder holds rod/ and tissue/ (its frames). Under the editable install the
+    README prescribes, a working folder on sys.path made them namespace packages hiding
+    the real ones: load_run('.') there raised "cannot import name 'Corner' from 'rod'",
+    and a sweep started there hung for ever while its workers failed to read their
+    tasks (coupling._siblings pins the names)."""
+    import subprocess
+    import sys
+
+    from tropism import simulate
+
+    run = tmp_path / "run"
+    simulate(load_scenario("fig5-Q1-C2.5", {"time.end": 0.1, "transport.model": "fem",
+                                            "transport.D": 1e-3}), run)
+    assert (run / "rod").is_dir() and (run / "tissue").is_dir()
+    code = ("import tropism, rod, tissue; r = tropism.load_run('.'); "
+            "print(len(r.t), rod.__file__ is not None, tissue.__file__ is not None)")
+    p = subprocess.run([sys.executable, "-c", code], cwd=run, capture_output=True,
+                       text=True, timeout=120)
+    assert p.returncode == 0 and p.stdout.split() == ["2", "True", "True"], p.stderr
+    (run / "s.toml").write_text('scenario = "fig5-Q1-C2.5"\noutput = "swept"\n[set]\n'
+                                '"time.end" = 0.05\n[grid]\n"stimulus.0.C" = [1.0, 2.0]\n')
+    p = subprocess.run([sys.executable, "-m", "tropism.cli", "sweep", "s.toml", "--workers",
+                        "1"], cwd=run, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    assert "Traceback" not in p.stderr and (run / "swept" / "table.csv").is_file()
+
+
+def test_workers_that_cannot_import_the_project_are_one_error():
+    """A worker that cannot import what the tasks need (another environment behind a
+    scheduler) failed to read each task and the sweep waited for ever: the workers'
+    import is checked first, and refused in one line naming the option."""
+    from dask.distributed import Client, LocalCluster
+
+    from tropism._dask import _check_workers_import
+
+    cluster = LocalCluster(n_workers=1, processes=False, dashboard_address=None)
+    client = Client(cluster)
+    try:
+        _check_workers_import(client, cluster, "tropism.sweep", "workers", ScenarioError)
+        err = pytest.raises(ScenarioError, _check_workers_import, client, cluster,
+                            "no_such_module_of_tropism", "scheduler", ScenarioError).value
+        assert err.key == "scheduler" and "cannot import no_such_module_of_tropism" in str(err)
+    finally:
+        client.close()
+        cluster.close()

@@ -21,6 +21,9 @@ pyvista, dask).
 
 import lazy_loader as _lazy
 
+from coupling._siblings import pin_siblings as _pin_siblings
+
+_pin_siblings()  # (before `import rod` in a run folder, which holds rod/ and tissue/)
 _attached, __dir__, __all__ = _lazy.attach_stub(__name__, __file__)
 
 

@@ -207,7 +207,9 @@ def local_client(scheduler: str | None, workers: int, preload: str, missing: Exc
     check_scheduler(scheduler, error)
     check_workers(workers, scheduler, error)
     if scheduler is not None:
-        return _connect(scheduler, error), None
+        client = _connect(scheduler, error)
+        _check_workers_import(client, None, preload, "scheduler", error)
+        return client, None
     # The workers must not see Ctrl-C: at the terminal it reaches the whole process
     # group, and only this process is to act on it (stopping the workers quietly), not
     # each worker with its own traceback. They are forked from a fork server started
@@ -248,7 +250,22 @@ def local_client(scheduler: str | None, workers: int, preload: str, missing: Exc
         if signal.SIGTERM in held:  # taken now as it would have been (the CLI: Terminated)
             os.kill(os.getpid(), signal.SIGTERM)
         raise KeyboardInterrupt
+    _check_workers_import(client, cluster, preload, "workers", error)
     return client, cluster
+
+
+def _check_workers_import(client, cluster, module: str, key: str, error) -> None:
+    """Every worker imports ``module``, or ``error(key, ...)`` in one line: a worker
+    that cannot read a task (another environment, a package hidden by a folder) logged
+    tracebacks and left the sweep or fit waiting for ever. ``exec`` is sent by
+    reference, so the check itself needs nothing of the project on the worker."""
+    try:
+        client.run(exec, f"import {module}")
+    except Exception as err:  # noqa: BLE001 - whatever the workers' import raised
+        close_quietly(client, cluster, {})
+        raise error(key, f"the Dask workers cannot import {module} "
+                         f"({type(err).__name__}: {err}); install the project in their "
+                         "environment") from None
 
 
 @contextlib.contextmanager
