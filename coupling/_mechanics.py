@@ -32,6 +32,10 @@ __all__ = ["StemMechanics", "EQUILIBRIUM_LOG", "contact_summary", "obstacle"]
 # Largest move of any rod point between two equilibrium solves, relative to the length,
 # before the run stops: a quasi-static step at the presets' dt moves the tip < 2 %.
 _JUMP = 0.25
+# Points checked for passing through a pole between two solves: the nodes, and between
+# them enough points that none is farther than the pole's reach (a + c) from the next,
+# at most this many a segment (a reach of 1/64 of the node spacing is a needle).
+_PASSAGE_POINTS = 64
 
 EQUILIBRIUM_LOG = ("t", "residual", "iterations", "contact_S", "contact_force",
                    "contact_count", "contact_S_min", "contact_S_max", "contact_total",
@@ -53,6 +57,7 @@ class StemMechanics:
     def __init__(self, scenario: Scenario, S: np.ndarray):
         sc = scenario
         self.sc = sc
+        self.S = np.asarray(S, float)
         self.frames = FrameIntegrator(S, order=sc.rod.magnus_order)
         self.base_r = np.asarray(sc.rod.base.position, float)
         self._base_R0 = sc.rod.base_frame(0.0)
@@ -102,9 +107,36 @@ class StemMechanics:
                 raise SimulationError(f"the equilibrium jumped by {jump:.3g} at t = {t:.6g} "
                                       "(a snap-through, or another branch): reduce time.dt "
                                       "to follow it")
+            self._check_passage(t, self._guess.shape.r, st.shape.r)
         self._guess = st
         self.last = st
         return st.u, st.shape
+
+    def _check_passage(self, t: float, r0: np.ndarray, r1: np.ndarray) -> None:
+        """Stop the run if the stem passed through a pole between two solves: a step
+        long enough to carry it from one side to the other finds an equilibrium beyond
+        the pole that never touched it (both shapes clear of it), which must not pass
+        silently (:meth:`rod.Pole.passage`)."""
+        radius = self.sc.rod.radius
+        seg = max(float(np.linalg.norm(np.diff(r, axis=0), axis=1).max()) for r in (r0, r1))
+        for i in self.poles:
+            pole = self.obstacles[i]
+            m = int(min(_PASSAGE_POINTS, max(1, math.ceil(seg / (pole.radius + radius)))))
+            f = np.arange(m) / m
+            # m points a segment, at fractions f of it, then the last node
+            p0, p1, S = (np.concatenate([(x[:-1, None] + f[None, :, None] * np.diff(
+                x, axis=0)[:, None]).reshape(-1, x.shape[1]), x[-1:]])
+                for x in (r0, r1, self.S[:, None]))
+            hit = pole.passage(p0, p1, radius)
+            if hit is not None:
+                k, depth = hit
+                move = float(np.linalg.norm(p1[k] - p0[k]))
+                raise SimulationError(
+                    f"the stem passed through obstacle.{i} (a pole of radius "
+                    f"{pole.radius:.3g}) in one step, to t = {t:.6g}: the point at S = "
+                    f"{float(S[k, 0]):.3g} moved {move:.3g}, {depth:.3g} deep into its "
+                    f"reach; reduce time.dt to follow it (the pole is solid: the stem "
+                    "touches it on the way)")
 
     def record(self, t: float) -> None:
         """Log the last equilibrium at time ``t``: :data:`EQUILIBRIUM_LOG`."""

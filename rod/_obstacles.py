@@ -262,6 +262,47 @@ class Pole:
             tc = t
         return w - tc[:, None] * a, J
 
+    def passage(self, r0: np.ndarray, r1: np.ndarray, radius: float = 0.0):
+        """Where the stem of radius ``radius`` passed through the pole between two
+        shapes: ``(k, depth)`` for the point ``k`` of ``r0``, ``r1`` ``(m, 3)`` (the same
+        material points) whose straight path from ``r0[k]`` to ``r1[k]`` comes closest to
+        the axis, ``depth`` its distance inside ``a + c``; ``None`` if none passed.
+
+        A path counts when it comes within ``a + c`` of the axis (segment) and its ends
+        lie on sides of the pole more than 90 degrees apart about the axis: the stem
+        crossed the pole in one step. A point sliding round the pole in contact cuts
+        inside the circle by the chord's sag, but turns less than 90 degrees a step."""
+        a = self.unit_axis
+        p = np.asarray(self.point, float)
+        d = r1 - r0
+        w = r0 - p
+        A = np.einsum("ij,ij->i", d, d)
+        B = d @ a
+        C = np.einsum("ij,ij->i", d, w)
+        F = w @ a
+        moved = A > 0.0
+        safe = np.where(moved, A, 1.0)
+        denom = A - B * B  # (|a| = 1; 0 for a path along the axis)
+        par = denom <= 1e-12 * safe
+        tau = np.where(par | ~moved, 0.0,
+                       np.clip((B * F - C) / np.where(par, 1.0, denom), 0.0, 1.0))
+        s = B * tau + F
+        if self.length is not None:  # the capsule's segment: clamp, then re-project
+            low, high = s < 0.0, s > self.length
+            s = np.clip(s, 0.0, self.length)
+            tau = np.where(moved & (low | high), np.clip((s * B - C) / safe, 0.0, 1.0),
+                           tau)
+        gap = np.linalg.norm(w + tau[:, None] * d - s[:, None] * a, axis=1)
+        v0, _ = self.offset(r0)
+        v1, _ = self.offset(r1)
+        across = np.einsum("ij,ij->i", v0, v1) < 0.0
+        reach = self.radius + radius
+        inside = moved & across & (gap < reach * (1.0 - 1e-9))
+        if not inside.any():
+            return None
+        k = int(np.argmin(np.where(inside, gap, np.inf)))
+        return k, float(reach - gap[k])
+
     def node_gaps(self, r: np.ndarray, radius: float = 0.0) -> np.ndarray:
         v, _ = self.offset(r)
         return np.sqrt(np.einsum("ij,ij->i", v, v)) - (self.radius + radius)

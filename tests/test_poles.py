@@ -179,3 +179,77 @@ def test_the_wound_pole_dance_runs_past_the_pulling_end_node():
     log = res.equilibrium
     assert (log["contact_count"][log["t"] > res.events[0]["t"] + 1e-9] > 0).all()
     assert log["winding"][-1] > np.pi
+
+
+def test_a_path_through_a_pole_is_a_passage_and_sliding_round_it_is_not():
+    """Pole.passage: the straight path of a point between two shapes crosses the pole
+    (through its axis, off centre, a thin pole, a finite pole's side); sliding round it
+    at contact by less than 90 degrees, passing beyond a finite pole's end, or staying
+    put is not a passage. Exact geometry, so the depths are exact to round-off."""
+    c, a = 0.05, 0.02
+    pole = Pole(point=(0.0, 0.0, 0.0), radius=c)
+    reach = c + a
+    for offset in (0.0, 0.03, 0.06):  # straight across, at this distance from the axis
+        hit = pole.passage(np.array([[-1.0, offset, 0.3]]), np.array([[1.0, offset, 0.3]]), a)
+        assert hit is not None and abs(hit[1] - (reach - offset)) < 1e-12
+    assert pole.passage(np.array([[-1.0, 0.08, 0.0]]), np.array([[1.0, 0.08, 0.0]]), a) \
+        is None  # (outside the reach)
+    thin = Pole(radius=1e-6)
+    assert thin.passage(np.array([[-0.1, 0.0, 0.0]]), np.array([[0.1, 0.0, 0.0]]), 0.0)
+    for turn in (np.pi / 6, np.pi / 2.2):  # at contact, round the pole by 30 and 82 deg
+        p0 = reach * np.array([[1.0, 0.0, 0.0]])
+        p1 = reach * np.array([[np.cos(turn), np.sin(turn), 0.0]])
+        assert pole.passage(p0, p1, a) is None
+    assert pole.passage(p0, p0, a) is None  # (a point that did not move)
+    finite = Pole(point=(0.0, 0.0, 0.0), radius=c, length=1.0)
+    for z, hit in ((0.5, True), (1.0 + reach * 0.9, True), (1.0 + reach * 1.1, False),
+                   (-reach * 1.1, False)):
+        got = finite.passage(np.array([[-1.0, 0.0, z]]), np.array([[1.0, 0.0, z]]), a)
+        assert (got is not None) == hit, z
+    # several points: the one deepest in is named
+    r0 = np.array([[-1.0, 0.06, 0.0], [-1.0, 0.01, 0.0], [-1.0, 0.5, 0.0]])
+    assert pole.passage(r0, r0 + [2.0, 0.0, 0.0], a)[0] == 1
+
+
+def _light_past_a_pole(dt: float, **changes):
+    """Fig. 5's stem (along y, bending towards a lamp at (1, 1)) with a pole just beside
+    its tip, in the way of the bend."""
+    return load_scenario("fig5-Q1-C2.5", {
+        "time.end": 1.2, "time.output_every": 0.3, "time.dt": dt, "obstacle": [
+            {"type": "pole", "point": [0.1, 0.995, 0.0], "radius": 0.05,
+             "axis": [0.0, 0.0, 1.0]}], **changes})
+
+
+def test_a_step_that_would_carry_the_stem_through_a_pole_stops_the_run(tmp_path):
+    """A step of 0.3 carried the tip 0.19 across a pole of radius 0.05 (reach 0.07): the
+    equilibrium beyond it touched nothing, and the run ended with exit 0 and the stem on
+    the other side. Now it stops naming the obstacle and the time, with the output
+    times before it kept; at dt = 0.01 the stem meets the pole and stays outside it."""
+    from coupling import SimulationError
+
+    with pytest.raises(SimulationError) as info:
+        simulate(_light_past_a_pole(0.3), tmp_path / "coarse")
+    msg = str(info.value)
+    assert "passed through obstacle.0" in msg and "t = 0.3" in msg and "time.dt" in msg
+    res = simulate(_light_past_a_pole(0.01))
+    ob = res.scenario.obstacle[0]
+    reach = ob.radius + res.scenario.rod.radius
+    closest = min(_axis_distance(res, i).min() for i in range(len(res.t)))
+    assert closest > reach - PENETRATION
+    assert res.equilibrium["contact_count"].max() > 0  # (it did touch)
+
+
+def test_a_thin_pole_between_two_nodes_paths_is_seen():
+    """A pole thinner than the node spacing can pass between the paths of two nodes: the
+    check follows points between them too, no farther apart than the pole's reach."""
+    from coupling import SimulationError
+
+    sc = _light_past_a_pole(0.01, **{"rod.nodes": 11, "obstacle.0.radius": 0.004,
+                                     "obstacle.0.point": [0.5, 0.45, 0.0]})
+    mech = Simulation(sc).mechanics
+    S = mech.S
+    r0 = np.column_stack([np.zeros_like(S), S, np.zeros_like(S)])  # along y, at x = 0
+    r1 = r0 + [1.0, 0.0, 0.0]  # moved broadside to x = 1, across the pole at S = 0.45
+    with pytest.raises(SimulationError, match=r"obstacle\.0 .* S = 0\.4[0-9]* moved 1,"):
+        mech._check_passage(0.5, r0, r1)
+    mech._check_passage(0.5, r0, r0 + [0.0, 0.0, 1.0])  # (lifted along the axis: no)
