@@ -66,13 +66,18 @@ def check_cross(sc: Scenario) -> None:
             raise ScenarioError(f"stimulus.{i}.{key}", "a contact event needs a pole "
                                                        "([[obstacle]] type = 'pole')")
     if sc.transport.model == "fem":
-        a = sc.rod.radius
+        # the section's own scale: an ellipse's smaller semi-axis (its default r0 is half
+        # of it, and a resolved scenario states that r0: checked against rod.radius, a run
+        # on an ellipse wider than rod.radius wrote a scenario.toml it then refused)
+        a = inradius(sc)
+        scale = ("rod.section's inradius min(a, b)" if sc.rod.section.shape == "ellipse"
+                 else "rod.radius")
         for i, st in enumerate(sc.stimulus):
             if isinstance(st, Gravitropism) and st.r0 is not None and st.r0 >= a:
                 raise ScenarioError(f"stimulus.{i}.r0", f"must lie inside the section "
-                                                        f"(< rod.radius = {a})")
+                                                        f"(< {scale} = {a:g})")
             if isinstance(st, Gravitropism) and st.r0 is not None and st.r0 < _MIN_RING * a:
-                raise ScenarioError(f"stimulus.{i}.r0", f"must be >= {_MIN_RING:g} rod.radius "
+                raise ScenarioError(f"stimulus.{i}.r0", f"must be >= {_MIN_RING:g} {scale} "
                                     f"= {_MIN_RING * a:.3g}: a source ring closer to the "
                                     f"centre cannot be meshed (degenerate triangles), got "
                                     f"{st.r0!r}")

@@ -270,3 +270,20 @@ def test_set_index_out_of_range_or_into_nothing_names_the_key(override, key, wor
     with pytest.raises(ScenarioError) as err:
         load_scenario("fig5-Q1-C2.5", [override])
     assert err.value.key == key and words in err.value.detail, err.value
+
+
+def test_a_resolved_fem_scenario_on_an_ellipse_loads_again():
+    """On an ellipse wider than rod.radius, the default ring r0 (half of min(a, b)) was
+    written to scenario.toml and refused when read back ("must lie inside the section
+    (< rod.radius)"): plot, export and rerun of a finished run exited 2. r0 is now checked
+    against the section's own inradius, on both reads."""
+    for a, b in ((0.05, 0.045), (1e-6, 1e-6)):
+        sc = load_scenario("fig4-s2-C1", {"transport.model": "fem", "rod.section": {
+            "shape": "ellipse", "a": a, "b": b}})
+        assert sc.stimulus[0].r0 == 0.5 * min(a, b)
+        again = load_scenario(tomllib.loads(scenario_to_toml(sc)))
+        assert again == sc
+    with pytest.raises(ScenarioError, match=r"inradius min\(a, b\) = 0\.045"):
+        load_scenario("fig4-s2-C1", {"transport.model": "fem", "stimulus.0.r0": 0.046,
+                                     "rod.section": {"shape": "ellipse", "a": 0.05,
+                                                     "b": 0.045}})
