@@ -27,8 +27,10 @@ class EquilibriumError(RodError):
         self.reason = reason
         self.residual = residual
         self.iterations = iterations
-        super().__init__(f"rod equilibrium failed: {reason} (residual {residual:.3g} "
-                         f"after {iterations} Newton iterations)")
+        solved = residual == residual or iterations  # (not before a first residual)
+        super().__init__(f"rod equilibrium failed: {reason}" + (
+            f" (residual {residual:.3g} after {iterations} Newton iterations)"
+            if solved else ""))
 
 
 class ContactError(EquilibriumError):

@@ -366,7 +366,12 @@ class Pole:
         d3 = dr / np.linalg.norm(dr)
         kappa = (ddr - (ddr @ d3) * d3) / (dr @ dr)
         t = d3 - (d3 @ nu) * nu
-        t /= np.linalg.norm(t)
+        norm = np.linalg.norm(t)
+        if not norm > 1e-12:  # (0/0 was numpy's invalid value, a run stopped unexplained)
+            raise ContactError("the rod meets the pole end-on: its tangent along the "
+                               "contact normal (a straight rod pushed end-on against a "
+                               "surface buckles, a bifurcation without a preferred side)")
+        t /= norm
         return float(-(kappa @ nu) - (t @ J[0] @ t) / (self.radius + radius))
 
     def point_like(self, r: np.ndarray, dr: np.ndarray, ddr: np.ndarray, radius: float) -> bool:

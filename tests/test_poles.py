@@ -253,3 +253,25 @@ def test_a_thin_pole_between_two_nodes_paths_is_seen():
     with pytest.raises(SimulationError, match=r"obstacle\.0 .* S = 0\.4[0-9]* moved 1,"):
         mech._check_passage(0.5, r0, r1)
     mech._check_passage(0.5, r0, r0 + [0.0, 0.0, 1.0])  # (lifted along the axis: no)
+
+
+def test_a_stem_growing_end_on_into_a_pole_stops_naming_it():
+    """A vertical stem growing straight into a horizontal bar overhead meets it end-on:
+    its tangent along the contact normal. The point-contact test divided 0 by 0 and the
+    run stopped on numpy's "invalid value encountered in divide", blaming a value too
+    large; now the equilibrium says what happened, as it does for the canopy's face."""
+    from coupling import SimulationError
+    from rod import ContactError
+
+    bar = Pole(point=(0.0, 0.0, 1.5), radius=0.05, axis=(1.0, 0.0, 0.0))
+    with pytest.raises(ContactError, match="end-on"):
+        bar.excess_curvature(np.array([0.0, 0.0, 1.43]), np.array([0.0, 0.0, 1.0]),
+                             np.zeros(3), 0.02)
+    sc = load_scenario({"name": "bar-overhead", "time": {"end": 1.0, "dt": 0.01},
+                        "growth": {"rate": 1.0},
+                        "stimulus": [{"type": "gravitropism", "C": 0.0}],
+                        "obstacle": [{"type": "pole", "point": [0.0, 0.0, 1.5],
+                                      "radius": 0.05, "axis": [1.0, 0.0, 0.0]}]})
+    with pytest.raises(SimulationError, match=r"t = 0\.4[0-9]*: .*end-on") as info:
+        simulate(sc)
+    assert "Newton iterations" not in str(info.value)  # (none were taken: no residual)
