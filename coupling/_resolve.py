@@ -27,6 +27,9 @@ __all__ = ["check_cross", "inradius", "resolve", "section_defaults"]
 # fuzzing); 1e-4 a keeps three orders of magnitude from there.
 _MIN_RING = 1e-4
 # An obstacle overlaps the initial stem when its clearance (rod.clearance) is below
+# The fewest nodes rod.Equilibrium takes (it refuses fewer: with 3 nodes a loaded run was
+# an internal error, its ValueError)
+_MIN_LOADED_NODES = 4
 # -_TOUCH: the penetration the equilibrium itself accepts (rod.Equilibrium's gap_tol), so
 # that a stem touching a pole or lying on the block's face is not refused for round-off.
 _TOUCH = 1e-9
@@ -40,6 +43,9 @@ def check_cross(sc: Scenario) -> None:
                           sc.loaded)
     if size is not None:
         raise ScenarioError(*size)
+    if sc.loaded and sc.rod.nodes < _MIN_LOADED_NODES:
+        raise ScenarioError("rod.nodes", f"must be >= {_MIN_LOADED_NODES} with self-weight or "
+                            f"an obstacle (the equilibrium solve), got {sc.rod.nodes}")
     xi = sc.growth.autotropism
     if xi * sc.time.dt >= STABILITY_XI_DT:
         raise ScenarioError("time.dt", f"xi dt = {xi * sc.time.dt:.3g} with "

@@ -1047,3 +1047,13 @@ def test_public_functions_refuse_arguments_of_the_wrong_kind_naming_them(tmp_pat
         with pytest.raises(tissue.TissueError) as info:
             call()
         assert info.value.key == key
+
+
+def test_too_few_nodes_for_the_equilibrium_are_bad_input():
+    """rod.nodes = 3 is a valid rod, but the equilibrium (self-weight, obstacles) needs 4:
+    validate said ok and the run was an internal error (ValueError, exit 3)."""
+    for preset in ("fig7-G0.25-Cgrav1", "pole-dance"):
+        err = pytest.raises(ScenarioError, load_scenario, preset, {"rod.nodes": 3}).value
+        assert err.key == "rod.nodes" and ">= 4" in err.detail
+        load_scenario(preset, {"rod.nodes": 4})
+    load_scenario("fig4-s2-C1", {"rod.nodes": 3})  # (no loads: 3 nodes run)
