@@ -24,8 +24,9 @@ import numpy as np
 
 from ._errors import SimulationError
 from ._limits import MAX_TURN, ORTHO_TOL
+from ._stimulus_specs import Nutation, Phototropism
 
-__all__ = ["ResolutionWarning", "RunGuard"]
+__all__ = ["ResolutionWarning", "RunGuard", "signal_speeds"]
 
 
 class ResolutionWarning(UserWarning):
@@ -100,6 +101,23 @@ class RunGuard:
                                      f"(sum |d uhat| gamma h), more than the {MAX_TURN} rad "
                                      f"the time scheme resolves: reduce time.dt (to <= "
                                      f"{dt * MAX_TURN / turn:.3g})"))
+        self._report(t, problems)
+
+    def signals(self, dt: float, speeds) -> None:
+        """Before the first step: each time-varying signal of ``speeds`` (``(what,
+        angular speed)``, :func:`signal_speeds`) is sampled once a stage, so one turning
+        more than ``MAX_TURN`` rad a step is aliased (fem mode: the source section's
+        profile, carried along the stem as sampled; the closed form: its rates)."""
+        for what, w in speeds:
+            turn = w * dt
+            if turn > MAX_TURN and "signal" not in self._warned:
+                self._report(0.0, [("signal", f"{what} turns by {turn:.3g} rad a step, more "
+                                              f"than the {MAX_TURN} rad the time scheme "
+                                              f"resolves: reduce time.dt (to <= "
+                                              f"{MAX_TURN / w:.3g})")])
+
+    def _report(self, t: float, problems: list) -> None:
+        """Warn once per kind (or stop, ``strict``) about ``problems``, ``(kind, text)``."""
         if not problems:
             return
         msg = f"at t = {t:.6g}, " + "; and ".join(p for _, p in problems)
@@ -158,3 +176,17 @@ class RunGuard:
 
 _NAMES = {"uhat": "intrinsic curvature uhat", "B": "growth field coefficients",
           "gamma": "stretch gamma"}
+
+
+def signal_speeds(sc) -> list[tuple[str, float]]:
+    """The time-varying signals of ``sc``'s stimuli and their largest angular speeds: an
+    oscillator's phase ``theta' = omega + alpha omega_hat cos(omega_hat t)`` (SI Eqs.
+    43-44) and a moving or cycling light's ``omega``."""
+    out = []
+    for i, st in enumerate(sc.stimulus):
+        if isinstance(st, Nutation):
+            out.append((f"the oscillator of stimulus.{i} (omega + |alpha omega_hat|)",
+                        abs(st.omega) + abs(st.alpha * st.omega_hat)))
+        elif isinstance(st, Phototropism) and st.light.omega is not None:
+            out.append((f"the light of stimulus.{i} (light.omega)", abs(st.light.omega)))
+    return out

@@ -25,7 +25,7 @@ from rod import frenet, metrics
 from . import _fast
 from ._errors import SimulationError
 from ._events import ContactEvents
-from ._guard import RunGuard
+from ._guard import RunGuard, signal_speeds
 from ._laws import Context, tip_growth_rate
 from ._mechanics import StemMechanics
 from ._resolve import resolve
@@ -90,6 +90,7 @@ class Simulation:
         n = sc.rod.nodes
         self.S = np.linspace(0.0, sc.rod.length, n)
         self.guard = RunGuard(self.S, strict=sc.time.strict)
+        self.guard.signals(sc.time.dt, signal_speeds(sc))
         with _fp_errors():
             try:
                 self.mechanics = StemMechanics(sc, self.S)

@@ -496,6 +496,38 @@ def test_the_presets_resolution_is_left_alone():
         simulate(load_scenario("fig4-s4-C50", {"time.end": 0.2}))
 
 
+def test_a_signal_faster_than_the_steps_warns_with_the_fix():
+    """An oscillator at omega = 1e4 turns 200 rad in a step of 0.02: fem mode carried the
+    sampled source along the stem and ended with the tip 0.40 off the resolved run,
+    without a word (the closed form 0.005 off). Both modes now warn at t = 0, naming the
+    stimulus and the dt that resolves it; the SI's oscillators (omega dt <= 0.17) and a
+    day-night light do not warn."""
+    import warnings
+
+    from coupling import ResolutionWarning, SimulationError
+    from tropism import simulate
+
+    for model in ("closed-form", "fem"):
+        sc = load_scenario("fig8a-nutation", {"time.end": 0.04, "stimulus.0.omega": 1e4,
+                                              "transport.model": model})
+        with pytest.warns(ResolutionWarning) as rec:
+            res = simulate(sc)
+        (msg,) = [str(w.message) for w in rec]
+        assert msg.startswith("at t = 0, the oscillator of stimulus.0") and \
+            "turns by 200 rad a step" in msg and "reduce time.dt (to <= 5e-05)" in msg
+        assert res.warnings == [msg]
+    light = {"stimulus.0.light.omega": 40.0, "time.end": 0.1}  # 1.6 rad a step of 0.04
+    with pytest.warns(ResolutionWarning, match=r"the light of stimulus\.0 .* 1\.6 rad"):
+        simulate(load_scenario("fig6-s5-day-night", light))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ResolutionWarning)
+        for name in ("fig8c-nutation-alpha1.5", "fig6-s5-day-night"):
+            simulate(load_scenario(name, {"time.end": 0.1}))
+    with pytest.raises(SimulationError, match=r"oscillator .* \(time\.strict = true\)"):
+        simulate(load_scenario("fig8a-nutation", {"stimulus.0.omega": 1e4,
+                                                  "time.strict": True}))
+
+
 def test_strict_stops_at_the_first_resolution_problem():
     from coupling import SimulationError
     from tropism import simulate
