@@ -517,3 +517,19 @@ def test_a_numerical_failure_at_the_optimum_is_a_fit_error():
         fit_least_squares(lambda v: v[0] * np.arange(5.0) + far, y,
                           [Parameter("a", 0.1, 10.0)], profile=False)
     assert info.value.key == "fit" and "covariance" in info.value.detail
+
+
+def test_data_the_model_reproduces_exactly_are_refused_without_sigma():
+    """Noise-free data from the model itself: the residuals are round-off, the noise scale
+    taken from them 0, and the fit reported standard errors of 0 ('certain'), profiles
+    that failed on non-finite values and AIC -inf. Without sigma that is refused in one
+    line; with sigma the known noise scale gives the intervals."""
+    y = rise(T)([TRUTH["A"], TRUTH["tau"]])
+    with pytest.raises(FitError, match="fits the data exactly") as info:
+        fit_least_squares(rise(T), y, rise_params())
+    assert info.value.key == "fit"
+    fs = fit_least_squares(rise(T), y, rise_params(), sigma=np.full(T.size, NOISE))
+    for k, truth in TRUTH.items():
+        pe = fs.params[k]
+        assert pe.stderr > 0 and pe.ci95[0] < truth < pe.ci95[1]
+    assert math.isfinite(fs.aic)

@@ -96,6 +96,25 @@ def _check_inputs(data, sigma, params, loss, f_scale, starts, sampler, confidenc
     return y, sg
 
 
+# Residuals this small against the data (RMS over the largest |datum|) are round-off: the
+# model reproduces the data exactly (measured data never fit to 1e-10).
+_EXACT = 1e-10
+
+
+def _check_not_exact(r: np.ndarray, y: np.ndarray) -> None:
+    """Refuse a fit whose unweighted residuals are round-off: with the noise scale taken
+    from them (no sigma), every standard error would be 0 and the profiles could not be
+    computed (AIC -inf; before, the fit reported them as 'certain')."""
+    scale = float(np.max(np.abs(y))) if y.size else 0.0
+    rms = float(np.sqrt(np.mean(r * r))) if r.size else 0.0
+    if rms <= _EXACT * max(scale, np.finfo(float).tiny):
+        raise FitError("fit", f"the model fits the data exactly (RMS residual {rms:.3g} "
+                              f"against data up to {scale:.3g}): the noise scale, taken "
+                              "from the residuals, is 0, and so would be every standard "
+                              "error; give each datum's sigma (a 'sigma' column), or data "
+                              "with its noise")
+
+
 def fit_least_squares(
     model: Callable[[np.ndarray], np.ndarray],
     data: Sequence[float] | np.ndarray,
@@ -244,6 +263,8 @@ def fit_least_squares(
         raise FitError("fit", "the residuals or their Jacobian at the optimum are not "
                               "finite (data or model values too large for their sigma): "
                               "no uncertainty can be computed")
+    if sg is None:
+        _check_not_exact(r, y)
     rho = serial_correlation(r, times, blocks)
     phi = ar1_inflation(rho)
     try:
