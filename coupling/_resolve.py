@@ -26,10 +26,10 @@ __all__ = ["check_cross", "inradius", "resolve", "section_defaults"]
 # on the ring, and below ~1e-7 a its triangles at the centre degenerate (found by
 # fuzzing); 1e-4 a keeps three orders of magnitude from there.
 _MIN_RING = 1e-4
-# An obstacle overlaps the initial stem when its clearance (rod.clearance) is below
 # The fewest nodes rod.Equilibrium takes (it refuses fewer: with 3 nodes a loaded run was
 # an internal error, its ValueError)
 _MIN_LOADED_NODES = 4
+# An obstacle overlaps the initial stem when its clearance (rod.clearance) is below
 # -_TOUCH: the penetration the equilibrium itself accepts (rod.Equilibrium's gap_tol), so
 # that a stem touching a pole or lying on the block's face is not refused for round-off.
 _TOUCH = 1e-9

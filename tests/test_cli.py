@@ -199,6 +199,9 @@ def short_run(tmp_path_factory):
     (["plot", "{run}", "--section", "nan"], "--section"),
     (["plot", "{run}", "--section", "2"], "--section"),
     (["export", "{run}", "--format", "csv", "-o", "{run}"], "--output"),  # IsADirectoryError
+    # a file as the figures' or renders' folder: named outdir, plot_run's argument, before
+    (["plot", "{run}", "-o", "{run}/tip.csv"], "error: -o: "),
+    (["render", "{run}", "-o", "{run}/tip.csv"], "error: -o: "),
 ])
 def test_bad_options_of_a_run_are_one_line_and_status_2(args, key, short_run, capsys):
     if args[0] == "render":

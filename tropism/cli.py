@@ -154,8 +154,8 @@ def _cmd_plot(args) -> int:
                                        "RUN/plots)")
     res = load_run(args.run)
     out = Path(args.output) if args.output is not None else Path(args.run) / "plots"
-    plot = renamed_keys(plot_run, times="--times", formats="--format", sections="--section",
-                        section_time="--time", field="--field")
+    plot = renamed_keys(plot_run, outdir="-o", times="--times", formats="--format",
+                        sections="--section", section_time="--time", field="--field")
     files = plot(res, out, times=args.times, formats=tuple(args.format),
                  sections=args.section, section_time=args.time, field=args.field)
     print(f"{len(files)} files -> {out}")
@@ -171,9 +171,9 @@ def _cmd_render(args) -> int:
     res = load_run(args.run)
     out = Path(args.output) if args.output is not None else Path(args.run) / "render"
     color = args.color or ("auxin" if args.clip or args.sections else "kappa")
-    render = renamed_keys(render_run, scalars="--color", size="--size", time="--time",
-                          movie="--movie-format", fps="--fps", max_frames="--frames",
-                          clip="--clip", sections="--sections")
+    render = renamed_keys(render_run, outdir="-o", scalars="--color", size="--size",
+                          time="--time", movie="--movie-format", fps="--fps",
+                          max_frames="--frames", clip="--clip", sections="--sections")
     files = render(res, out, scalars=color, size=tuple(args.size), time=args.time,
                    movie=None if args.no_movie else args.movie_format, fps=args.fps,
                    max_frames=args.frames, clip=args.clip, sections=args.sections)
