@@ -117,10 +117,18 @@ class StemMechanics:
         long enough to carry it from one side to the other finds an equilibrium beyond
         the pole that never touched it (both shapes clear of it), which must not pass
         silently (:meth:`rod.Pole.passage`)."""
+        if not self.poles:
+            return
         radius = self.sc.rod.radius
         seg = max(float(np.linalg.norm(np.diff(r, axis=0), axis=1).max()) for r in (r0, r1))
+        move = float(np.linalg.norm(r1 - r0, axis=1).max())
         for i in self.poles:
             pole = self.obstacles[i]
+            # every point checked stays within seg + move of a node of r0, and a distance
+            # from the axis changes no faster than the point: far from the pole, no path
+            # can reach it (the common case: 24 us a solve, 77 us near the pole)
+            if float(pole.axis_distance(r0).min()) > pole.radius + radius + seg + move:
+                continue
             m = int(min(_PASSAGE_POINTS, max(1, math.ceil(seg / (pole.radius + radius)))))
             f = np.arange(m) / m
             # m points a segment, at fractions f of it, then the last node
@@ -130,13 +138,16 @@ class StemMechanics:
             hit = pole.passage(p0, p1, radius)
             if hit is not None:
                 k, depth = hit
-                move = float(np.linalg.norm(p1[k] - p0[k]))
+                moved = float(np.linalg.norm(p1[k] - p0[k]))
                 raise SimulationError(
                     f"the stem passed through obstacle.{i} (a pole of radius "
-                    f"{pole.radius:.3g}) in one step, to t = {t:.6g}: the point at S = "
-                    f"{float(S[k, 0]):.3g} moved {move:.3g}, {depth:.3g} deep into its "
-                    f"reach; reduce time.dt to follow it (the pole is solid: the stem "
-                    "touches it on the way)")
+                    f"{pole.radius:.3g}) between two equilibria, to t = {t:.6g}: the point "
+                    f"at S = {float(S[k, 0]):.3g} moved {moved:.3g}, {depth:.3g} deep into "
+                    "the pole's reach. Either the step was too long to meet the pole "
+                    "(reduce time.dt), or the solve left the equilibrium held on the pole "
+                    "(which ends here, or was lost) for one beyond it: a snap past the "
+                    "pole that the quasi-static model does not follow (a smaller time.dt "
+                    "then stops at the same time)")
 
     def record(self, t: float) -> None:
         """Log the last equilibrium at time ``t``: :data:`EQUILIBRIUM_LOG`."""

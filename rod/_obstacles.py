@@ -262,6 +262,17 @@ class Pole:
             tc = t
         return w - tc[:, None] * a, J
 
+    def axis_distance(self, r: np.ndarray) -> np.ndarray:
+        """Distance ``(m,)`` of points ``r`` ``(m, 3)`` from the axis (segment): the
+        length of :meth:`offset`'s ``v``, without its Jacobian."""
+        a = self.unit_axis
+        w = r - np.asarray(self.point, float)
+        t = w @ a
+        if self.length is not None:
+            t = np.clip(t, 0.0, self.length)
+        v = w - t[:, None] * a
+        return np.sqrt(np.einsum("ij,ij->i", v, v))
+
     def passage(self, r0: np.ndarray, r1: np.ndarray, radius: float = 0.0):
         """Where the stem of radius ``radius`` passed through the pole between two
         shapes: ``(k, depth)`` for the point ``k`` of ``r0``, ``r1`` ``(m, 3)`` (the same

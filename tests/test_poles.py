@@ -275,3 +275,19 @@ def test_a_stem_growing_end_on_into_a_pole_stops_naming_it():
     with pytest.raises(SimulationError, match=r"t = 0\.4[0-9]*: .*end-on") as info:
         simulate(sc)
     assert "Newton iterations" not in str(info.value)  # (none were taken: no residual)
+
+
+def test_a_snap_past_a_pole_stops_at_the_same_time_whatever_the_step():
+    """The tip pressed on a pole near it slides round it as the stem bends to the light,
+    until (t ~ 0.44) the solve leaves the equilibrium held on the pole for the free one
+    beyond it: not a step too long (a smaller dt stops at the same time), so the message
+    names both causes."""
+    from coupling import SimulationError
+
+    stops = []
+    for dt in (0.02, 0.005):
+        sc = _light_past_a_pole(dt, **{"time.end": 0.5, "obstacle.0.point": [0.2, 0.95, 0.0]})
+        with pytest.raises(SimulationError, match="snap past the pole") as info:
+            simulate(sc)
+        stops.append(float(info.value.args[0].split("to t = ")[1].split(":")[0]))
+    assert abs(stops[0] - stops[1]) < 0.03  # (the fold's time, not the step's)
