@@ -425,7 +425,8 @@ def test_workers_that_cannot_import_the_project_are_one_error():
 
     from tropism._dask import _check_workers_import
 
-    cluster = LocalCluster(n_workers=1, processes=False, dashboard_address=None)
+    # a worker process: the check's exec goes to it pickled, as to a remote one
+    cluster = LocalCluster(n_workers=1, threads_per_worker=1, dashboard_address=None)
     client = Client(cluster)
     try:
         _check_workers_import(client, cluster, "tropism.sweep", "workers", ScenarioError)
