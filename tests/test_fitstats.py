@@ -89,14 +89,15 @@ def test_recovery_within_standard_errors(rng):
 
 
 def test_profile_interval_is_where_the_deviance_reaches_the_quantile(rng):
-    """At each reported ci95 end, re-minimising the other parameter by hand gives
-    ``n log(SSR/SSR_min)`` = chi2(1) 95% quantile (the crossing is located, not read off
-    a grid); tolerance: the pchip interpolation after one refinement, 1e-3 of 3.84."""
+    """profile_test = "lr": at each reported ci95 end, re-minimising the other parameter
+    by hand gives ``n log(SSR/SSR_min)`` = chi2(1) 95% quantile (the crossing is
+    located, not read off a grid); tolerance: the pchip interpolation after one
+    refinement, 1e-3 of 3.84."""
     from scipy.optimize import least_squares
 
     y = noisy(rng)
     m = rise(T)
-    fs = fit_least_squares(m, y, rise_params())
+    fs = fit_least_squares(m, y, rise_params(), profile_test="lr")
     q = stats.chi2.ppf(0.95, 1)
     for i, k in enumerate(("A", "tau")):
         for end in fs.params[k].ci95:
@@ -190,9 +191,10 @@ def test_product_only_is_flagged_and_the_product_is_determined(rng):
 
     ps = [Parameter("a", 0.5, 4.0, log=True), Parameter("b", 0.1, 10.0, log=True),
           Parameter("tau", 0.05, 20.0)]
-    fs = fit_least_squares(model, y, ps)
+    # (the lr cut-off does not depend on p: the 3- and 2-parameter intervals compare)
+    fs = fit_least_squares(model, y, ps, profile_test="lr")
     ref = fit_least_squares(rise(t), y, [Parameter("c", 0.1, 10.0, log=True),
-                                         Parameter("tau", 0.05, 20.0)])
+                                         Parameter("tau", 0.05, 20.0)], profile_test="lr")
     assert fs.rank == 2
     c_hat = fs.x[0] * fs.x[1]
     for k in ("a", "b"):
@@ -477,6 +479,8 @@ def test_profile_of_a_linear_model_is_the_exact_t_interval(rng):
     ps = [Parameter("a", -10, 10), Parameter("b", -10, 10)]
     f = fit_least_squares(lambda x: x[0] + x[1] * t, y, ps, profile_test="f")
     lr = fit_least_squares(lambda x: x[0] + x[1] * t, y, ps, profile_test="lr")
+    default = fit_least_squares(lambda x: x[0] + x[1] * t, y, ps)  # "f": the t interval
+    assert all(default.params[k].ci95 == f.params[k].ci95 for k in ("a", "b"))
     dof, q = t.size - 2, stats.chi2.ppf(0.95, 1)
     shrink = math.sqrt(dof * (math.exp(q / t.size) - 1.0)) / stats.t.ppf(0.975, dof)
     for k in ("a", "b"):

@@ -128,7 +128,7 @@ def fit_least_squares(
     seed: int = 0,
     map: Callable[[Callable, Iterable], Iterable] | None = None,
     profile: bool = True,
-    profile_test: str = "lr",
+    profile_test: str = "f",
     confidence: float = 0.95,
     profile_steps: int = 30,
     profile_refine: int = 4,
@@ -175,11 +175,13 @@ def fit_least_squares(
     profile
         Compute profile-likelihood intervals (else ``ci95`` is the Wald interval).
     profile_test
-        ``"lr"``: deviance ``n log(SSR_prof / SSR_min)`` against the chi-square(1)
-        quantile (3.841 at 95%), the likelihood ratio with the noise variance profiled
-        out; ``"f"``: ``(n - p)(SSR_prof / SSR_min - 1)`` against F(1, n - p), exact for
-        models linear in the parameters (slightly wider for small ``n``). With ``sigma``
-        the deviance is ``chi2_prof - chi2_min`` against chi-square(1) in both cases.
+        ``"f"`` (the default): ``(n - p)(SSR_prof / SSR_min - 1)`` against F(1, n - p),
+        the Student-t interval for a model linear in the parameters; ``"lr"``: deviance
+        ``n log(SSR_prof / SSR_min)`` against the chi-square(1) quantile (3.841 at 95%),
+        the likelihood ratio with the noise variance profiled out, asymptotic: narrower
+        at small ``n`` (for a linear model in two parameters it covers 0.87 at n = 6,
+        0.94 at n = 25; the two agree as n grows). With ``sigma`` the deviance is
+        ``chi2_prof - chi2_min`` against chi-square(1) in both cases.
         Robust losses use their cost in place of ``SSR/2`` (an approximate,
         quasi-likelihood interval).
     confidence

@@ -68,7 +68,7 @@ class Options:
     sampler: str = "lhs"
     seed: int = 0
     profile: bool = True
-    profile_test: str = "lr"
+    profile_test: str = "f"
     confidence: float = 0.95
     errors: str = "iid"
     max_nfev: int | None = None

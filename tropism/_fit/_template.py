@@ -49,7 +49,7 @@ starts = 4                # optimisations: the start above plus Latin hypercube 
 # errors = "iid"          # | "ar1": inflate the uncertainty for serially correlated
 #                         # residuals (effective sample size n (1 - rho)/(1 + rho))
 # profile = true          # profile-likelihood intervals (false: Wald only, faster)
-# profile_test = "lr"     # | "f"
+# profile_test = "f"      # | "lr" (F(1, n - p) cut-off: exact t for a linear model)
 # confidence = 0.95
 # corr_max = 0.99         # |correlation| above which a pair is flagged non-identifiable
 # max_nfev = 200          # most model runs per start
