@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import math
 import pickle
+import re
 import time
 
 import numpy as np
@@ -282,6 +283,15 @@ def test_reduced_chi_square_near_one_with_the_right_sigma(rng):
     assert under.reduced_chi2 == pytest.approx(4 * fs.reduced_chi2, rel=OPT_RTOL)
     # understated sigma: standard errors half as large (no s^2 rescaling with sigma)
     assert under.params["A"].stderr == pytest.approx(fs.params["A"].stderr / 2, rel=1e-4)
+    # and the trust line says so (it said "use ci95" whatever chi^2 said); the right
+    # sigmas (P > 1e-3 either side, as here) leave it quiet, overstated ones are named
+    from tropism._fit._report import trust_text
+
+    assert "sigma column" not in trust_text(fs)
+    assert "larger than the sigma column says" in trust_text(under)
+    assert re.search(r"too narrow, ~(1\.9|2|2\.1)x", trust_text(under))  # (sqrt(4 chi2/dof))
+    over = fit_least_squares(rise(t), y, rise_params(), sigma=sigma * 2, profile=False)
+    assert "smaller than the sigma column says" in trust_text(over)
 
 
 def test_gaussian_aic_matches_the_likelihood(rng):

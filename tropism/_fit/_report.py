@@ -52,10 +52,38 @@ def trust_text(s: FitStats) -> str:
                 f"{s.n_eff:.3g} of n = {n}); approximate (it assumes a stationary AR(1) "
                 "misfit); for a population, fit replicate series separately and use "
                 "their spread")
+    text += _sigma_check(s)
     if not s.identifiable:
         text += "; some parameters are not identifiable (see their reasons): their " \
                 "intervals are bounds, not estimates"
     return text
+
+
+# With a sigma column the intervals take the noise as known: a chi-square beyond this
+# tail probability on either side says the sigmas do not describe the scatter.
+_SIGMA_P = 1e-3
+
+
+def _sigma_check(s: FitStats) -> str:
+    """With ``sigma`` given: whether the residuals' chi-square agrees with it (chi-square
+    on ``dof`` degrees of freedom), else what that does to the intervals."""
+    if s.reduced_chi2 is None or s.chi2 is None or s.dof < 1 or not math.isfinite(s.chi2):
+        return ""
+    from scipy import stats
+
+    high, low = float(stats.chi2.sf(s.chi2, s.dof)), float(stats.chi2.cdf(s.chi2, s.dof))
+    if high < _SIGMA_P:
+        return (f"; but the residuals are larger than the sigma column says (reduced chi^2 "
+                f"{s.reduced_chi2:.3g}, P = {high:.2g} under those sigmas): the intervals, "
+                f"which take sigma as known, are too narrow, ~{math.sqrt(s.reduced_chi2):.2g}x "
+                "for a misstated scale; check the sigmas, or leave them out to estimate "
+                "the noise from the residuals")
+    if low < _SIGMA_P:
+        return (f"; but the residuals are smaller than the sigma column says (reduced chi^2 "
+                f"{s.reduced_chi2:.3g}, P = {low:.2g} under those sigmas): the intervals, "
+                "which take sigma as known, are too wide (the sigmas overstate the noise, "
+                "or the model reproduces the data)")
+    return ""
 
 
 def stats_text(s: FitStats, profile: bool = True) -> str:
