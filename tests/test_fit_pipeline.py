@@ -164,6 +164,12 @@ def test_tip_positions_with_sigma_and_relative(tmp_path, rng):
     assert abs(s.values()["stimulus.0.C"] - 0.8) < N_SE * s.params["stimulus.0.C"].stderr
     assert s.n == 3 * res.t.size
     assert abs(s.reduced_chi2 - 1.0) < 3 * math.sqrt(2 / s.dof)
+    # the intervals leave out the reference's shared noise: the fit says so, and so does
+    # its trust line (which said "use ci95")
+    from tropism._fit._report import trust_text
+
+    assert any(w.startswith("relative = true:") for w in s.warnings)
+    assert "relative = true" in trust_text(s)
 
 
 def test_shape_points_by_distance_to_the_centreline(tmp_path, rng):

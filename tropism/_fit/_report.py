@@ -53,6 +53,9 @@ def trust_text(s: FitStats) -> str:
                 "misfit); for a population, fit replicate series separately and use "
                 "their spread")
     text += _sigma_check(s)
+    if any(w.startswith("relative = true:") for w in s.warnings):  # (tropism._fit._run)
+        text += ("; but relative = true: the reference rows' shared noise is not in these "
+                 "intervals, which are too narrow (see the warning)")
     if not s.identifiable:
         text += "; some parameters are not identifiable (see their reasons): their " \
                 "intervals are bounds, not estimates"

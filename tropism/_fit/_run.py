@@ -40,6 +40,17 @@ def _engine_kwargs(spec: FitSpec) -> dict:
                 options={"max_nfev": o.max_nfev} if o.max_nfev else None)
 
 
+# relative = true: every datum is measured from the first time's rows, so their noise is
+# shared by all the data, which the intervals (independent errors) do not count. Measured
+# (synthetic tip angles, iid noise): C's intervals covered 0.54-0.82 where absolute data
+# covered 0.94, the shortfall growing with n.
+_RELATIVE = ("relative = true: the reference rows' noise is shared by every datum, and the "
+             "intervals, which assume independent errors, do not count it: they are too "
+             "narrow (in synthetic tests C's covered 0.54-0.82, more data worse); fit the "
+             "absolute values with a free offset (e.g. the initial curvature) for intervals "
+             "to trust")
+
+
 def fit_series(spec: FitSpec, data: Data, map=None, band: bool = True,
                on_eval=None) -> SeriesFit:
     """Fit one series of ``spec`` (``map`` spreads the starts and profile sides)."""
@@ -49,6 +60,8 @@ def fit_series(spec: FitSpec, data: Data, map=None, band: bool = True,
     stats = fit_least_squares(model, y, spec.params, sigma=sigma, map=map, times=times,
                               blocks=blocks, **_engine_kwargs(spec))
     kind = spec.observable.kind
+    if spec.observable.relative:
+        stats.warnings.append(_RELATIVE)
     if kind == "shape":  # R^2 against the spread of the points about their centroid
         p = data.values
         sst = float(np.sum((p - p.mean(axis=0)) ** 2))
