@@ -547,3 +547,19 @@ def test_data_the_model_reproduces_exactly_are_refused_without_sigma():
         pe = fs.params[k]
         assert pe.stderr > 0 and pe.ci95[0] < truth < pe.ci95[1]
     assert math.isfinite(fs.aic)
+
+
+def test_robust_wald_intervals_take_students_t_without_sigma(rng):
+    """A robust loss estimates its scale from the residuals as the linear one does: its
+    Wald interval is estimate -+ t(n - p) SE (it took the normal quantile, 4 % narrower
+    at n = 25: soft_l1 covered 0.90-0.92); with sigma known, the normal quantile."""
+    y = noisy(rng)
+    q_t, q_n = stats.t.ppf(0.975, T.size - 2), stats.norm.ppf(0.975)
+    fs = fit_least_squares(rise(T), y, rise_params(), loss="soft_l1", f_scale=NOISE,
+                           profile=False)
+    known = fit_least_squares(rise(T), y, rise_params(), loss="soft_l1", f_scale=1.0,
+                              sigma=np.full(T.size, NOISE), profile=False)
+    for k in ("A", "tau"):
+        for got, q in ((fs, q_t), (known, q_n)):
+            lo, hi = got.params[k].wald95
+            assert (hi - lo) / 2 == pytest.approx(q * got.params[k].stderr, rel=1e-9)

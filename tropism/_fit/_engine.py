@@ -369,9 +369,11 @@ def _uncertainty(pr: _Problem, zhat, J, r, corr_max: float, confidence: float,
             side = "lower" if zhat[i] <= pr.lo[i] + tol else "upper"
             warns.append(f"{q.key} is at its {side} bound: its standard error assumes an "
                          "interior optimum")
+    # the normal quantile with the noise scale known (sigma), else Student's t on the
+    # residual degrees of freedom, for robust losses too (their scale is the residuals':
+    # soft_l1 at n = 22 covered 0.90-0.92 with the normal one, a statistician's audit)
     qn = stats.norm.ppf(0.5 + confidence / 2)
-    q_iid = qn if sigma_known or pr.loss != "linear" else stats.t.ppf(0.5 + confidence / 2,
-                                                                      n - p)
+    q_iid = qn if sigma_known else stats.t.ppf(0.5 + confidence / 2, n - p)
     se_i_iid = se_i / math.sqrt(inflation)
 
     def wald(q_se):  # z -+ q se_z mapped back; the bounds where se is unresolved
@@ -380,8 +382,7 @@ def _uncertainty(pr: _Problem, zhat, J, r, corr_max: float, confidence: float,
                      float(q.from_internal(zhat[i] + q_se[i]))) if np.isfinite(q_se[i])
                     else (q.lower, q.upper) for i, q in enumerate(params)]
 
-    q_ar1 = qn if sigma_known or pr.loss != "linear" else stats.t.ppf(
-        0.5 + confidence / 2, max(n / phi - p, 1.0))
+    q_ar1 = qn if sigma_known else stats.t.ppf(0.5 + confidence / 2, max(n / phi - p, 1.0))
     w_iid, w_ar1 = wald(q_iid * se_i_iid), wald(q_ar1 * se_i_iid * math.sqrt(phi))
     return dict(cov=cov, cov_internal=cov_i, corr=corr, kind=kind, rank=rank, sv=sv,
                 se=se, se_internal=se_i, se_iid=se / math.sqrt(inflation), reasons=reasons,
