@@ -563,3 +563,14 @@ def test_robust_wald_intervals_take_students_t_without_sigma(rng):
         for got, q in ((fs, q_t), (known, q_n)):
             lo, hi = got.params[k].wald95
             assert (hi - lo) / 2 == pytest.approx(q * got.params[k].stderr, rel=1e-9)
+
+
+def test_a_wald_interval_stays_within_the_bounds():
+    """tau's truth 1.5 below its lower bound 2: the estimate sits on the bound, and its
+    Wald interval reached past it, into values the fit may not take; it is cut there (the
+    profile's one-sided interval starts there too)."""
+    y = rise(T)([TRUTH["A"], TRUTH["tau"]]) + np.random.default_rng(3).normal(0, NOISE, T.size)
+    fs = fit_least_squares(rise(T), y, [Parameter("A", 0.1, 10.0), Parameter("tau", 2.0, 20.0)])
+    pe = fs.params["tau"]
+    assert pe.value == pytest.approx(2.0, abs=1e-6)
+    assert pe.wald95[0] == 2.0 and pe.wald95[1] > 2.0 and pe.ci95[0] == 2.0

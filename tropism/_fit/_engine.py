@@ -376,11 +376,14 @@ def _uncertainty(pr: _Problem, zhat, J, r, corr_max: float, confidence: float,
     q_iid = qn if sigma_known else stats.t.ppf(0.5 + confidence / 2, n - p)
     se_i_iid = se_i / math.sqrt(inflation)
 
-    def wald(q_se):  # z -+ q se_z mapped back; the bounds where se is unresolved
+    def wald(q_se):  # z -+ q se_z mapped back, within the bounds (a parameter at a bound
+        # had an interval reaching past it, into values the fit may not take); the bounds
+        # where se is unresolved
         with np.errstate(over="ignore"):  # a log parameter's exp(z + q se): inf is right
-            return [(float(q.from_internal(zhat[i] - q_se[i])),
-                     float(q.from_internal(zhat[i] + q_se[i]))) if np.isfinite(q_se[i])
-                    else (q.lower, q.upper) for i, q in enumerate(params)]
+            return [(max(float(q.from_internal(zhat[i] - q_se[i])), q.lower),
+                     min(float(q.from_internal(zhat[i] + q_se[i])), q.upper))
+                    if np.isfinite(q_se[i]) else (q.lower, q.upper)
+                    for i, q in enumerate(params)]
 
     q_ar1 = qn if sigma_known else stats.t.ppf(0.5 + confidence / 2, max(n / phi - p, 1.0))
     w_iid, w_ar1 = wald(q_iid * se_i_iid), wald(q_ar1 * se_i_iid * math.sqrt(phi))
