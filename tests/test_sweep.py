@@ -319,6 +319,26 @@ def test_a_point_given_twice_is_refused(tmp_path, body, key):
     assert "the same scenario" in err.detail
 
 
+@pytest.mark.parametrize("body, key", [
+    ('[grid]\n"rod.initial_curvature.1" = [0.5]\n"rod.initial_curvature" = [[0.0, 0.1]]\n',
+     "grid.rod.initial_curvature.1"),
+    ('[[points]]\n"rod.initial_curvature" = [0.0, 0.1]\n"rod.initial_curvature.1" = 0.5\n',
+     "points.0.rod.initial_curvature.1"),
+])
+def test_a_key_and_one_inside_it_in_a_point_are_refused(tmp_path, body, key):
+    """A vector and its component in one point: whichever came later replaced the other,
+    and table.csv showed the value the point did not run (as [set] against [grid] was
+    refused already)."""
+    f = tmp_path / "s.toml"
+    f.write_text('scenario = "fig4-s2-C1"\n' + body)
+    err = pytest.raises(ScenarioError, load_sweep, f).value
+    assert err.key == key and "lies inside rod.initial_curvature" in err.detail, err
+    f.write_text('scenario = "fig4-s2-C1"\n[grid]\n"rod.initial_curvature.0" = [0.1]\n'
+                 '"rod.initial_curvature.1" = [0.5]\n')  # (entries one by one: fine)
+    assert load_sweep(f).points == ({"rod.initial_curvature.0": 0.1,
+                                     "rod.initial_curvature.1": 0.5},)
+
+
 def test_a_grid_key_given_quoted_and_unquoted_is_refused(tmp_path):
     """rod.nodes = [21, 41] and "rod.nodes" = [61] in one [grid] kept the last: the 21 and
     41 points were dropped without a word."""

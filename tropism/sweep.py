@@ -173,6 +173,21 @@ def load_sweep(path: str | Path, output: str | Path | None = None) -> Sweep:
                 raise ScenarioError(f"set.{'.'.join(toml_key(x) for x in c)}",
                                     "is also swept ([grid] or [[points]]): the sweep's "
                                     "value would replace it")
+    # within a point: a key and one inside it (a vector and its component) -- whichever
+    # came later replaced the other, and table.csv showed a value the point did not run
+    tables = [("grid", grid)] if isinstance(grid, dict) else []
+    tables += [(f"points.{i}", p) for i, p in enumerate(listed) if isinstance(p, dict)]
+    for where, tab in tables:
+        paths = override_paths(tab)
+        for outer in paths:
+            inner = next((k for k in paths if len(k) > len(outer) and
+                          k[:len(outer)] == outer), None)
+            if inner is not None:
+                name = ".".join(toml_key(x) for x in outer)
+                raise ScenarioError(f"{where}.{'.'.join(toml_key(x) for x in inner)}",
+                                    f"lies inside {name}, which {where} sets too: one would "
+                                    f"replace the other in each point; give {name} whole, "
+                                    "or its entries one by one")
     if grid:
         leaves = list(_grid_leaves(grid))  # (stimulus.0.C unquoted is the table stimulus)
         grid = dict(leaves)
