@@ -205,3 +205,42 @@ def test_a_picture_or_movie_onto_a_fifo_is_refused_by_the_same_rule(tmp_path):
     link = tmp_path / "still.png"
     link.symlink_to(tmp_path / "real.png")
     assert check_output_file("path", link, (".png",), "a PNG") == tmp_path / "real.png"
+
+
+def test_a_run_folder_reads_back_its_results_exactly(tmp_path):
+    """The CSV files held 12 significant digits, so a folder read back (and exported)
+    differed from its run's Result by up to 5e-12 relative (the metrics, the equilibrium
+    log, the CSV export's tip). They hold each float's shortest exact text now: the
+    metrics and the log read back bit for bit, the times to one ulp (the frames' own
+    TimeValue), and the CSV export is the run's table."""
+    import pandas as pd
+
+    from tropism import export_result
+
+    sc = load_scenario("pole-dance", {"time.end": 3.0})  # (loads: an equilibrium log)
+    run = simulate(sc, tmp_path / "run")
+    back = load_run(tmp_path / "run")
+    for k, v in run.metrics.items():
+        assert np.array_equal(back.metrics[k], v), k
+    for k, v in run.equilibrium.items():
+        assert np.array_equal(back.equilibrium[k], v, equal_nan=True), k
+    np.testing.assert_array_max_ulp(back.t, run.t, 1)
+    table = pd.read_csv(export_result(back, "csv", tmp_path / "t.csv"))
+    ref = run.to_dataframe()
+    for col in ref.columns.drop("t"):
+        assert np.array_equal(table[col].to_numpy(), ref[col].to_numpy()), col
+
+
+def test_csv_numbers_are_exact_and_whole_numbers_plain():
+    """The CSV text of a float reads back as the same float; a whole number has no
+    ".0" (mechanics.csv's contact_count read "1" before and must go on reading as an
+    integer)."""
+    from tropism._run_folder import _exact
+
+    for v in (0.1, 1 / 3, -2.5e-300, 1e16, 123456789.123456789, np.float64(7.0), -0.0,
+              float("nan"), float("inf")):
+        text = _exact(v)
+        back = float(text)
+        assert back == v or (np.isnan(v) and np.isnan(back)), (v, text)
+        assert np.signbit(back) == np.signbit(v)
+    assert [_exact(v) for v in (1.0, 3.0, 0.0, 0.1)] == ["1", "3", "0", "0.1"]

@@ -75,7 +75,7 @@ def export_result(res: Result, fmt: str, path: str | Path | None = None) -> Path
             if fmt == "netcdf":
                 res.to_xarray().to_netcdf(tmp, engine="netcdf4")
             elif fmt == "csv":
-                res.to_dataframe().to_csv(tmp, index=False, float_format="%.12g")
+                res.to_dataframe().to_csv(tmp, index=False)  # (floats as repr: exact)
             else:
                 res.to_dataframe().to_parquet(tmp, index=False)
     except (OSError, RuntimeError) as err:  # (netCDF4 reports a full disk as RuntimeError)

@@ -213,6 +213,19 @@ def _default_exports(outdir: Path) -> list[Path]:
             if not is_run_file(outdir, outdir / f"{stem}{suffix}")]
 
 
+def _row(values) -> str:
+    """A CSV row of floats, each as the shortest text that reads back as the same float
+    (``repr``): ``0.1``, not ``0.10000000000000001``; the 12 significant digits written
+    before lost up to 5e-12 relative, so a folder's export was not its run's ``Result``.
+    A whole number is written without ``.0`` (a count reads as an integer, as before)."""
+    return ",".join(_exact(v) for v in values) + "\n"
+
+
+def _exact(v) -> str:
+    text = repr(float(v))
+    return text[:-2] if text.endswith(".0") else text
+
+
 class RunWriter:
     """Writes one run folder incrementally: an observer of :class:`coupling.Simulation`.
 
@@ -296,9 +309,8 @@ class RunWriter:
         """A row of ``tip.csv`` and ``metrics.csv``, and a ``rod/rod_NNNNN.vtp``."""
         t, shape, m = frame.t, frame.shape, frame.metrics
         r, d3 = shape.r[-1], shape.R[-1][:, 2]
-        self._tip.write(",".join(f"{v:.12g}" for v in (t, *r, *d3)) + "\n")
-        self._met.write(",".join(f"{v:.12g}" for v in
-                                 (t, m.length, m.alignment, m.curvature, m.torsion)) + "\n")
+        self._tip.write(_row((t, *r, *d3)))
+        self._met.write(_row((t, m.length, m.alignment, m.curvature, m.torsion)))
         if self.vtk:
             k = len(self._pvd)
             name = f"rod/rod_{k:05d}.vtp"
@@ -370,7 +382,7 @@ class RunWriter:
         if self._mech is None:
             self._mech = self._csv("mechanics.csv")
         row = (t, *contact_summary(st))
-        self._mech.write(",".join(f"{v:.12g}" for v in row) + "\n")
+        self._mech.write(_row(row))
 
     def write_log(self, log: list[tuple]) -> None:
         """``equilibrium.csv``: the equilibrium log (``Result.equilibrium``, the columns of
@@ -379,7 +391,7 @@ class RunWriter:
         if self._log is None:
             self._log = self._csv("equilibrium.csv")
         for row in log[self._logged:]:
-            self._log.write(",".join(f"{v:.12g}" for v in row) + "\n")
+            self._log.write(_row(row))
         self._logged = len(log)
 
     def _csv(self, name: str):
@@ -463,7 +475,7 @@ def load_run(outdir: str | Path) -> Result:
     """Read a run folder back into a :class:`~coupling.Result` (from ``scenario.toml``,
     ``metrics.csv`` and the ``rod.pvd`` series; needs ``output.vtk = true``), with its
     contact events (``events.json``) and, with loads, its equilibrium log
-    (``equilibrium.csv``, to the 12 significant digits it holds).
+    (``equilibrium.csv``).
 
     The output times are those ``rod.pvd`` lists (``N``). Every per-time CSV is checked
     against them: ``tip.csv`` and ``metrics.csv`` must hold ``N`` or ``N + 1`` rows,
@@ -577,7 +589,7 @@ def _rod_frame(path: Path, t: float, nodes: int, tol: float):
 
 
 def _check_tips(path: Path, rows: np.ndarray, frames) -> None:
-    """tip.csv's tip (x, y, z, d3), written with 12 significant digits, must be each rod
+    """tip.csv's tip (x, y, z, d3; 12 significant digits in older folders) must be each rod
     frame's last node: a frame of the same size and times from another run is refused,
     naming ``path`` and the time."""
     for i, (points, data) in enumerate(frames):
