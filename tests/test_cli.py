@@ -199,6 +199,9 @@ def short_run(tmp_path_factory):
     (["plot", "{run}", "--section", "nan"], "--section"),
     (["plot", "{run}", "--section", "2"], "--section"),
     (["export", "{run}", "--format", "csv", "-o", "{run}"], "--output"),  # IsADirectoryError
+    # CSV into a .nc name was written without a word; -o "" said "'.' is a folder"
+    (["export", "{run}", "--format", "csv", "-o", "{run}/../t.nc"], "error: --output: "),
+    (["export", "{run}", "--format", "netcdf", "-o", ""], "--output: is empty"),
     # a file as the figures' or renders' folder: named outdir, plot_run's argument, before
     (["plot", "{run}", "-o", "{run}/tip.csv"], "error: -o: "),
     (["render", "{run}", "-o", "{run}/tip.csv"], "error: -o: "),

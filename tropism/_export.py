@@ -11,7 +11,7 @@ from pathlib import Path
 
 from coupling import Result, ScenarioError
 
-from ._options import output_target, takes_result
+from ._options import check_not_empty, output_target, takes_result
 from ._run_folder import EXPORT_SUFFIXES, is_run_file
 from ._scenario_io import plain_name
 from ._vtk import atomic_path
@@ -57,6 +57,13 @@ def export_result(res: Result, fmt: str, path: str | Path | None = None) -> Path
     if path is None:
         folder = Path(res.outdir) if res.outdir is not None else Path(".")
         path = folder / f"{plain_name(res.scenario.name)}{FORMATS[fmt]}"
+    check_not_empty(path, "path", "name the file (or leave it out for the run folder's "
+                                  "NAME" + FORMATS[fmt] + ")")
+    other = {v: k for k, v in FORMATS.items()}.get(Path(str(path)).suffix.lower())
+    if other is not None and other != fmt:  # (csv into t.nc was written without a word)
+        raise ScenarioError("path", f"{str(path)!r} ends in {Path(str(path)).suffix}, the "
+                                    f"{other} format's: name it *{FORMATS[fmt]} for {fmt}, "
+                                    f"or export as {other}")
     path = output_target("path", path, "an output")
     if res.outdir is not None and is_run_file(Path(res.outdir), path):
         raise ScenarioError("path", f"{path} is one of the run's own files; name "
