@@ -371,7 +371,7 @@ def _uncertainty(pr: _Problem, zhat, J, r, corr_max: float, confidence: float,
                          "interior optimum")
     # the normal quantile with the noise scale known (sigma), else Student's t on the
     # residual degrees of freedom, for robust losses too (their scale is the residuals':
-    # soft_l1 at n = 22 covered 0.90-0.92 with the normal one, a statistician's audit)
+    # soft_l1 at n = 22 covered 0.90-0.92 with the normal one, measured)
     qn = stats.norm.ppf(0.5 + confidence / 2)
     q_iid = qn if sigma_known else stats.t.ppf(0.5 + confidence / 2, n - p)
     se_i_iid = se_i / math.sqrt(inflation)
