@@ -231,3 +231,28 @@ def test_from_mesh_refuses_files_that_are_not_meshes(tmp_path):
         with pytest.raises(TissueError) as err:
             from_mesh(path)
         assert err.value.key == "mesh"
+
+
+def test_triangles_that_do_not_tile_one_region_are_refused():
+    """Each was an internal error or a silently different run: triangles listed twice
+    (the wall came out empty: "zero-size array to reduction operation"), an edge of three
+    triangles (overlap), the nodes of half the mesh duplicated and not merged (a seam
+    inside, a wall to the auxin: the tip moved 3e-3 without a word), two separate disks.
+    The clean disk they are made of is a section."""
+    import skfem
+
+    m = skfem.MeshTri.init_circle(3)
+    p, t = m.p.T, m.t.T
+    h = len(t) // 2
+    i, j = m.facets[:, np.flatnonzero(m.f2t[1] >= 0)[0]]  # an edge of two triangles: a third
+    e, w = p[j] - p[i], p - p[i]
+    k = int(np.argmax(np.abs(e[0] * w[:, 1] - e[1] * w[:, 0])))  # (the widest triangle)
+    cases = {"listed twice": (p, np.r_[t, t]),
+             "shared by more than two": (p, np.r_[t, [[i, j, k]]]),
+             "same place": (np.r_[p, p], np.r_[t[:h], t[h:] + len(p)]),
+             "separate parts": (np.r_[p, p + [5.0, 0.0]], np.r_[t, t + len(p)])}
+    for what, (pp, tt) in cases.items():
+        with pytest.raises(TissueError, match=what) as info:
+            from_triangles(pp, tt)
+        assert info.value.key == "mesh"
+    assert from_triangles(p, t).inradius > 0.9

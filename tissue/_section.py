@@ -309,6 +309,39 @@ def _principal_rotation(J: np.ndarray) -> np.ndarray:
     return np.array([[c, s], [-s, c]])
 
 
+def _check_one_sheet(p: np.ndarray, t: np.ndarray, scale: float) -> None:
+    """Refuse, as a :class:`TissueError` naming ``mesh``, triangles that do not tile one
+    connected region once: a triangle listed twice or overlapping (an edge shared by
+    more than two triangles; they made the wall empty, an internal error), nodes at the
+    same place (an unmerged seam: a wall inside the section that changed the run without
+    a word), or separate parts. ``p`` ``(2, n)``, ``t`` ``(3, m)``, every node used."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    m = t.shape[1]
+    twice = m - np.unique(np.sort(t, axis=0), axis=1).shape[1]
+    if twice:
+        raise TissueError("mesh", f"{twice} triangle(s) listed twice")
+    edges = np.sort(np.concatenate([t[[0, 1]], t[[1, 2]], t[[2, 0]]], axis=1), axis=0)
+    _, count = np.unique(edges, axis=1, return_counts=True)
+    if count.max() > 2:
+        raise TissueError("mesh", f"{int(np.sum(count > 2))} edge(s) shared by more than two "
+                                  "triangles: the triangles overlap")
+    grid = np.round(p / (1e-12 * scale)).T
+    same = p.shape[1] - np.unique(grid, axis=0).shape[0]
+    if same:
+        raise TissueError("mesh", f"{same} node(s) at the same place as another: merge them "
+                                  "(unmerged, they leave a seam inside the section, a wall "
+                                  "the auxin cannot cross)")
+    n = p.shape[1]
+    rows = np.repeat(np.arange(m), 3)
+    graph = coo_matrix((np.ones(3 * m), (rows, t.T.ravel())), shape=(m, n)).tocsr()
+    parts, _ = connected_components(graph @ graph.T, directed=False)
+    if parts > 1:
+        raise TissueError("mesh", f"the triangles form {parts} separate parts: a section is "
+                                  "one connected region")
+
+
 def from_triangles(points: np.ndarray, triangles: np.ndarray, *, kind: str = "mesh",
                    ring: float | None = None, ring_nodes: np.ndarray | None = None,
                    layers: list[np.ndarray] | None = None, wall_curve=None,
@@ -354,6 +387,7 @@ def from_triangles(points: np.ndarray, triangles: np.ndarray, *, kind: str = "me
     if np.any(np.abs(area_t) <= 1e-14 * scale**2):
         raise TissueError("mesh", f"{int(np.sum(np.abs(area_t) <= 1e-14 * scale**2))} "
                                   "degenerate triangle(s)")
+    _check_one_sheet(p, t, scale)
     flip = area_t < 0
     t[1:, flip] = t[2:0:-1, flip]  # counter-clockwise
     area_t, first, _ = _polygon_moments(p, t)
