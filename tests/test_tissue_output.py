@@ -115,3 +115,22 @@ def test_output_vtk_false_writes_no_tissue_frames_either(tmp_path, monkeypatch, 
         assert main(command) == 2
         assert capsys.readouterr().err.splitlines() == [
             f"tropism: error: {out}: has no rod.pvd (run with output.vtk = true)"]
+
+
+def test_a_fem_run_without_tissue_frames_is_told_how_to_write_them(tmp_path, capsys):
+    """A fem run with output.tissue = false was told it "needs a fem run with tissue.pvd
+    (--set transport.model=fem)" by plot --section and render --color auxin: it is one.
+    The message now names output.tissue."""
+    from tropism import load_scenario, simulate
+    from tropism.cli import main
+
+    out = tmp_path / "run"
+    simulate(load_scenario("fig4-s2-C1", {"transport.model": "fem", "time.end": 0.1,
+                                          "rod.nodes": 11, "output.tissue": False}), out)
+    for command, flag in ((["plot", str(out), "--section", "0.5"], "--section"),
+                          (["render", str(out), "--color", "auxin", "--no-movie"],
+                           "--color")):
+        assert main(command) == 2
+        (line,) = capsys.readouterr().err.splitlines()
+        assert line.startswith(f"tropism: error: {flag}: ") and \
+            "--set output.tissue=true" in line and "transport.model" not in line, line

@@ -203,3 +203,13 @@ def check_output_file(key: str, path, suffixes: tuple[str, ...], what: str, *,
         raise ScenarioError(key, f"cannot make the folder of {str(path)!r} "
                                  f"({err.strerror or err})") from None
     return path
+
+
+def no_tissue_frames(res) -> str:
+    """Why run ``res`` has no ``tissue.pvd``, and what writes one: a closed-form run, or a
+    fem run with ``output.tissue = false`` (the advice to use fem mode misled there)."""
+    sc = res.scenario
+    if sc.transport.model != "fem":
+        return "needs a fem run with tissue.pvd (--set transport.model=fem)"
+    return ("needs tissue.pvd, which this fem run did not write (output.tissue = false): "
+            "rerun it with --set output.tissue=true")

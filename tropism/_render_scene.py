@@ -15,7 +15,7 @@ import numpy as np
 
 from coupling import ScenarioError
 
-from ._options import check_count, check_output_file, check_size, check_times
+from ._options import check_count, check_output_file, check_size, check_times, no_tissue_frames
 from ._render_parts import (
     _SIDES,
     _Lights,
@@ -80,7 +80,7 @@ class Scene:
                                          "" if scalars in TISSUE_ARRAYS else
                                          f", not by {scalars!r}"))
         if scalars in TISSUE_ARRAYS and self.tissue is None:
-            raise ScenarioError("scalars", f"{scalars!r} needs a fem run with tissue.pvd")
+            raise ScenarioError("scalars", f"{scalars!r} " + no_tissue_frames(res))
         self.pv = _pv()
         self.res, self.scalars, self.size = res, scalars, size
         self.clip, self.n_sections = clip, sections

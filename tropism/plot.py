@@ -21,6 +21,7 @@ from ._options import (
     check_material_points,
     check_output_folder,
     check_times,
+    no_tissue_frames,
     renamed_keys,
     takes_result,
 )
@@ -258,8 +259,7 @@ def _tissue_section(res, S: float, time: float | None):
 
     frames = tissue_frames(res.outdir)
     if frames is None:
-        raise ScenarioError("S", "needs a fem run with tissue.pvd "
-                                         "(--set transport.model=fem)")
+        raise ScenarioError("S", no_tissue_frames(res))
     times, files = frames
     k = len(times) - 1 if time is None else int(np.argmin(np.abs(times - time)))
     mesh = read_tissue_frame(files[k])
