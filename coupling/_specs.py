@@ -306,7 +306,8 @@ class Transport:
             for k in ("D", "D_section", "D_axial"):
                 if getattr(self, k):
                     raise ScenarioError(k, "diffusion needs transport.model = 'fem' (the "
-                                           "closed-form laws are the D = 0 limit)")
+                                           "closed-form laws are the SI's zero-diffusion "
+                                           "laws)")
 
     @property
     def diffusivity_section(self) -> float:
