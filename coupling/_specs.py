@@ -365,7 +365,9 @@ class Output:
     tissue_stations: int = spec_field(21, check=at_least(2),
                                       doc="fem mode: cross-sections drawn along the stem")
     tissue_frames: int = spec_field(26, check=at_least(1),
-                                    doc="fem mode: at most this many tissue frames")
+                                    doc="fem mode: at most this many tissue frames: every "
+                                        "k-th output time from t = 0 and the last (1: the "
+                                        "last only)")
 
 
 @dataclass(frozen=True)

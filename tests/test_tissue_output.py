@@ -60,7 +60,8 @@ def test_tissue_frames_carry_their_time_and_section_coordinates(tmp_path):
                                                 "time.output_every": 0.05}), out)
     entries = read_pvd(out / "tissue.pvd")
     assert [e[0] for e in entries] == pytest.approx(list(res.t[::2]), abs=1e-12)
-    assert "every k-th output time of rod.pvd from t = 0, k = 2" in (out / "tissue.pvd").read_text()
+    assert "every k-th output time of rod.pvd from t = 0, k = 2, and the last" in \
+        (out / "tissue.pvd").read_text()
     rod = read_pvd(out / "rod.pvd")
     for t, f in entries:
         grid = pv.read(out / f)
@@ -134,3 +135,23 @@ def test_a_fem_run_without_tissue_frames_is_told_how_to_write_them(tmp_path, cap
         (line,) = capsys.readouterr().err.splitlines()
         assert line.startswith(f"tropism: error: {flag}: ") and \
             "--set output.tissue=true" in line and "transport.model" not in line, line
+
+
+@pytest.mark.parametrize("frames", [1, 2, 3, 4, 7])
+def test_the_tissue_frames_end_at_the_runs_end(tmp_path, frames):
+    """Every k-th output time from t = 0 ended short of the run's end (tissue_frames = 1:
+    t = 0 only; 3 of 11 output times: the last at t = 0.8 of 1), and renders and plots,
+    which default to the last frame, showed an earlier state as the last. The last output
+    time now always has a frame, within output.tissue_frames."""
+    from tropism import load_scenario, simulate
+    from tropism._vtk import read_pvd
+
+    out = tmp_path / "run"
+    res = simulate(load_scenario("fig4-s2-C1", {
+        "transport.model": "fem", "time.end": 0.5, "time.output_every": 0.05,
+        "rod.nodes": 11, "output.tissue_frames": frames}), out)
+    times = [e[0] for e in read_pvd(out / "tissue.pvd")]
+    assert times[-1] == pytest.approx(res.t[-1], abs=1e-12)
+    assert len(times) <= frames and (frames == 1 or times[0] == 0.0)
+    if frames == 2:
+        assert times[0] == 0.0 and len(times) == 2  # (the two ends)

@@ -263,9 +263,14 @@ class RunWriter:
         self._pending = None
         self.stations = scenario.output.tissue_stations
         self._tissue_calls = 0
-        # at most output.tissue_frames 3D frames over the run (they are large)
+        # at most output.tissue_frames 3D frames over the run (they are large): every k-th
+        # output time from t = 0, and the last (renders and plots default to it: a last
+        # frame before the end showed an earlier state as the run's last)
         n_out = len(_output_times(scenario.time.end, scenario.time.output_interval))
-        self.tissue_every = max(1, math.ceil(n_out / scenario.output.tissue_frames))
+        frames = scenario.output.tissue_frames
+        self._n_out = n_out
+        self.tissue_every = (n_out if frames == 1 else
+                             max(1, math.ceil((n_out - 1) / (frames - 1))))
         self.radius = scenario.rod.radius
         if self.vtk:
             (self.outdir / "rod").mkdir(exist_ok=True)
@@ -336,11 +341,15 @@ class RunWriter:
             write_pvd(self.outdir / "rod.pvd", self._pvd)
 
     def tissue_due(self) -> bool:
-        """Whether this output time gets a tissue frame (every ``tissue_every``-th)."""
+        """Whether this output time gets a tissue frame (every ``tissue_every``-th from the
+        first, and the last; only the last with ``output.tissue_frames = 1``)."""
         if not self.tissue:
             return False
         self._tissue_calls += 1
-        return (self._tissue_calls - 1) % self.tissue_every == 0
+        i = self._tissue_calls - 1
+        if i == self._n_out - 1:
+            return True
+        return self.tissue_every < self._n_out and i % self.tissue_every == 0
 
     def stations_of(self, shape) -> np.ndarray:
         n = shape.S.size
@@ -366,7 +375,9 @@ class RunWriter:
         write_tissue(*args, t=t)
         self._tissue_pvd.append((t, name))
         every = ("every output time of rod.pvd" if self.tissue_every == 1 else
-                 f"every k-th output time of rod.pvd from t = 0, k = {self.tissue_every}")
+                 "the last output time of rod.pvd" if self.tissue_every >= self._n_out else
+                 f"every k-th output time of rod.pvd from t = 0, k = {self.tissue_every}, "
+                 "and the last")
         write_pvd(self.outdir / "tissue.pvd", self._tissue_pvd,
                   note=f"tissue frames at {every} (output.tissue_frames)")
 
