@@ -93,6 +93,10 @@ def test_section_figure_of_a_fem_run(tmp_path):
     assert [f.name for f in files] == ["section_S0.5.png"]
     ink, _ = _ink(files[0])
     assert ink > 0.05
+    # another field, or a time, is another file (a plot of g replaced the auxin one)
+    more = plot_run(load_run(out), tmp_path / "p", formats=("png",), sections=[0.5],
+                    field="g", section_time=0.1)
+    assert [f.name for f in more] == ["section_S0.5_g_t0.1.png"] and files[0].is_file()
     fig = fig_section(load_run(out), 0.52, field="g")
     assert "S$ = 0.5" in fig.axes[0].get_title()
     legend = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]

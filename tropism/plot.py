@@ -389,7 +389,8 @@ def plot_run(res, outdir: str | Path, times=None, formats=("png", "pdf"),
     """Write the figures of a run into ``outdir`` (PNG and PDF by default).
 
     Without ``sections``: shapes, tip, metrics, tip_curvature, tip_pattern. With
-    ``sections`` (material points ``S``, fem mode): only ``section_S<S>`` per point, the
+    ``sections`` (material points ``S``, fem mode): only ``section_S<S>`` per point
+    (``section_S<S>_<field>_t<time>`` for another field or a time given), the
     ``field`` on that cross-section at ``section_time`` (:func:`fig_section`).
 
     Returns
@@ -413,7 +414,11 @@ def plot_run(res, outdir: str | Path, times=None, formats=("png", "pdf"),
                                            f"({', '.join(sorted(known))})")
     written = []
     if sections:  # (fig_section's arguments named as plot_run's)
-        makers = [(f"section_S{S:g}",
+        # the field and the time in the name when not the defaults: a plot of g at 0.2
+        # replaced the auxin plot of the same S
+        tag = ("" if field == "auxin" else f"_{field}") + (
+            "" if section_time is None else f"_t{float(section_time):g}")
+        makers = [(f"section_S{S:g}{tag}",
                    lambda S=S: renamed_keys(fig_section, S="sections", time="section_time")(
                        res, S, section_time, field))
                   for S in sections]
