@@ -419,7 +419,7 @@ def _check_balance(p: DriftParams, M0: float, load: np.ndarray) -> None:
                                f"the sources' {float(np.sum(load)):.6g} (relative error "
                                f"{error / scale:.2g}, more than {_BALANCE:g}); the turnover "
                                f"Q = {p.Q:g} is too slow next to the drift k = {p.k:g} and "
-                               f"diffusion D = {p.D:g}: raise Q or lower k")
+                               f"diffusion D = {p.D:g}: raise Q, or lower k or D")
 
 
 def _wall_scales(section: Section) -> tuple[float, float]:
