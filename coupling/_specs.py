@@ -127,6 +127,11 @@ class SectionSpec:
             raise ScenarioError("mesh", "missing required key for shape = 'mesh'")
         if self.shape != "mesh" and self.mesh is not None:
             raise ScenarioError("mesh", "set shape = 'mesh' to read a mesh file")
+        if self.shape != "ellipse":  # (a disk's a = 0.05 was ignored without a word)
+            for k in ("a", "b"):
+                if getattr(self, k) is not None:
+                    raise ScenarioError(k, f"is an ellipse's semi-axis: set shape = 'ellipse' "
+                                           f"to use it (a {self.shape} section ignores it)")
 
 
 @dataclass(frozen=True)

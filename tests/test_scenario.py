@@ -287,3 +287,13 @@ def test_a_resolved_fem_scenario_on_an_ellipse_loads_again():
         load_scenario("fig4-s2-C1", {"transport.model": "fem", "stimulus.0.r0": 0.046,
                                      "rod.section": {"shape": "ellipse", "a": 0.05,
                                                      "b": 0.045}})
+
+
+def test_an_ellipses_semi_axes_on_another_section_are_refused():
+    """rod.section = {shape = "disk", a = 0.05} ran a disk of rod.radius, the a ignored
+    without a word (tropism section --shape disk --a refused it already)."""
+    for shape, extra in (("disk", {}), ("mesh", {"mesh": "x.vtu"})):
+        for k in ("a", "b"):
+            with pytest.raises(ScenarioError) as info:
+                load_scenario("fig4-s2-C1", {"rod.section": {"shape": shape, k: 0.05, **extra}})
+            assert info.value.key == f"rod.section.{k}" and "ellipse" in info.value.detail
