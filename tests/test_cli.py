@@ -291,3 +291,20 @@ def test_simulate_takes_true_or_false_for_its_flags():
     for kw in ({"overwrite": "no"}, {"compiled": "x"}):
         with pytest.raises(TypeError, match=next(iter(kw))):
             simulate(sc, **kw)
+
+
+def test_an_interrupt_says_what_each_command_keeps():
+    """Ctrl-C or SIGTERM in tropism section said "finished output times are kept": it has
+    none. Each command that writes files says what it keeps (run: its output times)."""
+    from tropism.cli import build_parser
+
+    parser = build_parser()
+    said = {cmd: getattr(parser.parse_args(args), "interrupted", None) for cmd, args in (
+        ("section", ["section", "--shape", "disk", "--radius", "1", "--k", "1", "--f", "0",
+                     "1", "--Q", "1", "--r0", "0.5", "--c-in", "1", "--c-out", "0"]),
+        ("plot", ["plot", "r"]), ("render", ["render", "r"]),
+        ("export", ["export", "r", "--format", "csv"]), ("run", ["run", "fig4-s2-C1"]))}
+    assert "nothing was written" in said["section"]
+    assert "figures finished" in said["plot"] and "whole or not at all" in said["render"]
+    assert "whole or not at all" in said["export"]
+    assert said["run"] is None  # (the default: finished output times are kept)

@@ -66,7 +66,8 @@ def register(subparsers) -> None:
                    help="finite elements: 1 (P1) or 2 (P2, curved; at equal accuracy of the "
                         "moments far fewer dofs)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
-    p.set_defaults(func=_cmd_section)
+    p.set_defaults(func=_cmd_section, interrupted="nothing was written: the section solve "
+                                                "prints its result when it ends")
 
 
 def _finite(option: str, value: float | None) -> float | None:

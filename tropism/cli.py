@@ -316,7 +316,7 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--field", default="auxin",
                     help="with --section: auxin (default; the sum over stimuli), g, or one "
                          "auxin_<type> array of tissue.pvd")
-    pl.set_defaults(func=_cmd_plot)
+    pl.set_defaults(func=_cmd_plot, interrupted="the figures finished are kept")
 
     rd = add_command(sub, "render", "3D still and movie of a run (pyvista, off screen)", (
         "tropism render runs/fig5-Q1-C2.5                # still.png and movie.gif",
@@ -346,7 +346,8 @@ def build_parser() -> argparse.ArgumentParser:
     rd.add_argument("--movie-format", default="gif", choices=["gif", "mp4"],
                     help="gif (default) or mp4 (needs imageio-ffmpeg)")
     rd.add_argument("--no-movie", action="store_true", help="the still only")
-    rd.set_defaults(func=_cmd_render)
+    rd.set_defaults(func=_cmd_render, interrupted="the still, if finished, is kept; a "
+                                                 "movie is written whole or not at all")
 
     ex = add_command(sub, "export", "a run as one file: netCDF, CSV or Parquet", (
         "tropism export runs/fig5 --format netcdf      # runs/fig5/fig5-Q1-C2.5.nc",
@@ -361,7 +362,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="netcdf (every node, every output time), csv or parquet (one row "
                          "per output time)")
     ex.add_argument("-o", "--output", help="output file (default RUN/NAME.nc|.csv|.parquet)")
-    ex.set_defaults(func=_cmd_export)
+    ex.set_defaults(func=_cmd_export, interrupted="the export is written whole or not "
+                                                 "at all")
 
     sw = add_command(sub, "sweep", "run a scenario over a grid of overrides on Dask", (
         "tropism sweep --example > my-sweep.toml     # a commented sweep file",
