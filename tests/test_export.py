@@ -211,8 +211,8 @@ def test_a_run_folder_reads_back_its_results_exactly(tmp_path):
     """The CSV files held 12 significant digits, so a folder read back (and exported)
     differed from its run's Result by up to 5e-12 relative (the metrics, the equilibrium
     log, the CSV export's tip). They hold each float's shortest exact text now: the
-    metrics and the log read back bit for bit, the times to one ulp (the frames' own
-    TimeValue), and the CSV export is the run's table."""
+    metrics, the log and the times (rod.pvd's) read back bit for bit, and the CSV export
+    is the run's table."""
     import pandas as pd
 
     from tropism import export_result
@@ -224,10 +224,10 @@ def test_a_run_folder_reads_back_its_results_exactly(tmp_path):
         assert np.array_equal(back.metrics[k], v), k
     for k, v in run.equilibrium.items():
         assert np.array_equal(back.equilibrium[k], v, equal_nan=True), k
-    np.testing.assert_array_max_ulp(back.t, run.t, 1)
+    assert np.array_equal(back.t, run.t)  # (rod.pvd's times are exact too)
     table = pd.read_csv(export_result(back, "csv", tmp_path / "t.csv"))
     ref = run.to_dataframe()
-    for col in ref.columns.drop("t"):
+    for col in ref.columns:
         assert np.array_equal(table[col].to_numpy(), ref[col].to_numpy()), col
 
 
@@ -235,7 +235,7 @@ def test_csv_numbers_are_exact_and_whole_numbers_plain():
     """The CSV text of a float reads back as the same float; a whole number has no
     ".0" (mechanics.csv's contact_count read "1" before and must go on reading as an
     integer)."""
-    from tropism._run_folder import _exact
+    from tropism._vtk import exact_text as _exact
 
     for v in (0.1, 1 / 3, -2.5e-300, 1e16, 123456789.123456789, np.float64(7.0), -0.0,
               float("nan"), float("inf")):

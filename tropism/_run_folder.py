@@ -38,6 +38,7 @@ from ._vtk import (
     atomic_write_text,
     encode_cells,
     encode_point_data,
+    exact_text,
     read_pvd,
     read_vtp_frame,
     read_vtu,
@@ -214,16 +215,8 @@ def _default_exports(outdir: Path) -> list[Path]:
 
 
 def _row(values) -> str:
-    """A CSV row of floats, each as the shortest text that reads back as the same float
-    (``repr``): ``0.1``, not ``0.10000000000000001``; the 12 significant digits written
-    before lost up to 5e-12 relative, so a folder's export was not its run's ``Result``.
-    A whole number is written without ``.0`` (a count reads as an integer, as before)."""
-    return ",".join(_exact(v) for v in values) + "\n"
-
-
-def _exact(v) -> str:
-    text = repr(float(v))
-    return text[:-2] if text.endswith(".0") else text
+    """A CSV row of floats, each exact (:func:`tropism._vtk.exact_text`)."""
+    return ",".join(exact_text(v) for v in values) + "\n"
 
 
 class RunWriter:

@@ -20,7 +20,7 @@ import numpy as np
 
 __all__ = ["write_vtp_polyline", "write_vtu", "write_pvd", "read_vtk_arrays", "read_vtp_frame",
            "read_pvd", "read_vtu", "atomic_write_text", "atomic_write_bytes", "Encoded",
-           "encode_cells", "encode_point_data"]
+           "encode_cells", "encode_point_data", "exact_text"]
 
 _VTK_TYPES = {
     np.dtype(np.float64): "Float64",
@@ -227,6 +227,15 @@ def write_vtu(path, points: np.ndarray, cells: np.ndarray, cell_type: str,
     os.replace(tmp, path)
 
 
+def exact_text(v) -> str:
+    """A float as the shortest text that reads back as the same float (``repr``), a whole
+    number without ``.0`` (a count reads as an integer): the run folder's CSV rows and
+    .pvd times, so that a folder read back holds its run's values exactly (12 significant
+    digits lost up to 5e-12 relative)."""
+    text = repr(float(v))
+    return text[:-2] if text.endswith(".0") else text
+
+
 def write_pvd(path, entries: list[tuple[float, str]], note: str | None = None) -> None:
     """A ``.pvd`` collection: ``(time, relative file name)`` per entry; ``note`` an XML
     comment saying which times these are."""
@@ -236,7 +245,8 @@ def write_pvd(path, entries: list[tuple[float, str]], note: str | None = None) -
     text += ('<VTKFile type="Collection" version="1.0" '
              'byte_order="LittleEndian">\n  <Collection>\n')
     for t, name in entries:
-        text += f'    <DataSet timestep="{t:.12g}" group="" part="0" file="{name}"/>\n'
+        text += (f'    <DataSet timestep="{exact_text(t)}" group="" part="0" '
+                 f'file="{name}"/>\n')
     text += "  </Collection>\n</VTKFile>\n"
     atomic_write_text(path, text)
 
