@@ -251,26 +251,25 @@ class Pole:
         """Offset ``v`` ``(m, 3)`` of points ``r`` ``(m, 3)`` from the nearest point of the
         axis (segment), and ``dv/dr`` ``(m, 3, 3)``: ``I - a a^T`` beside the segment,
         ``I`` beyond its ends."""
+        v, t = self._offset(r)
+        J = np.broadcast_to(self._projector(), (r.shape[0], 3, 3)).copy()
+        if self.length is not None:
+            J[(t < 0) | (t > self.length)] = _I3
+        return v, J
+
+    def _offset(self, r: np.ndarray):
+        """:meth:`offset`'s ``v`` without its Jacobian, and the axial coordinate ``t`` of
+        each point (unclipped)."""
         a = self.unit_axis
         w = r - np.asarray(self.point, float)
         t = w @ a
-        J = np.broadcast_to(self._projector(), (r.shape[0], 3, 3)).copy()
-        if self.length is not None:
-            tc = np.clip(t, 0.0, self.length)
-            J[(t < 0) | (t > self.length)] = _I3
-        else:
-            tc = t
-        return w - tc[:, None] * a, J
+        tc = np.clip(t, 0.0, self.length) if self.length is not None else t
+        return w - tc[:, None] * a, t
 
     def axis_distance(self, r: np.ndarray) -> np.ndarray:
         """Distance ``(m,)`` of points ``r`` ``(m, 3)`` from the axis (segment): the
-        length of :meth:`offset`'s ``v``, without its Jacobian."""
-        a = self.unit_axis
-        w = r - np.asarray(self.point, float)
-        t = w @ a
-        if self.length is not None:
-            t = np.clip(t, 0.0, self.length)
-        v = w - t[:, None] * a
+        length of :meth:`offset`'s ``v``."""
+        v, _ = self._offset(r)
         return np.sqrt(np.einsum("ij,ij->i", v, v))
 
     def passage(self, r0: np.ndarray, r1: np.ndarray, radius: float = 0.0):
@@ -304,8 +303,8 @@ class Pole:
             tau = np.where(moved & (low | high), np.clip((s * B - C) / safe, 0.0, 1.0),
                            tau)
         gap = np.linalg.norm(w + tau[:, None] * d - s[:, None] * a, axis=1)
-        v0, _ = self.offset(r0)
-        v1, _ = self.offset(r1)
+        v0, _ = self._offset(r0)
+        v1, _ = self._offset(r1)
         across = np.einsum("ij,ij->i", v0, v1) < 0.0
         reach = self.radius + radius
         inside = moved & across & (gap < reach * (1.0 - 1e-9))
@@ -315,7 +314,7 @@ class Pole:
         return k, float(reach - gap[k])
 
     def node_gaps(self, r: np.ndarray, radius: float = 0.0) -> np.ndarray:
-        v, _ = self.offset(r)
+        v, _ = self._offset(r)
         return np.sqrt(np.einsum("ij,ij->i", v, v)) - (self.radius + radius)
 
     def face_of(self, r: np.ndarray) -> np.ndarray:
