@@ -130,15 +130,12 @@ class StemMechanics:
             if float(pole.axis_distance(r0).min()) > pole.radius + radius + seg + move:
                 continue
             m = int(min(_PASSAGE_POINTS, max(1, math.ceil(seg / (pole.radius + radius)))))
-            f = np.arange(m) / m
-            # m points a segment, at fractions f of it, then the last node
-            p0, p1, S = (np.concatenate([(x[:-1, None] + f[None, :, None] * np.diff(
-                x, axis=0)[:, None]).reshape(-1, x.shape[1]), x[-1:]])
-                for x in (r0, r1, self.S[:, None]))
+            p0, p1 = _between(r0, m), _between(r1, m)
             hit = pole.passage(p0, p1, radius)
             if hit is not None:
                 k, depth = hit
                 moved = float(np.linalg.norm(p1[k] - p0[k]))
+                S = _between(self.S[:, None], m)
                 raise SimulationError(
                     f"the stem passed through obstacle.{i} (a pole of radius "
                     f"{pole.radius:.3g}) between two equilibria, to t = {t:.6g}: the point "
@@ -157,6 +154,14 @@ class StemMechanics:
         """The log as columns :data:`EQUILIBRIUM_LOG`, each ``(entries,)``."""
         log = np.array(self.log, dtype=float).reshape(-1, len(EQUILIBRIUM_LOG))
         return {k: log[:, i] for i, k in enumerate(EQUILIBRIUM_LOG)}
+
+
+def _between(x: np.ndarray, m: int) -> np.ndarray:
+    """Rows of ``x`` ``(n, k)`` and ``m - 1`` evenly spaced between each two, ``((n - 1) m
+    + 1, k)``: each segment at the fractions ``j/m``, then the last row."""
+    f = np.arange(m) / m
+    inner = x[:-1, None] + f[None, :, None] * np.diff(x, axis=0)[:, None]
+    return np.concatenate([inner.reshape(-1, x.shape[1]), x[-1:]])
 
 
 def obstacle(spec):
