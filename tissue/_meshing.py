@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-from ._errors import TissueError
+from ._errors import TissueError, as_number
 from ._section import Section, from_triangles
 
 __all__ = ["MAX_NODES", "disk", "ellipse", "wall_layer"]
@@ -46,15 +46,7 @@ _PECLET_WALL = 40.0
 
 
 def _check_positive(key: str, value) -> float:
-    if isinstance(value, str | bytes | bool):  # (float reads "1" and True)
-        raise TissueError(key, f"must be a positive number, got {value!r}")
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise TissueError(key, f"must be a positive number, got {value!r}") from None
-    if not math.isfinite(value) or value <= 0.0:
-        raise TissueError(key, f"must be a positive number, got {value}")
-    return value
+    return as_number(key, value, minimum=0.0, strict=True)
 
 
 def _check_length(key: str, value) -> float:
